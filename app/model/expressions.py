@@ -1,0 +1,288 @@
+"""The expression language of DH cells, parsed safely.
+
+User text never reaches ``eval``, ``sympify`` or ``parse_expr``: it is parsed by
+Python's ``ast`` module and only a whitelist of node types is turned, by this
+module, into sympy objects.  The language (CONTRACT.md, "Robot spec"):
+
+* numbers (decimals become exact rationals), ``+ - * / ** ^`` and parentheses,
+* names of real symbols (ASCII letters, digits and ``_``, not starting with ``_``),
+* ``pi`` and the functions ``sin cos tan asin acos atan atan2 sqrt Abs``.
+
+Caps are checked before anything is built: 200 characters a cell, a nesting
+depth of 40, exponents of at most 64 in absolute value and integers of at most
+4096 bits (so ``9**9**9**9`` is refused at once instead of hanging).
+
+>>> parse_expression("a2*cos(q1) + 0.5")
+a2*cos(q1) + 1/2
+>>> parse_expression("q1^2")
+q1**2
+>>> parse_expression("__import__('os')")
+Traceback (most recent call last):
+...
+app.model.expressions.ExpressionError: names may not start with '_' ('__import__')
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+import re
+from collections.abc import Callable, Mapping
+
+import sympy
+
+MAX_CELL_LENGTH = 200
+MAX_DEPTH = 40
+MAX_EXPONENT = 64
+MAX_INTEGER_BITS = 4096
+
+NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+FUNCTIONS: dict[str, tuple[Callable[..., sympy.Expr], int]] = {
+    "sin": (sympy.sin, 1),
+    "cos": (sympy.cos, 1),
+    "tan": (sympy.tan, 1),
+    "asin": (sympy.asin, 1),
+    "acos": (sympy.acos, 1),
+    "atan": (sympy.atan, 1),
+    "atan2": (sympy.atan2, 2),
+    "sqrt": (sympy.sqrt, 1),
+    "Abs": (sympy.Abs, 1),
+}
+# Names a student may type meaning "not a number" or infinity: refused, never symbols.
+NOT_A_NUMBER_NAMES = {"nan", "inf", "infinity", "oo", "zoo"}
+RESERVED_NAMES = set(FUNCTIONS) | {"pi"}
+
+
+class ExpressionError(ValueError):
+    """A cell that is not in the expression language; the message says why."""
+
+
+def symbol(name: str) -> sympy.Symbol:
+    """The real symbol called ``name``; every symbol of dhlab is real.
+
+    >>> symbol("q1").is_real
+    True
+    """
+    return sympy.Symbol(name, real=True)
+
+
+def check_name(name: str) -> str:
+    """Return ``name`` if it may name a symbol, else raise ExpressionError.
+
+    >>> check_name("lc1")
+    'lc1'
+    >>> check_name("sin")
+    Traceback (most recent call last):
+    ...
+    app.model.expressions.ExpressionError: 'sin' is a function or constant, not a name
+    """
+    if not isinstance(name, str) or not name:
+        raise ExpressionError("a name must be a non-empty string")
+    if not name.isascii():
+        raise ExpressionError(f"only ASCII letters, digits and '_' may form a name ({name!r})")
+    if name.startswith("_"):
+        raise ExpressionError(f"names may not start with '_' ({name!r})")
+    if not NAME_PATTERN.match(name):
+        raise ExpressionError(f"{name!r} is not a valid name (letters, digits and '_', starting with a letter)")
+    if name.lower() in NOT_A_NUMBER_NAMES:
+        raise ExpressionError(f"{name!r} is not a finite number; every value must be finite")
+    if name in RESERVED_NAMES:
+        raise ExpressionError(f"{name!r} is a function or constant, not a name")
+    return name
+
+
+def _decimal_to_rational(value: float | int) -> sympy.Rational:
+    if isinstance(value, bool):
+        raise ExpressionError("booleans are not numbers here")
+    if isinstance(value, int):
+        if value.bit_length() > MAX_INTEGER_BITS:
+            raise ExpressionError(f"integers may have at most {MAX_INTEGER_BITS} bits")
+        return sympy.Integer(value)
+    if not math.isfinite(value):
+        raise ExpressionError("numbers must be finite")
+    # repr gives the shortest decimal that round-trips, i.e. what the user typed.
+    return sympy.Rational(repr(value))
+
+
+def number(value: float | int | str) -> sympy.Expr:
+    """An exact sympy number from a JSON/YAML number (cells may be plain numbers).
+
+    >>> number(0.1)
+    1/10
+    """
+    if isinstance(value, str):
+        return parse_expression(value)
+    return _decimal_to_rational(value)
+
+
+def _check_power(base: sympy.Expr, exponent: sympy.Expr) -> None:
+    if exponent.free_symbols:
+        raise ExpressionError("an exponent must be a number, not contain symbols")
+    if not exponent.is_number or not exponent.is_real:
+        raise ExpressionError("an exponent must be a real number")
+    magnitude = abs(float(exponent))
+    if magnitude > MAX_EXPONENT:
+        raise ExpressionError(f"exponents may be at most {MAX_EXPONENT} in absolute value")
+    if base.is_Rational and exponent.is_Integer:
+        bits = max(abs(base.p).bit_length(), abs(base.q).bit_length())
+        if bits * magnitude > MAX_INTEGER_BITS:
+            raise ExpressionError(f"the number {base}**{exponent} has more than {MAX_INTEGER_BITS} bits")
+
+
+class _Builder:
+    """Turn a whitelisted ``ast`` tree into a sympy expression."""
+
+    def __init__(self, names: Mapping[str, sympy.Expr] | None):
+        self.names = names
+
+    def build(self, node: ast.AST, depth: int = 0) -> sympy.Expr:
+        if depth > MAX_DEPTH:
+            raise ExpressionError(f"the expression is nested more than {MAX_DEPTH} levels deep")
+        method = getattr(self, "_" + type(node).__name__, None)
+        if method is None:
+            raise ExpressionError(f"{_describe(node)} is not allowed in an expression")
+        return method(node, depth + 1)
+
+    def _Expression(self, node: ast.Expression, depth: int) -> sympy.Expr:
+        return self.build(node.body, depth)
+
+    def _Constant(self, node: ast.Constant, depth: int) -> sympy.Expr:
+        if isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+            return _decimal_to_rational(node.value)
+        raise ExpressionError(f"{_describe(node)} is not allowed in an expression")
+
+    def _Name(self, node: ast.Name, depth: int) -> sympy.Expr:
+        name = node.id
+        if name == "pi":
+            return sympy.pi
+        if name in FUNCTIONS:
+            raise ExpressionError(f"the function {name!r} must be called, e.g. {name}(q1)")
+        check_name(name)
+        if self.names is not None and name in self.names:
+            return self.names[name]
+        return symbol(name)
+
+    def _UnaryOp(self, node: ast.UnaryOp, depth: int) -> sympy.Expr:
+        operand = self.build(node.operand, depth)
+        if isinstance(node.op, ast.USub):
+            return -operand
+        if isinstance(node.op, ast.UAdd):
+            return operand
+        raise ExpressionError(f"the operator {_OPERATOR_NAMES.get(type(node.op), '?')} is not allowed")
+
+    def _BinOp(self, node: ast.BinOp, depth: int) -> sympy.Expr:
+        op = type(node.op)
+        if op not in _BINARY:
+            raise ExpressionError(f"the operator {_OPERATOR_NAMES.get(op, '?')} is not allowed")
+        left = self.build(node.left, depth)
+        right = self.build(node.right, depth)
+        if op in (ast.Pow, ast.BitXor):
+            _check_power(left, right)
+            return _real(left**right, "the power")
+        if op is ast.Div and right == 0:
+            raise ExpressionError("division by zero")
+        return _BINARY[op](left, right)
+
+    def _Call(self, node: ast.Call, depth: int) -> sympy.Expr:
+        if not isinstance(node.func, ast.Name):
+            raise ExpressionError("only the functions sin cos tan asin acos atan atan2 sqrt Abs may be called")
+        name = node.func.id
+        if name not in FUNCTIONS:
+            raise ExpressionError(
+                f"unknown function {name!r}; allowed: {', '.join(FUNCTIONS)}"
+            )
+        if node.keywords:
+            raise ExpressionError(f"{name}() takes no keyword arguments")
+        function, arity = FUNCTIONS[name]
+        if len(node.args) != arity:
+            raise ExpressionError(f"{name}() takes {arity} argument{'s' if arity > 1 else ''}, got {len(node.args)}")
+        args = [self.build(arg, depth) for arg in node.args]
+        result = function(*args)
+        if result.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
+            raise ExpressionError(f"{name}() is undefined here")
+        return _real(result, f"{name}()")
+
+
+def _real(value: sympy.Expr, what: str) -> sympy.Expr:
+    if value.is_number and value.is_extended_real is False:
+        raise ExpressionError(f"{what} is not a real number here")
+    return value
+
+
+_BINARY = {
+    ast.Add: lambda a, b: a + b,
+    ast.Sub: lambda a, b: a - b,
+    ast.Mult: lambda a, b: a * b,
+    ast.Div: lambda a, b: a / b,
+    ast.Pow: None,
+    ast.BitXor: None,  # '^' means power, as on a calculator
+}
+_OPERATOR_NAMES = {
+    ast.FloorDiv: "'//'", ast.Mod: "'%'", ast.MatMult: "'@'", ast.LShift: "'<<'",
+    ast.RShift: "'>>'", ast.BitOr: "'|'", ast.BitAnd: "'&'", ast.Invert: "'~'", ast.Not: "'not'",
+}
+_NODE_NAMES = {
+    "Attribute": "attribute access ('.')", "Subscript": "indexing ('[]')", "Lambda": "'lambda'",
+    "Compare": "a comparison", "BoolOp": "'and'/'or'", "IfExp": "'if ... else'",
+    "List": "a list", "Tuple": "a tuple (',')", "Dict": "a dictionary", "Set": "a set",
+    "ListComp": "a comprehension", "GeneratorExp": "a comprehension", "Starred": "'*'",
+    "NamedExpr": "':='", "JoinedStr": "a string", "Await": "'await'", "Yield": "'yield'",
+}
+
+
+def _describe(node: ast.AST) -> str:
+    if isinstance(node, ast.Constant):
+        kind = "a string" if isinstance(node.value, str) else f"the constant {node.value!r}"
+        return kind
+    return _NODE_NAMES.get(type(node).__name__, f"'{type(node).__name__}'")
+
+
+def _parenthesis_depth(text: str) -> int:
+    depth = deepest = 0
+    for char in text:
+        if char == "(":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif char == ")":
+            depth -= 1
+    return deepest
+
+
+def parse_expression(text: str | int | float, names: Mapping[str, sympy.Expr] | None = None) -> sympy.Expr:
+    """Parse one cell of the expression language into a sympy expression.
+
+    ``names`` optionally maps names to expressions (the answer checker uses it
+    for textbook shorthand such as ``c23``); other names become real symbols.
+
+    >>> parse_expression("atan2(1, 1)")
+    pi/4
+    >>> parse_expression("9**9**9**9")
+    Traceback (most recent call last):
+    ...
+    app.model.expressions.ExpressionError: exponents may be at most 64 in absolute value
+    """
+    if isinstance(text, (int, float)) and not isinstance(text, bool):
+        return _decimal_to_rational(text)
+    if not isinstance(text, str):
+        raise ExpressionError("an expression must be a string or a number")
+    if len(text) > MAX_CELL_LENGTH:
+        raise ExpressionError(f"an expression may have at most {MAX_CELL_LENGTH} characters (this one has {len(text)})")
+    stripped = text.strip()
+    if not stripped:
+        raise ExpressionError("the expression is empty")
+    for position, char in enumerate(text):
+        if not char.isascii() or (not char.isprintable() and char not in " \t"):
+            raise ExpressionError(f"character {char!r} at position {position + 1} is not allowed (ASCII only)")
+    if _parenthesis_depth(stripped) > MAX_DEPTH:
+        raise ExpressionError(f"the expression is nested more than {MAX_DEPTH} levels deep")
+    try:
+        tree = ast.parse(stripped, mode="eval")
+    except SyntaxError as error:
+        where = f" at position {error.offset}" if error.offset else ""
+        raise ExpressionError(f"syntax error{where}: {error.msg}") from None
+    except (ValueError, RecursionError, MemoryError):
+        raise ExpressionError("the expression cannot be parsed") from None
+    expression = _Builder(names).build(tree)
+    if expression.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
+        raise ExpressionError("the expression is not a finite number")
+    return expression

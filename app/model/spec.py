@@ -1,0 +1,427 @@
+"""Load and validate a robot spec (CONTRACT.md, "Robot spec") into a :class:`Robot`.
+
+A spec comes as a dict (JSON body), a YAML or JSON file, or a built-in id.
+Every problem is collected with its location, a JSON path such as
+``("joints", 1, "theta")`` (0-based, like the JSON document), and a message in
+the textbook's 1-based numbering that a student understands:
+
+>>> spec = {"joints": [{"type": "R", "a": "l1", "theta": "q1"},
+...                    {"type": "R", "a": "l2", "theta": "q1"}]}
+>>> try:
+...     robot_from_spec(spec)
+... except SpecError as error:
+...     print(error.problems[0].loc, error.problems[0].msg)
+('joints', 1, 'theta') theta of revolute joint 2 must contain its joint variable q2
+
+Defaults (documented in the README): ``convention`` standard; ``q`` of joint i
+is ``q{i}``; a missing cell is ``"0"``, except θ of an R joint and d of a P
+joint, which default to the joint variable; ``limits`` ±π for R and [0, 1] for
+P; ``gravity`` ``["0", "0", "-g"]``; ``g`` = 9.81 when used and not given.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import sympy
+import yaml
+
+from app.model.expressions import ExpressionError, check_name, parse_expression, symbol
+from app.model.robot import CONVENTIONS, STANDARD, Body, DHRow, Inertial, Joint, Robot
+
+MAX_JOINTS = 8
+MAX_BODIES = 8
+MAX_CHAIN_ROWS = 8
+MAX_PARAMETERS = 200
+DEFAULT_GRAVITY = ["0", "0", "-g"]
+STANDARD_GRAVITY = 9.81
+TOP_LEVEL_KEYS = {"name", "description", "convention", "joints", "parameters", "links", "bodies", "gravity", "id"}
+JOINT_KEYS = {"type", "q", "a", "alpha", "d", "theta", "limits"}
+ROW_KEYS = ("a", "alpha", "d", "theta")
+INERTIAL_KEYS = {"mass", "com", "inertia"}
+BODY_KEYS = INERTIAL_KEYS | {"name", "frame", "chain"}
+TIME_DERIVATIVE_SUFFIXES = ("_dot", "_ddot")
+
+
+@dataclass(frozen=True)
+class Problem:
+    loc: tuple[str | int, ...]
+    msg: str
+
+    def where(self) -> str:
+        """The location as a JSON path: ``joints[1].theta``."""
+        text = ""
+        for part in self.loc:
+            text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+        return text or "robot"
+
+
+class SpecError(ValueError):
+    """A spec that cannot be used; ``problems`` lists each problem and where it is."""
+
+    def __init__(self, problems: list[Problem]):
+        self.problems = problems
+        super().__init__("; ".join(f"{p.where()}: {p.msg}" for p in problems))
+
+
+class UnknownRobot(LookupError):
+    """A robot id that is neither built in nor a file."""
+
+
+def robots_directory() -> Path:
+    """Where the built-in robot YAML files live (``DHLAB_ROBOTS_DIR`` overrides)."""
+    configured = os.environ.get("DHLAB_ROBOTS_DIR")
+    if configured:
+        return Path(configured)
+    return Path(__file__).resolve().parents[2] / "robots"
+
+
+def builtin_robot_ids() -> list[str]:
+    return sorted(path.stem for path in robots_directory().glob("*.yaml"))
+
+
+def builtin_spec(robot_id: str) -> dict[str, Any]:
+    """The raw spec of a built-in robot."""
+    if robot_id not in builtin_robot_ids():
+        raise UnknownRobot(f"unknown robot {robot_id!r}; built-in robots: {', '.join(builtin_robot_ids())}")
+    with open(robots_directory() / f"{robot_id}.yaml", encoding="utf-8") as handle:
+        return yaml.safe_load(handle)
+
+
+def read_spec_file(path: Path) -> dict[str, Any]:
+    text = path.read_text(encoding="utf-8")
+    try:
+        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as error:
+        raise SpecError([Problem((), f"{path} is not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {error}".splitlines()[0])]) from None
+    return data
+
+
+def load_robot(source: str | dict[str, Any] | Path) -> Robot:
+    """A Robot from a built-in id, a path to a YAML/JSON file, or a spec dict."""
+    if isinstance(source, dict):
+        return robot_from_spec(source)
+    text = str(source)
+    if isinstance(source, str) and source in builtin_robot_ids():
+        return robot_from_spec(builtin_spec(source))
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml", ".json") and path.is_file():
+        return robot_from_spec(read_spec_file(path))
+    raise UnknownRobot(f"unknown robot {text!r}: not a built-in id ({', '.join(builtin_robot_ids())}) nor a YAML/JSON file")
+
+
+class _Collector:
+    def __init__(self) -> None:
+        self.problems: list[Problem] = []
+
+    def add(self, loc: tuple, msg: str) -> None:
+        self.problems.append(Problem(tuple(loc), msg))
+
+    def expression(self, value: Any, loc: tuple, default: str | None = None) -> sympy.Expr | None:
+        if value is None:
+            if default is None:
+                self.add(loc, "is required")
+                return None
+            value = default
+        if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+            self.add(loc, "must be an expression (a string or a number)")
+            return None
+        try:
+            return parse_expression(value)
+        except ExpressionError as error:
+            self.add(loc, str(error))
+            return None
+
+    def finite_number(self, value: Any, loc: tuple) -> float | None:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.add(loc, "must be a number")
+            return None
+        if not math.isfinite(value):
+            self.add(loc, "must be a finite number")
+            return None
+        return float(value)
+
+    def unknown_keys(self, data: dict, allowed: set[str], loc: tuple) -> None:
+        for key in data:
+            if key not in allowed:
+                self.add(loc + (key,), f"unknown key {key!r}; allowed: {', '.join(sorted(allowed))}")
+
+
+def _joint_variable_name(raw: dict, index: int, collector: _Collector, loc: tuple) -> str | None:
+    name = raw.get("q", f"q{index}")
+    try:
+        check_name(name)
+    except ExpressionError as error:
+        collector.add(loc + ("q",), str(error))
+        return None
+    if name.endswith(TIME_DERIVATIVE_SUFFIXES):
+        collector.add(loc + ("q",), f"{name!r} ends in _dot/_ddot, which names time derivatives")
+        return None
+    return name
+
+
+def _limits(raw: Any, joint_type: str, collector: _Collector, loc: tuple) -> tuple[float, float]:
+    default = (-math.pi, math.pi) if joint_type == "R" else (0.0, 1.0)
+    if raw is None:
+        return default
+    if not isinstance(raw, (list, tuple)) or len(raw) != 2:
+        collector.add(loc, "limits must be a list of two numbers [lower, upper]")
+        return default
+    lower = collector.finite_number(raw[0], loc + (0,))
+    upper = collector.finite_number(raw[1], loc + (1,))
+    if lower is None or upper is None:
+        return default
+    if lower >= upper:
+        collector.add(loc, f"the lower limit {lower} must be below the upper limit {upper}")
+        return default
+    return (lower, upper)
+
+
+def _dh_row(raw: dict, collector: _Collector, loc: tuple, defaults: dict[str, str]) -> DHRow | None:
+    cells = {key: collector.expression(raw.get(key), loc + (key,), defaults.get(key, "0")) for key in ROW_KEYS}
+    if any(cell is None for cell in cells.values()):
+        return None
+    return DHRow(**cells)
+
+
+def _vector(raw: Any, collector: _Collector, loc: tuple, length: int = 3) -> tuple | None:
+    if not isinstance(raw, (list, tuple)) or len(raw) != length:
+        collector.add(loc, f"must be a list of {length} expressions")
+        return None
+    cells = [collector.expression(value, loc + (i,)) for i, value in enumerate(raw)]
+    return None if any(c is None for c in cells) else tuple(cells)
+
+
+def _inertial(raw: Any, collector: _Collector, loc: tuple, allowed: set[str]) -> Inertial | None:
+    if not isinstance(raw, dict):
+        collector.add(loc, "must be an object with mass, com and inertia")
+        return None
+    collector.unknown_keys(raw, allowed, loc)
+    mass = collector.expression(raw.get("mass"), loc + ("mass",))
+    com = _vector(raw.get("com", ["0", "0", "0"]), collector, loc + ("com",))
+    inertia_raw = raw.get("inertia", [["0"] * 3] * 3)
+    rows = None
+    if isinstance(inertia_raw, (list, tuple)) and len(inertia_raw) == 3:
+        rows = [_vector(row, collector, loc + ("inertia", i)) for i, row in enumerate(inertia_raw)]
+    else:
+        collector.add(loc + ("inertia",), "must be a 3×3 list of expressions")
+    if mass is None or com is None or rows is None or any(r is None for r in rows):
+        return None
+    inertia = sympy.ImmutableMatrix(rows)
+    for i in range(3):
+        for j in range(i + 1, 3):
+            if sympy.expand(inertia[i, j] - inertia[j, i]) != 0:
+                collector.add(loc + ("inertia",), f"the inertia tensor must be symmetric (entry [{i + 1},{j + 1}] differs from [{j + 1},{i + 1}])")
+                return None
+    if mass.is_number and mass < 0:
+        collector.add(loc + ("mass",), "mass must not be negative")
+        return None
+    return Inertial(mass=mass, com=com, inertia=inertia)
+
+
+def robot_from_spec(spec: Any) -> Robot:
+    """Validate ``spec`` and build the Robot; raise SpecError listing every problem."""
+    collector = _Collector()
+    if not isinstance(spec, dict):
+        raise SpecError([Problem((), "a robot spec must be an object (a JSON/YAML mapping)")])
+    collector.unknown_keys(spec, TOP_LEVEL_KEYS, ())
+
+    name = spec.get("name", "Unnamed robot")
+    description = spec.get("description", "")
+    for key, value in (("name", name), ("description", description)):
+        if not isinstance(value, str) or len(value) > 2000:
+            collector.add((key,), "must be a string of at most 2000 characters")
+    convention = spec.get("convention", STANDARD)
+    if convention not in CONVENTIONS:
+        collector.add(("convention",), "convention must be 'standard' or 'modified'")
+        convention = STANDARD
+
+    raw_joints = spec.get("joints")
+    if not isinstance(raw_joints, list) or not raw_joints:
+        collector.add(("joints",), "a robot needs a list of at least one joint")
+        raise SpecError(collector.problems)
+    if len(raw_joints) > MAX_JOINTS:
+        collector.add(("joints",), f"at most {MAX_JOINTS} joints are supported (this robot has {len(raw_joints)})")
+        raise SpecError(collector.problems)
+
+    # Joint variable names first: any cell may use any joint variable.
+    variable_names: list[str | None] = []
+    for i, raw in enumerate(raw_joints):
+        if not isinstance(raw, dict):
+            collector.add(("joints", i), f"joint {i + 1} must be an object with type, a, alpha, d, theta")
+            variable_names.append(None)
+            continue
+        variable_names.append(_joint_variable_name(raw, i + 1, collector, ("joints", i)))
+    seen: dict[str, int] = {}
+    for i, name_ in enumerate(variable_names):
+        if name_ is None:
+            continue
+        if name_ in seen:
+            collector.add(("joints", i, "q"), f"joint {i + 1} uses the joint variable {name_}, already used by joint {seen[name_] + 1}")
+        seen.setdefault(name_, i)
+
+    joints: list[Joint] = []
+    for i, raw in enumerate(raw_joints):
+        loc = ("joints", i)
+        if not isinstance(raw, dict):
+            continue
+        collector.unknown_keys(raw, JOINT_KEYS, loc)
+        joint_type = raw.get("type", "R")
+        if joint_type not in ("R", "P"):
+            collector.add(loc + ("type",), f"type of joint {i + 1} must be 'R' (revolute) or 'P' (prismatic)")
+            continue
+        variable_name = variable_names[i]
+        if variable_name is None:
+            continue
+        variable_cell = "theta" if joint_type == "R" else "d"
+        row = _dh_row(raw, collector, loc, {variable_cell: variable_name})
+        limits = _limits(raw.get("limits"), joint_type, collector, loc + ("limits",))
+        if row is None:
+            continue
+        variable = symbol(variable_name)
+        driven = getattr(row, variable_cell)
+        if variable not in driven.free_symbols:
+            kind = "revolute" if joint_type == "R" else "prismatic"
+            collector.add(loc + (variable_cell,), f"{variable_cell} of {kind} joint {i + 1} must contain its joint variable {variable_name}")
+            continue
+        joints.append(Joint(index=i + 1, type=joint_type, variable=variable, row=row, limits=limits))
+
+    variables = {symbol(n) for n in variable_names if n}
+    parameters = _parameters(spec.get("parameters", {}), variables, collector)
+    links = _links(spec.get("links"), len(raw_joints), collector)
+    bodies = _bodies(spec.get("bodies", []), len(raw_joints), collector)
+    gravity = _vector(spec.get("gravity", DEFAULT_GRAVITY), collector, ("gravity",))
+    if gravity is not None and any(g.free_symbols & variables for g in gravity):
+        collector.add(("gravity",), "gravity must not depend on the joint variables")
+    if collector.problems:
+        raise SpecError(collector.problems)
+
+    robot = Robot(
+        name=name, description=description, convention=convention, joints=tuple(joints),
+        parameters=parameters, links=links, bodies=bodies, gravity=gravity, spec={},
+    )
+    if symbol("g") in robot.symbols() and "g" not in parameters:
+        parameters["g"] = STANDARD_GRAVITY
+    object.__setattr__(robot, "spec", canonical_spec(spec, robot))
+    return robot
+
+
+def _parameters(raw: Any, variables: set, collector: _Collector) -> dict[str, float]:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        collector.add(("parameters",), "parameters must be an object mapping symbol names to numbers")
+        return {}
+    if len(raw) > MAX_PARAMETERS:
+        collector.add(("parameters",), f"at most {MAX_PARAMETERS} parameters are supported")
+        return {}
+    values: dict[str, float] = {}
+    for key, value in raw.items():
+        loc = ("parameters", key)
+        try:
+            check_name(key)
+        except ExpressionError as error:
+            collector.add(loc, str(error))
+            continue
+        if symbol(key) in variables:
+            collector.add(loc, f"{key} is a joint variable; give its value as q, not as a parameter")
+            continue
+        number = collector.finite_number(value, loc)
+        if number is not None:
+            values[key] = number
+    return values
+
+
+def _links(raw: Any, dof: int, collector: _Collector) -> tuple[Inertial, ...] | None:
+    if raw is None:
+        return None
+    if not isinstance(raw, list) or len(raw) != dof:
+        collector.add(("links",), f"links must be a list with one entry per joint ({dof})")
+        return None
+    links = [_inertial(link, collector, ("links", i), INERTIAL_KEYS) for i, link in enumerate(raw)]
+    return None if any(link is None for link in links) else tuple(links)
+
+
+def _bodies(raw: Any, dof: int, collector: _Collector) -> tuple[Body, ...]:
+    if raw is None:
+        return ()
+    if not isinstance(raw, list) or len(raw) > MAX_BODIES:
+        collector.add(("bodies",), f"bodies must be a list of at most {MAX_BODIES} bodies")
+        return ()
+    bodies = []
+    for b, item in enumerate(raw):
+        loc = ("bodies", b)
+        inertial = _inertial(item, collector, loc, BODY_KEYS)
+        if not isinstance(item, dict):
+            continue
+        name = item.get("name", f"body {b + 1}")
+        if not isinstance(name, str) or len(name) > 100:
+            collector.add(loc + ("name",), "name must be a string of at most 100 characters")
+        frame = item.get("frame", 0)
+        if isinstance(frame, bool) or not isinstance(frame, int) or not 0 <= frame <= dof:
+            collector.add(loc + ("frame",), f"frame must be an integer from 0 (the base) to {dof}")
+            continue
+        chain_raw = item.get("chain", [])
+        if not isinstance(chain_raw, list) or len(chain_raw) > MAX_CHAIN_ROWS:
+            collector.add(loc + ("chain",), f"chain must be a list of at most {MAX_CHAIN_ROWS} DH rows")
+            continue
+        chain = []
+        for r, row_raw in enumerate(chain_raw):
+            if not isinstance(row_raw, dict):
+                collector.add(loc + ("chain", r), "a chain row must be an object with a, alpha, d, theta")
+                continue
+            collector.unknown_keys(row_raw, set(ROW_KEYS), loc + ("chain", r))
+            row = _dh_row(row_raw, collector, loc + ("chain", r), {})
+            if row is not None:
+                chain.append(row)
+        if inertial is not None and len(chain) == len(chain_raw):
+            bodies.append(Body(name=name, frame=frame, chain=tuple(chain), inertial=inertial))
+    return tuple(bodies)
+
+
+def _cell_text(expr: sympy.Expr) -> str:
+    return str(expr)
+
+
+def canonical_spec(raw: dict[str, Any], robot: Robot) -> dict[str, Any]:
+    """The spec with every default filled in, cells as parsed expressions.
+
+    Its sorted JSON is the content address of the robot (cache keys).
+    """
+    def inertial(item: Inertial) -> dict[str, Any]:
+        return {
+            "mass": _cell_text(item.mass),
+            "com": [_cell_text(c) for c in item.com],
+            "inertia": [[_cell_text(item.inertia[i, j]) for j in range(3)] for i in range(3)],
+        }
+
+    def row(r: DHRow) -> dict[str, str]:
+        return {key: _cell_text(getattr(r, key)) for key in ROW_KEYS}
+
+    spec: dict[str, Any] = {
+        "name": robot.name,
+        "description": robot.description,
+        "convention": robot.convention,
+        "joints": [
+            {"type": j.type, "q": j.variable.name, **row(j.row), "limits": list(j.limits)} for j in robot.joints
+        ],
+        "parameters": dict(sorted(robot.parameters.items())),
+        "gravity": [_cell_text(g) for g in robot.gravity],
+        "bodies": [
+            {"name": b.name, "frame": b.frame, "chain": [row(r) for r in b.chain], **inertial(b.inertial)}
+            for b in robot.bodies
+        ],
+    }
+    if robot.links is not None:
+        spec["links"] = [inertial(link) for link in robot.links]
+    return spec
+
+
+def spec_key(robot: Robot) -> str:
+    """Sorted, compact JSON of the canonical spec."""
+    return json.dumps(robot.spec, sort_keys=True, separators=(",", ":"))

@@ -1,0 +1,224 @@
+"""Simplification into the textbook's form, fast.
+
+Two tools, measured in ``shared/notes/symbolic-speed.md``:
+
+* :func:`textbook_form`: expand, write every cos/sin of a single angle as a
+  polynomial symbol c_k, s_k, reduce modulo s_k² + c_k² = 1 (a canonical form:
+  equal expressions give equal polynomials), map back and combine products into
+  sums of angles with ``TR10i`` (``c1*c2 - s1*s2`` → ``c12``).
+* :func:`factor_trig`: the same reduction followed by ``factor``; used for det J.
+
+>>> from sympy import cos, sin, symbols
+>>> q1, q2, l = symbols("q1 q2 l", real=True)
+>>> textbook_form(l*cos(q1)*cos(q2) - l*sin(q1)*sin(q2) + sin(q1)**2 + cos(q1)**2)
+l*cos(q1 + q2) + 1
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy
+from sympy.polys.rings import ring
+from sympy.simplify.fu import TR10i
+
+_MAX_TR10I_ROUNDS = 6
+
+
+@dataclass
+class _TrigPolynomial:
+    """An expression as a polynomial in c_k, s_k and the other atoms, reduced modulo c² + s² = 1."""
+
+    ring: object
+    polys: list
+    cosines: dict  # angle symbol -> c symbol
+    sines: dict  # angle symbol -> s symbol
+    back: dict  # c/s symbol -> cos/sin expression
+
+
+def _trig_atoms(expr: sympy.Expr) -> set[sympy.Symbol]:
+    angles = set()
+    for function in expr.atoms(sympy.cos, sympy.sin):
+        angles |= function.args[0].free_symbols
+    return angles
+
+
+def _expand_angles(expr: sympy.Expr) -> sympy.Expr:
+    """Expand cos/sin of sums and integer multiples into cos/sin of single symbols."""
+    replacements = {}
+    for function in expr.atoms(sympy.cos, sympy.sin):
+        if not function.args[0].is_Symbol:
+            replacements[function] = sympy.expand_trig(function)
+    if replacements:
+        expr = expr.xreplace(replacements)
+    return sympy.expand(expr)
+
+
+def _to_trig_polynomials(exprs: list[sympy.Expr], reduce: bool = True) -> _TrigPolynomial | None:
+    """Write every expression as a polynomial of one common ring (None if one is not a trig polynomial)."""
+    expanded = [_expand_angles(sympy.sympify(e)) for e in exprs]
+    angles = sorted(set().union(*(_trig_atoms(e) for e in expanded)), key=lambda s: s.name)
+    cosines = {a: sympy.Symbol(f"_c_{a.name}", real=True) for a in angles}
+    sines = {a: sympy.Symbol(f"_s_{a.name}", real=True) for a in angles}
+    substitution = {}
+    for a in angles:
+        substitution[sympy.cos(a)] = cosines[a]
+        substitution[sympy.sin(a)] = sines[a]
+    polynomial_exprs = [e.xreplace(substitution) for e in expanded]
+    if any(e.atoms(sympy.cos, sympy.sin, sympy.tan) for e in polynomial_exprs):
+        return None
+    trig_symbols = set(cosines.values()) | set(sines.values())
+    others = sorted(set().union(*(e.free_symbols for e in polynomial_exprs)) - trig_symbols, key=lambda s: s.name)
+    generators = list(cosines.values()) + list(sines.values()) + others or [sympy.Symbol("_unused")]
+    try:
+        R, *_ = ring(generators, sympy.QQ)
+        polys = [R.from_expr(e) if e.free_symbols else R(sympy.Rational(e)) for e in polynomial_exprs]
+    except (sympy.polys.polyerrors.PolynomialError, ValueError, TypeError, sympy.CoercionFailed):
+        return None
+    back = {cosines[a]: sympy.cos(a) for a in angles} | {sines[a]: sympy.sin(a) for a in angles}
+    trig = _TrigPolynomial(ring=R, polys=polys, cosines=cosines, sines=sines, back=back)
+    if reduce:
+        trig.polys = [_reduce_pythagoras(trig, p, reduce_sines=True) for p in polys]
+    return trig
+
+
+def _reduce_pythagoras(trig: _TrigPolynomial, poly: object, reduce_sines: bool) -> object:
+    """Normal form modulo s² + c² = 1: every s^e (or c^e) with e ≥ 2 becomes s^(e mod 2)(1 − c²)^(e div 2)."""
+    R = trig.ring
+    gens = R.gens
+    index = {g: i for i, g in enumerate(R.symbols)}
+    pairs = []
+    for angle in trig.cosines:
+        c, s = index[trig.cosines[angle]], index[trig.sines[angle]]
+        pairs.append((s, c) if reduce_sines else (c, s))
+    if not pairs:
+        return poly
+    result = R.zero
+    powers: dict[tuple[int, int], object] = {}
+    for monomial, coefficient in poly.terms():
+        exponents = list(monomial)
+        factor = R.one
+        for reduced, other in pairs:
+            e = exponents[reduced]
+            if e >= 2:
+                exponents[reduced] = e % 2
+                key = (other, e // 2)
+                if key not in powers:
+                    powers[key] = (R.one - gens[other] ** 2) ** (e // 2)
+                factor *= powers[key]
+        term = R({tuple(exponents): coefficient})
+        result += term * factor if factor != R.one else term
+    return result
+
+
+def _to_expr(trig: _TrigPolynomial, poly: object) -> sympy.Expr:
+    return poly.as_expr().xreplace(trig.back)
+
+
+def sum_of_angles(expr: sympy.Expr) -> sympy.Expr:
+    """Combine products of cos/sin into cos/sin of sums (c1c2 − s1s2 → c12) until nothing changes."""
+    for _ in range(_MAX_TR10I_ROUNDS):
+        combined = TR10i(expr)
+        if combined == expr:
+            break
+        expr = combined
+    return expr
+
+
+def canonical_polynomial(expr: sympy.Expr) -> sympy.Expr | None:
+    """The reduced polynomial form (in cos/sin of single angles), or None if expr is not a trig polynomial.
+
+    Two expressions are equal (as functions) exactly when their canonical
+    polynomials are equal, so ``canonical_polynomial(a - b) == 0`` is a proof.
+
+    >>> from sympy import cos, sin, Symbol
+    >>> q = Symbol("q", real=True)
+    >>> canonical_polynomial(cos(2*q) - 1 + 2*sin(q)**2)
+    0
+    """
+    trig = _to_trig_polynomials([expr])
+    return None if trig is None else _to_expr(trig, trig.polys[0])
+
+
+def textbook_form(expr: sympy.Expr, collect_on: list[sympy.Symbol] | None = None) -> sympy.Expr:
+    """Simplify into the book's form: sums of angles, Pythagoras applied, like terms collected.
+
+    ``collect_on`` (e.g. the link masses) groups terms as the book does:
+    ``m2*(l1**2 + ...)``.
+    """
+    expr = sympy.sympify(expr)
+    if expr.is_number:
+        return expr
+    trig = _to_trig_polynomials([expr])
+    if trig is None:
+        return sum_of_angles(sympy.expand(expr))
+    result = sum_of_angles(_to_expr(trig, trig.polys[0]))
+    if collect_on:
+        present = [s for s in collect_on if s in result.free_symbols]
+        if present:
+            result = sympy.collect(result, present)
+    return result
+
+
+def trig_determinant(matrix: sympy.MatrixBase, keep_products: bool = False) -> sympy.Expr:
+    """det of a matrix of trig polynomials, computed over ZZ[c, s, parameters] and reduced modulo
+    s² + c² = 1 (Bareiss in the polynomial ring: no expression swell, no trigsimp).
+    ``keep_products`` skips the reduction, which keeps the polynomial factorable
+    (a reduced product need not factor in the polynomial ring).
+
+    >>> from sympy import Matrix, cos, sin, Symbol
+    >>> q = Symbol("q", real=True)
+    >>> trig_determinant(Matrix([[cos(q), -sin(q)], [sin(q), cos(q)]]))
+    1
+    """
+    from sympy.polys.matrices import DomainMatrix
+
+    trig = _to_trig_polynomials(list(matrix))
+    if trig is None:
+        return sympy.expand(matrix.det(method="berkowitz"))
+    domain = trig.ring.to_domain()
+    rows = [[trig.polys[i * matrix.cols + j] for j in range(matrix.cols)] for i in range(matrix.rows)]
+    det = DomainMatrix(rows, matrix.shape, domain).det()
+    return _to_expr(trig, det if keep_products else _reduce_pythagoras(trig, det, reduce_sines=True))
+
+
+def factor_trig(expr: sympy.Expr) -> sympy.Expr:
+    """Factor a trig polynomial (det J): reduce modulo s² + c² = 1 both ways, keep the smaller factorisation,
+    then write each factor in sum-of-angles form.
+
+    >>> from sympy import cos, sin, symbols
+    >>> q2, q3, a2, a3 = symbols("q2 q3 a2 a3", real=True)
+    >>> factor_trig(a2*a3*sin(q3)*(a2*cos(q2) + a3*cos(q2)*cos(q3) - a3*sin(q2)*sin(q3)))
+    a2*a3*(a2*cos(q2) + a3*cos(q2 + q3))*sin(q3)
+    """
+    coefficient, factors = factor_list_trig(expr)
+    result = coefficient
+    for factor, exponent in factors:
+        result *= factor**exponent
+    return result
+
+
+def factor_list_trig(expr: sympy.Expr) -> tuple[sympy.Expr, list[tuple[sympy.Expr, int]]]:
+    """(constant, [(factor, multiplicity)]) of a trig polynomial, each factor in sum-of-angles form."""
+    trig = _to_trig_polynomials([expr])
+    if trig is None:
+        return sympy.factor_list(expr)
+    raw = _to_trig_polynomials([expr], reduce=False).polys[0]
+    candidates = [sympy.factor_list(raw.as_expr())]
+    for reduce_sines in (True, False):
+        poly = _reduce_pythagoras(trig, raw, reduce_sines)
+        candidates.append(sympy.factor_list(poly.as_expr()))
+
+    def quality(candidate):
+        _, factors = candidate
+        return (-len(factors), sum(sympy.count_ops(f) for f, _ in factors))
+
+    coefficient, factors = min(candidates, key=quality)
+    result = []
+    for factor, exponent in factors:
+        factor = textbook_form(factor.xreplace(trig.back))
+        if factor.is_number:
+            coefficient *= factor**exponent
+        else:
+            result.append((factor, exponent))
+    return coefficient, result
