@@ -125,6 +125,41 @@ def sum_of_angles(expr: sympy.Expr) -> sympy.Expr:
     return expr
 
 
+class TrigRing:
+    """Several trig expressions as polynomials of one ring, for fast exact arithmetic (D(q) = Σ JᵀMJ).
+
+    >>> from sympy import cos, sin, Symbol
+    >>> q = Symbol("q", real=True)
+    >>> ring_ = TrigRing([cos(q), sin(q)])
+    >>> c, s = ring_.polys
+    >>> ring_.to_expr(c * c + s * s)
+    1
+    """
+
+    def __init__(self, exprs: list[sympy.Expr]):
+        trig = _to_trig_polynomials(exprs, reduce=False)
+        if trig is None:
+            raise ValueError("not a polynomial in cos/sin of the angles and the parameters")
+        self._trig = trig
+        self.polys = trig.polys
+
+    def diff(self, poly: object, variable: sympy.Symbol) -> object:
+        """∂poly/∂variable in the ring: d c/dq = −s, d s/dq = c, other generators as usual."""
+        R = self._trig.ring
+        index = {g: i for i, g in enumerate(R.symbols)}
+        result = R.zero
+        if variable in self._trig.cosines:
+            c, s = R.gens[index[self._trig.cosines[variable]]], R.gens[index[self._trig.sines[variable]]]
+            result += poly.diff(c) * (-s) + poly.diff(s) * c
+        if variable in index:
+            result += poly.diff(R.gens[index[variable]])
+        return result
+
+    def to_expr(self, poly: object) -> sympy.Expr:
+        """Reduce modulo s² + c² = 1 and write in the book's sum-of-angles form."""
+        return sum_of_angles(_to_expr(self._trig, _reduce_pythagoras(self._trig, poly, reduce_sines=True)))
+
+
 def canonical_polynomial(expr: sympy.Expr) -> sympy.Expr | None:
     """The reduced polynomial form (in cos/sin of single angles), or None if expr is not a trig polynomial.
 

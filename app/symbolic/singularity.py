@@ -75,23 +75,23 @@ def jacobian_singularity(robot: Robot, kinematics: ChainKinematics | None = None
         reference = f"o_{{{k}}}"
         if all(entry == 0 for entry in J_v[:, 3:]):
             raw = trig_determinant(J_v[:, :3], keep_products=True) * trig_determinant(square[3:, 3:], keep_products=True)
-            method = (f"J taken at o_{{{k}}}, the wrist centre: the block J_{{12}} is zero, so "
-                      f"\\det J = \\det J_{{11}} \\cdot \\det J_{{22}}")
+            method = (f"\\text{{J taken at }} o_{{{k}}} \\text{{, the wrist centre: the block }} J_{{12}} = 0"
+                      f"\\text{{, so }} \\det J = \\det J_{{11}} \\cdot \\det J_{{22}}")
         else:
             raw = trig_determinant(square, keep_products=True)
-            method = f"\\det J of the 6×6 Jacobian taken at o_{{{k}}} (the point does not change the determinant)"
+            method = f"\\det J \\text{{ of the 6×6 Jacobian taken at }} o_{{{k}}} \\text{{ (the point does not change the determinant)}}"
     else:
         rows = nonzero_rows(J)
         position_rows = [r for r in rows if r < 3]
         if len(rows) == n:
             square = J.extract(rows, list(range(n)))
-            method = "rows " + ", ".join(ROW_NAMES[r] for r in rows) + " of J (the others are identically zero)"
+            method = "\\text{rows } " + ", ".join(ROW_NAMES[r] for r in rows) + " \\text{ of J (the others are identically zero)}"
         elif len(position_rows) == n:
             square = J.extract(position_rows, list(range(n)))
-            method = "the position rows J_v (the arm's translational part)"
+            method = "\\text{the position rows } J_v \\text{ (the arm's translational part)}"
         else:
             square = (J.T * J).applyfunc(sympy.expand)
-            method = "\\det(J^T J), zero exactly where rank J < n: no n×n part of J carries all the motion"
+            method = "\\det(J^T J) \\text{, zero exactly where rank } J < n \\text{: no } n \\times n \\text{ part of J carries all the motion}"
         raw = trig_determinant(square, keep_products=True)
     determinant = textbook_form(raw)
     constant, items = factor_list_trig(raw)
