@@ -19,7 +19,7 @@ q1**2
 >>> parse_expression("__import__('os')")
 Traceback (most recent call last):
 ...
-app.model.expressions.ExpressionError: names may not start with '_' ('__import__')
+app.model.expressions.ExpressionError: unknown function '__import__'; allowed: sin, cos, tan, asin, acos, atan, atan2, sqrt, Abs
 """
 
 from __future__ import annotations

@@ -1,0 +1,228 @@
+"""Forward kinematics and the geometric Jacobian, numerically, from elementary motions.
+
+A frame is kept as its three axes x, y, z and origin p in the base frame.
+Post-multiplying by an elementary motion (Spong §3.2, the DH transform
+A_i = Rot_z(θ) Trans_z(d) Trans_x(a) Rot_x(α) built one factor at a time)
+changes only a few of them:
+
+* Rot_z(v): x' = c x + s y, y' = c y − s x;  Rot_x(v): y' = c y + s z, z' = c z − s y;
+* Trans_z(v): p' = p + v z;  Trans_x(v): p' = p + v x.
+
+The geometric Jacobian (Spong §4.6) is assembled by the chain rule over the
+motions: a motion m of value v_m(q) contributes the twist ξ_m (in the base
+frame, referred to the tool point o_n) times ∂v_m/∂q_j to column j,
+
+    J[:, j] = Σ_m G_mj ξ_m,   ξ_m = [u × (o_n − p); u] (rotation about the axis u through p),
+                              ξ_m = [u; 0] (translation along u),
+
+which reduces to the textbook columns [z_{i−1} × (o_n − o_{i−1}); z_{i−1}] and
+[z_{i−1}; 0] for an ordinary DH table and is exact for coupled drives
+(θ2 = q2 − q1 gives column 1 the twists of both rotations).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple, Sequence
+
+import numpy as np
+
+from app.numeric.compile import (
+    BODY, LOAD, ROT_X, ROT_Z, RX_HALF, RX_QUARTER, RZ_HALF, RZ_QUARTER, SAVE, TRANS_X, TRANS_Z,
+    VAR_RX, VAR_RZ, VAR_TX, VAR_TZ,
+)
+
+_cos = math.cos
+_sin = math.sin
+
+
+def run_program(program: Sequence[tuple[int, Any]], vals: Sequence[float], stop: int | None = None):
+    """Run a motion program with floats: the DH frames, the axis of each variable motion, the body frames.
+
+    Returns ``(frames, axes, bodies)``: ``frames[k-1]`` and ``bodies[b]`` are
+    12-tuples ``(x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2)`` (the top
+    three rows of the 4×4 transform, row by row) and ``axes[m]`` is
+    ``(u0, u1, u2, p0, p1, p2)``, the axis and a point of variable motion m in
+    the base frame.
+
+    >>> from app.numeric.compile import VAR_RZ, TRANS_X, SAVE
+    >>> frames, axes, _ = run_program([(VAR_RZ, 0), (TRANS_X, 2.0), (SAVE, 1)], [math.pi / 2])
+    >>> [round(v, 12) + 0.0 for v in frames[0]]
+    [0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 1.0, 0.0]
+    """
+    x0 = y1 = z2 = 1.0
+    x1 = x2 = y0 = y2 = z0 = z1 = p0 = p1 = p2 = 0.0
+    frames: list[tuple[float, ...]] = []
+    axes: list[tuple[float, ...]] = []
+    bodies: list[tuple[float, ...]] = []
+    for code, arg in (program if stop is None else program[:stop]):
+        if code == VAR_RZ:
+            v = vals[arg]
+            c = _cos(v)
+            s = _sin(v)
+            x0, x1, x2, y0, y1, y2 = c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2, c * y0 - s * x0, c * y1 - s * x1, c * y2 - s * x2
+            axes.append((z0, z1, z2, p0, p1, p2))
+        elif code == SAVE:
+            frames.append((x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2))
+        elif code == TRANS_X:
+            p0 += arg * x0
+            p1 += arg * x1
+            p2 += arg * x2
+        elif code == TRANS_Z:
+            p0 += arg * z0
+            p1 += arg * z1
+            p2 += arg * z2
+        elif code == RX_QUARTER:
+            if arg > 0:
+                y0, y1, y2, z0, z1, z2 = z0, z1, z2, -y0, -y1, -y2
+            else:
+                y0, y1, y2, z0, z1, z2 = -z0, -z1, -z2, y0, y1, y2
+        elif code == VAR_TZ:
+            v = vals[arg]
+            axes.append((z0, z1, z2, p0, p1, p2))
+            p0 += v * z0
+            p1 += v * z1
+            p2 += v * z2
+        elif code == ROT_X:
+            c, s = arg
+            y0, y1, y2, z0, z1, z2 = c * y0 + s * z0, c * y1 + s * z1, c * y2 + s * z2, c * z0 - s * y0, c * z1 - s * y1, c * z2 - s * y2
+        elif code == ROT_Z:
+            c, s = arg
+            x0, x1, x2, y0, y1, y2 = c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2, c * y0 - s * x0, c * y1 - s * x1, c * y2 - s * x2
+        elif code == RZ_QUARTER:
+            if arg > 0:
+                x0, x1, x2, y0, y1, y2 = y0, y1, y2, -x0, -x1, -x2
+            else:
+                x0, x1, x2, y0, y1, y2 = -y0, -y1, -y2, x0, x1, x2
+        elif code == RZ_HALF:
+            x0, x1, x2, y0, y1, y2 = -x0, -x1, -x2, -y0, -y1, -y2
+        elif code == RX_HALF:
+            y0, y1, y2, z0, z1, z2 = -y0, -y1, -y2, -z0, -z1, -z2
+        elif code == VAR_RX:
+            v = vals[arg]
+            c = _cos(v)
+            s = _sin(v)
+            y0, y1, y2, z0, z1, z2 = c * y0 + s * z0, c * y1 + s * z1, c * y2 + s * z2, c * z0 - s * y0, c * z1 - s * y1, c * z2 - s * y2
+            axes.append((x0, x1, x2, p0, p1, p2))
+        elif code == VAR_TX:
+            v = vals[arg]
+            axes.append((x0, x1, x2, p0, p1, p2))
+            p0 += v * x0
+            p1 += v * x1
+            p2 += v * x2
+        elif code == LOAD:
+            if arg == 0:
+                x0 = y1 = z2 = 1.0
+                x1 = x2 = y0 = y2 = z0 = z1 = p0 = p1 = p2 = 0.0
+            else:
+                x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2 = frames[arg - 1]
+        elif code == BODY:
+            bodies.append((x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2))
+        else:  # pragma: no cover - the compiler emits only the codes above
+            raise AssertionError(f"unknown instruction {code}")
+    return frames, axes, bodies
+
+
+def twists_at(axes: Sequence[tuple[float, ...]], rotation: Sequence[bool], point: Sequence[float]) -> list[list[float]]:
+    """ξ_m = [u × (o − p); u] for a rotation, [u; 0] for a translation, referred to the point o.
+
+    >>> twists_at([(0.0, 0.0, 1.0, 0.0, 0.0, 0.0)], [True], (1.0, 0.0, 0.0))
+    [[0.0, 1.0, 0.0, 0.0, 0.0, 1.0]]
+    """
+    o0, o1, o2 = point
+    result = []
+    for (u0, u1, u2, p0, p1, p2), rot in zip(axes, rotation):
+        if rot:
+            r0 = o0 - p0
+            r1 = o1 - p1
+            r2 = o2 - p2
+            result.append([u1 * r2 - u2 * r1, u2 * r0 - u0 * r2, u0 * r1 - u1 * r0, u0, u1, u2])
+        else:
+            result.append([u0, u1, u2, 0.0, 0.0, 0.0])
+    return result
+
+
+def frames_to_array(frames: Sequence[tuple[float, ...]]) -> np.ndarray:
+    """(k, 4, 4) homogeneous transforms from 12-tuples (see :func:`run_program`).
+
+    >>> frames_to_array([(1.0, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)])[0, 0]
+    array([1., 0., 0., 5.])
+    """
+    flat: list[float] = []
+    for f in frames:
+        flat.extend(f)
+        flat.extend((0.0, 0.0, 0.0, 1.0))
+    return np.array(flat, dtype=float).reshape(len(frames), 4, 4)
+
+
+class BatchKinematics(NamedTuple):
+    """Tool poses (N, 4, 4), geometric Jacobians (N, 6, n) and manipulability (N,) of N configurations."""
+
+    T: np.ndarray
+    jacobian: np.ndarray
+    manipulability: np.ndarray
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
+def run_program_batch(program: Sequence[tuple[int, Any]], vals: np.ndarray, stop: int):
+    """:func:`run_program` vectorised over N configurations (``vals`` is (N, M)).
+
+    Returns ``(X, Y, Z, P, axes)``: the tool frame's axes and origin, each
+    (N, 3), and per variable motion of the serial chain the pair
+    ``(u, p)`` of (N, 3) arrays.  Arrays are never modified in place.
+
+    >>> from app.numeric.compile import VAR_RZ, TRANS_X, SAVE
+    >>> X, Y, Z, P, axes = run_program_batch([(VAR_RZ, 0), (TRANS_X, 2.0), (SAVE, 1)], np.array([[0.0], [math.pi]]), 3)
+    >>> P.round(12) + 0.0
+    array([[ 2.,  0.,  0.],
+           [-2.,  0.,  0.]])
+    """
+    N = vals.shape[0]
+    X = np.broadcast_to(np.array([1.0, 0.0, 0.0]), (N, 3))
+    Y = np.broadcast_to(np.array([0.0, 1.0, 0.0]), (N, 3))
+    Z = np.broadcast_to(np.array([0.0, 0.0, 1.0]), (N, 3))
+    P = np.zeros((N, 3))
+    axes: list[tuple[np.ndarray, np.ndarray]] = []
+    for code, arg in program[:stop]:
+        if code == VAR_RZ or code == VAR_RX:
+            v = vals[:, arg]
+            c = np.cos(v)[:, None]
+            s = np.sin(v)[:, None]
+            if code == VAR_RZ:
+                X, Y = c * X + s * Y, c * Y - s * X
+                axes.append((Z, P))
+            else:
+                Y, Z = c * Y + s * Z, c * Z - s * Y
+                axes.append((X, P))
+        elif code == VAR_TZ or code == VAR_TX:
+            u = Z if code == VAR_TZ else X
+            axes.append((u, P))
+            P = P + vals[:, arg][:, None] * u
+        elif code == TRANS_X:
+            P = P + arg * X
+        elif code == TRANS_Z:
+            P = P + arg * Z
+        elif code == ROT_Z:
+            c, s = arg
+            X, Y = c * X + s * Y, c * Y - s * X
+        elif code == ROT_X:
+            c, s = arg
+            Y, Z = c * Y + s * Z, c * Z - s * Y
+        elif code == RZ_QUARTER:
+            X, Y = (Y, -X) if arg > 0 else (-Y, X)
+        elif code == RX_QUARTER:
+            Y, Z = (Z, -Y) if arg > 0 else (-Z, Y)
+        elif code == RZ_HALF:
+            X, Y = -X, -Y
+        elif code == RX_HALF:
+            Y, Z = -Y, -Z
+        elif code in (SAVE, LOAD, BODY):
+            pass
+        else:  # pragma: no cover
+            raise AssertionError(f"unknown instruction {code}")
+    return X, Y, Z, P, axes
