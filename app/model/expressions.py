@@ -248,11 +248,16 @@ def _parenthesis_depth(text: str) -> int:
     return deepest
 
 
-def parse_expression(text: str | int | float, names: Mapping[str, sympy.Expr] | None = None) -> sympy.Expr:
+def parse_expression(
+    text: str | int | float,
+    names: Mapping[str, sympy.Expr] | None = None,
+    max_length: int = MAX_CELL_LENGTH,
+) -> sympy.Expr:
     """Parse one cell of the expression language into a sympy expression.
 
     ``names`` optionally maps names to expressions (the answer checker uses it
     for textbook shorthand such as ``c23``); other names become real symbols.
+    ``max_length`` is raised only to read back dhlab's own (long) results.
 
     >>> parse_expression("atan2(1, 1)")
     pi/4
@@ -265,8 +270,8 @@ def parse_expression(text: str | int | float, names: Mapping[str, sympy.Expr] | 
         return _decimal_to_rational(text)
     if not isinstance(text, str):
         raise ExpressionError("an expression must be a string or a number")
-    if len(text) > MAX_CELL_LENGTH:
-        raise ExpressionError(f"an expression may have at most {MAX_CELL_LENGTH} characters (this one has {len(text)})")
+    if len(text) > max_length:
+        raise ExpressionError(f"an expression may have at most {max_length} characters (this one has {len(text)})")
     stripped = text.strip()
     if not stripped:
         raise ExpressionError("the expression is empty")

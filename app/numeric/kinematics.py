@@ -226,3 +226,211 @@ def run_program_batch(program: Sequence[tuple[int, Any]], vals: np.ndarray, stop
         else:  # pragma: no cover
             raise AssertionError(f"unknown instruction {code}")
     return X, Y, Z, P, axes
+
+
+def check_vector(values: Any, n: int, name: str) -> list[float]:
+    """``values`` as a list of n finite floats, or a ValueError that says what is wrong.
+
+    >>> check_vector([0.1, 2], 2, "q")
+    [0.1, 2.0]
+    >>> check_vector([0.1], 2, "q")
+    Traceback (most recent call last):
+    ...
+    ValueError: q must have 2 values (one per joint), got 1
+    """
+    if isinstance(values, np.ndarray):
+        if values.ndim != 1:
+            raise ValueError(f"{name} must be a vector of {n} numbers, got an array of shape {values.shape}")
+        items = values.tolist()
+    else:
+        if isinstance(values, (str, bytes)) or not hasattr(values, "__len__"):
+            raise ValueError(f"{name} must be a list of {n} numbers")
+        items = list(values)
+    if len(items) != n:
+        raise ValueError(f"{name} must have {n} value{'s' if n != 1 else ''} (one per joint), got {len(items)}")
+    result = []
+    for i, value in enumerate(items, start=1):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+            raise ValueError(f"{name}[{i}] must be a number, not {value!r}")
+        number = float(value)
+        if not math.isfinite(number):
+            raise ValueError(f"{name}[{i}] must be a finite number, not {value!r}")
+        result.append(number)
+    return result
+
+
+class KinematicsMixin:
+    """Forward kinematics and the geometric Jacobian of a :class:`~app.numeric.model.NumericRobot`."""
+
+    _c: Any  # the Compiled robot
+
+    # -- helpers --------------------------------------------------------------------------------
+    def _q(self, q: Any, name: str = "q") -> list[float]:
+        return check_vector(q, self._c.n, name)
+
+    def _values(self, q: list[float]) -> list[float]:
+        try:
+            vals = self._c.values(*q)
+        except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
+            raise ValueError(f"the DH table cannot be evaluated at q = {q}: {error}") from None
+        for v in vals:
+            if not math.isfinite(v):
+                raise ValueError(f"the DH table is not finite at q = {q}")
+        return vals
+
+    def _derivatives(self, q: list[float]) -> np.ndarray:
+        """G = ∂v/∂q (M × n) at q."""
+        c = self._c
+        if c.G is not None:
+            return c.G
+        try:
+            flat = c.G_function(*q)
+        except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
+            raise ValueError(f"the derivatives of the DH table cannot be evaluated at q = {q}: {error}") from None
+        G = np.array(flat, dtype=float).reshape(len(c.variable_exprs), c.n)
+        if not np.all(np.isfinite(G)):
+            raise ValueError(f"the derivatives of the DH table are not finite at q = {q}")
+        return G
+
+    def _second_derivatives(self, q: list[float]) -> np.ndarray | None:
+        """H = ∂²v/∂q∂q (M × n × n) at q, None when every motion is affine in q."""
+        c = self._c
+        if c.H_function is None:
+            return None
+        try:
+            flat = c.H_function(*q)
+        except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
+            raise ValueError(f"the second derivatives of the DH table cannot be evaluated at q = {q}: {error}") from None
+        H = np.array(flat, dtype=float).reshape(len(c.variable_exprs), c.n, c.n)
+        if not np.all(np.isfinite(H)):
+            raise ValueError(f"the second derivatives of the DH table are not finite at q = {q}")
+        return H
+
+    def _main_kinematics(self, q: list[float]):
+        """(vals, frames, axes) of the serial chain at q (validated floats)."""
+        c = self._c
+        vals = self._values(q)
+        frames, axes, _ = run_program(c.program, vals, c.main_length)
+        return vals, frames, axes
+
+    def _jacobian_from(self, q: list[float], frames, axes) -> np.ndarray:
+        c = self._c
+        M = c.main_variables
+        if M == 0:
+            return np.zeros((6, c.n))
+        f = frames[-1]
+        tw = twists_at(axes, self._main_rotation, (f[3], f[7], f[11]))
+        G = self._derivatives(q)[:M]
+        return (G.T @ np.array(tw)).T
+
+    # -- public ---------------------------------------------------------------------------------
+    def frames(self, q: Any) -> np.ndarray:
+        """T0^1 … T0^n, an (n, 4, 4) array: the products A_1 ⋯ A_i of the DH matrices (Spong eq. 3.10–3.13).
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
+        >>> robot.frames([0.0, math.pi / 2])[:, :2, 3].round(12) + 0.0   # l1 = 1, l2 = 0.8
+        array([[1. , 0. ],
+               [1. , 0.8]])
+        """
+        _, frames, _ = self._main_kinematics(self._q(q))
+        return frames_to_array(frames)
+
+    def end_pose(self, q: Any) -> np.ndarray:
+        """T0^n = A_1 ⋯ A_n, the 4×4 pose of the last DH frame (Spong eq. 3.13).
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
+        >>> robot.end_pose([0.0, 0.0])[:3, 3]
+        array([1.8, 0. , 0. ])
+        """
+        _, frames, _ = self._main_kinematics(self._q(q))
+        return frames_to_array(frames[-1:])[0]
+
+    def jacobian(self, q: Any) -> np.ndarray:
+        """The geometric Jacobian J(q), 6 × n, [v; ω] in the base frame at o_n (Spong eq. 4.64–4.67).
+
+        Column j = Σ_m ∂v_m/∂q_j ξ_m over the elementary motions (module
+        docstring), so a coupled drive such as θ2 = q2 − q1 is exact.
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
+        >>> robot.jacobian([0.0, 0.0])[[0, 1, 5]]   # rows x, y, ω_z: [[0, 0], [l1 + l2, l2], [1, 1]]
+        array([[0. , 0. ],
+               [1.8, 0.8],
+               [1. , 1. ]])
+        """
+        qv = self._q(q)
+        _, frames, axes = self._main_kinematics(qv)
+        return self._jacobian_from(qv, frames, axes)
+
+    def frames_and_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
+        """(frames(q), jacobian(q)) from one pass over the chain.
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> frames, J = NumericRobot.from_robot(load_robot("planar-2r")).frames_and_jacobian([0.3, -0.2])
+        >>> frames.shape, J.shape
+        ((2, 4, 4), (6, 2))
+        """
+        qv = self._q(q)
+        _, frames, axes = self._main_kinematics(qv)
+        return frames_to_array(frames), self._jacobian_from(qv, frames, axes)
+
+    def batch_kinematics(self, Q: Any) -> BatchKinematics:
+        """Tool pose T0^n, Jacobian J and manipulability of N configurations at once, vectorised with numpy.
+
+        ``Q`` is (N, n).  The same motion program as :meth:`frames` and
+        :meth:`jacobian`, run on (N, 3) arrays; manipulability as in
+        :meth:`manipulability` (product of the singular values of the task
+        rows, via a determinant).
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
+        >>> out = robot.batch_kinematics([[0.0, 0.0], [0.0, math.pi / 2]])
+        >>> out.T.shape, out.jacobian.shape, out.manipulability.round(12)   # l1 l2 |sin q2|
+        ((2, 4, 4), (2, 6, 2), array([0. , 0.8]))
+        """
+        c = self._c
+        Q = np.asarray(Q, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != c.n:
+            raise ValueError(f"Q must be an (N, {c.n}) array of configurations, got shape {Q.shape}")
+        if not np.all(np.isfinite(Q)):
+            raise ValueError("Q must contain finite numbers only")
+        N = Q.shape[0]
+        M = len(c.variable_exprs)
+        cols = [Q[:, j] for j in range(c.n)]
+        with np.errstate(all="ignore"):
+            if c.affine:
+                offsets = np.array([float(v) for v in c.values(*([0.0] * c.n))]) if M else np.zeros(0)
+                vals = Q @ c.G.T + offsets
+            else:
+                vals = np.column_stack([np.broadcast_to(np.asarray(v, float), (N,)) for v in c.values_numpy(*cols)]) if M else np.zeros((N, 0))
+        if not np.all(np.isfinite(vals)):
+            raise ValueError("the DH table is not finite at some of the configurations")
+        X, Y, Z, P, axes = run_program_batch(c.program, vals, c.main_length)
+        T = np.zeros((N, 4, 4))
+        T[:, :3, 0] = X
+        T[:, :3, 1] = Y
+        T[:, :3, 2] = Z
+        T[:, :3, 3] = P
+        T[:, 3, 3] = 1.0
+        Mm = c.main_variables
+        tw = np.zeros((N, Mm, 6))
+        for m, ((u, p), rot) in enumerate(zip(axes, self._main_rotation)):
+            if rot:
+                tw[:, m, :3] = _cross(u, P - p)
+                tw[:, m, 3:] = u
+            else:
+                tw[:, m, :3] = u
+        if c.affine:
+            J = np.einsum("Nmx,mj->Nxj", tw, c.G[:Mm])
+        else:
+            flat = [np.broadcast_to(np.asarray(g, float), (N,)) for g in c.G_numpy(*cols)]
+            G = np.stack(flat, axis=-1).reshape(N, M, c.n)[:, :Mm]
+            J = np.einsum("Nmx,Nmj->Nxj", tw, G)
+        return BatchKinematics(T, J, self._batch_manipulability(J))

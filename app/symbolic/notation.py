@@ -15,6 +15,7 @@ import re
 
 import sympy
 from sympy.printing.latex import LatexPrinter
+from sympy.printing.str import StrPrinter
 
 _INDEXED_NAME = re.compile(r"([A-Za-z]+?)(c?)(\d+)\Z")
 _GREEK = {
@@ -150,3 +151,39 @@ class Notation:
 def expression_text(expr: sympy.Expr) -> str:
     """The expression in the cell language, parseable by :func:`app.model.expressions.parse_expression`."""
     return sympy.sstr(expr, order=None)
+
+
+class _TextbookTextPrinter(StrPrinter):
+    """Plain-text shorthand for terminals: ``a2*c1*c23``."""
+
+    def __init__(self, joint_indices: dict[sympy.Symbol, int]):
+        super().__init__({"order": "none"})
+        self.latex_printer = _TextbookPrinter(joint_indices)
+
+    def _trig(self, expr: sympy.Expr, letter: str) -> str:
+        indices = self.latex_printer._angle_indices(expr.args[0])
+        return f"{letter}{indices}" if indices is not None else StrPrinter._print_Function(self, expr)
+
+    def _print_cos(self, expr: sympy.Expr) -> str:
+        return self._trig(expr, "c")
+
+    def _print_sin(self, expr: sympy.Expr) -> str:
+        return self._trig(expr, "s")
+
+    def _print_Mul(self, expr: sympy.Expr) -> str:
+        coefficient, factors = expr.as_coeff_mul()
+        ordered = sorted(factors, key=self.latex_printer._factor_key)
+        if coefficient != 1:
+            ordered.insert(0, coefficient)
+        return super()._print_Mul(sympy.Mul._from_args(ordered) if len(ordered) > 1 else ordered[0])
+
+
+def textbook_text(expr: sympy.Expr, joint_variables: list[sympy.Symbol]) -> str:
+    """``a2*c1*c2 + a3*c1*c23``: the shorthand a student types (and the answer checker reads).
+
+    >>> from sympy import cos, symbols
+    >>> q1, q2, q3, a3 = symbols("q1 q2 q3 a3", real=True)
+    >>> textbook_text(a3*cos(q2 + q3)*cos(q1), [q1, q2, q3])
+    'a3*c1*c23'
+    """
+    return _TextbookTextPrinter({q: i for i, q in enumerate(joint_variables, start=1)}).doprint(expr)

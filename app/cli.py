@@ -1,0 +1,225 @@
+"""The ``dhlab`` command (CONTRACT.md, "CLI").
+
+    dhlab serve [--host 127.0.0.1] [--port 8000]
+    dhlab robots
+    dhlab derive ROBOT [--dynamics] [--format text|latex|json]
+    dhlab evaluate ROBOT --q 0.1,0.2 [--qd …] [--qdd …] [--format text|json]
+
+Every error is one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+
+from app.model.expressions import ExpressionError, parse_expression
+from app.model.spec import SpecError, UnknownRobot, builtin_robot_ids, load_robot
+
+VECTOR_OPTIONS = ("--q", "--qd", "--qdd")
+TRUSTED_LENGTH = 1_000_000  # dhlab's own results, read back for printing
+
+
+class UsageError(Exception):
+    """A command-line mistake, reported in one line."""
+
+
+def _join_negative_vectors(argv: list[str]) -> list[str]:
+    """Let ``--q -0.5,1.2`` work like ``--q=-0.5,1.2`` (argparse would read -0.5,1.2 as an option)."""
+    result = []
+    i = 0
+    while i < len(argv):
+        following = argv[i + 1] if i + 1 < len(argv) else ""
+        if argv[i] in VECTOR_OPTIONS and following[:1] == "-" and (following[1:2].isdigit() or following[1:2] == "."):
+            result.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+            continue
+        result.append(argv[i])
+        i += 1
+    return result
+
+
+def parse_vector(text: str | None, name: str) -> list[float] | None:
+    """'0.1,-0.2,pi/2' → [0.1, -0.2, 1.5707…]; entries may be expressions without symbols."""
+    if text is None:
+        return None
+    values = []
+    for position, item in enumerate(text.split(","), start=1):
+        try:
+            expr = parse_expression(item.strip())
+        except ExpressionError as error:
+            raise UsageError(f"--{name}: entry {position} ({item.strip()!r}): {error}") from None
+        if expr.free_symbols:
+            raise UsageError(f"--{name}: entry {position} ({item.strip()!r}) must be a number")
+        value = float(expr)
+        if not math.isfinite(value):
+            raise UsageError(f"--{name}: entry {position} must be finite")
+        values.append(value)
+    return values
+
+
+class _ArgumentParser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line (UsageError) instead of a usage block."""
+
+    def error(self, message: str) -> None:
+        raise UsageError(f"{message} (see 'dhlab --help')")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _ArgumentParser(prog="dhlab", description="Derive and explore robot-arm kinematics and dynamics from DH tables.")
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    serve = commands.add_parser("serve", help="run the web app")
+    serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1; 0.0.0.0 for a classroom)")
+    serve.add_argument("--port", type=int, default=8000)
+
+    commands.add_parser("robots", help="list the built-in robots")
+
+    derive = commands.add_parser("derive", help="derive kinematics (and dynamics) step by step")
+    derive.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
+    derive.add_argument("--dynamics", action="store_true", help="also derive the Euler-Lagrange dynamics")
+    derive.add_argument("--format", choices=["text", "latex", "json"], default="text")
+
+    evaluate = commands.add_parser("evaluate", help="evaluate frames, Jacobian and dynamics at a configuration")
+    evaluate.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
+    evaluate.add_argument("--q", required=True, help="joint values, comma-separated (radians / metres)")
+    evaluate.add_argument("--qd", help="joint velocities, comma-separated (default 0)")
+    evaluate.add_argument("--qdd", help="joint accelerations, comma-separated (default 0)")
+    evaluate.add_argument("--format", choices=["text", "json"], default="text")
+    return parser
+
+
+def _format_table(rows: list[list[str]]) -> str:
+    widths = [max(len(row[c]) for row in rows) for c in range(len(rows[0]))]
+    return "\n".join("  " + "  ".join(cell.rjust(widths[c]) for c, cell in enumerate(row)) for row in rows)
+
+
+def _matrix_text(matrix: dict, joint_variables) -> str:
+    from app.symbolic.notation import textbook_text
+
+    rows = [[textbook_text(parse_expression(e, max_length=TRUSTED_LENGTH), joint_variables) for e in row] for row in matrix["entries"]]
+    return _format_table(rows)
+
+
+def _expression_text(expression: dict, joint_variables) -> str:
+    from app.symbolic.notation import textbook_text
+
+    return textbook_text(parse_expression(expression["expr"], max_length=TRUSTED_LENGTH), joint_variables)
+
+
+def _numbers_text(matrix: Sequence[Sequence[float]]) -> str:
+    return _format_table([[f"{value: .6g}" for value in row] for row in matrix])
+
+
+def command_robots() -> str:
+    lines = []
+    for robot_id in builtin_robot_ids():
+        robot = load_robot(robot_id)
+        lines.append(f"{robot_id:32} {robot.dof} DOF  {robot.convention:9} {robot.name}")
+    return "\n".join(lines)
+
+
+def command_derive(robot_source: str, dynamics: bool, output_format: str) -> str:
+    from app.symbolic.derivation import derive_dynamics, derive_kinematics
+
+    robot = load_robot(robot_source)
+    if dynamics and not robot.has_dynamics:
+        raise UsageError("this robot has no links (masses and inertias); --dynamics needs them")
+    result = {"kinematics": derive_kinematics(robot)}
+    if dynamics:
+        result["dynamics"] = derive_dynamics(robot)
+    if output_format == "json":
+        return json.dumps(result, indent=2)
+    if output_format == "latex":
+        steps = result["kinematics"]["steps"] + (result["dynamics"]["steps"] if dynamics else [])
+        return "\n\n".join(f"% {step['title']}\n\\[ {step['latex']} \\]" for step in steps)
+    q = robot.joint_variables
+    kin = result["kinematics"]
+    out = [f"{robot.name} ({robot.convention} DH, {robot.dof} joints: {', '.join(kin['joint_variables'])})"]
+    for i, A in enumerate(kin["A"], start=1):
+        out += [f"\nA{i} =", _matrix_text(A, q)]
+    out += [f"\nT0^{robot.dof} =", _matrix_text(kin["T"], q)]
+    out += ["\nJ (base frame, [v; w]) =", _matrix_text(kin["jacobian"], q)]
+    singular = kin["singularity"]
+    out += [f"\ndet = {_expression_text(singular['expression'], q)}"]
+    out += ["factors: " + ", ".join(_expression_text(f, q) for f in singular["factors"]) if singular["factors"] else "factors: none (never singular)"]
+    for condition in singular["conditions"]:
+        out.append(f"  - {condition['description']}")
+    if dynamics:
+        dyn = result["dynamics"]
+        out += ["\nD(q) =", _matrix_text(dyn["D"], q)]
+        out.append("\nChristoffel symbols (nonzero):" if dyn["christoffel"] else "\nAll Christoffel symbols are zero.")
+        for c in dyn["christoffel"]:
+            out.append(f"  c{c['i']}{c['j']}{c['k']} = {_expression_text(c, q)}")
+        out += ["\nC(q, qd) =", _matrix_text(dyn["C"], q)]
+        out.append(f"\nV = {_expression_text(dyn['V'], q)}")
+        for k, phi in enumerate(dyn["phi"], start=1):
+            out.append(f"phi{k} = {_expression_text(phi, q)}")
+        for k, tau in enumerate(dyn["tau"], start=1):
+            out.append(f"tau{k} = {_expression_text(tau, q)}")
+    return "\n".join(out)
+
+
+def command_evaluate(robot_source: str, q: list[float], qd, qdd, output_format: str) -> str:
+    from app.numeric.evaluate import evaluate
+
+    robot = load_robot(robot_source)
+    try:
+        result = evaluate(robot, q, qd, qdd)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    if output_format == "json":
+        return json.dumps(result, indent=2)
+    out = [f"{robot.name} at q = {q}", "\nT0^n =", _numbers_text(result["T"]), "\nJ =", _numbers_text(result["jacobian"])]
+    out.append("\nsingular values: " + ", ".join(f"{s:.6g}" for s in result["singular_values"]))
+    out.append(f"rank {result['rank']}, manipulability {result['manipulability']:.6g}, condition number {result['condition_number']:.6g}")
+    out += [f"warning: {w}" for w in result["warnings"]]
+    if "D" in result:
+        out += ["\nD =", _numbers_text(result["D"]), "\nC =", _numbers_text(result["C"])]
+        out.append("gravity: " + ", ".join(f"{g:.6g}" for g in result["gravity"]))
+        out.append("tau: " + ", ".join(f"{t:.6g}" for t in result["tau"]))
+    return "\n".join(out)
+
+
+def command_serve(host: str, port: int) -> None:
+    import uvicorn
+
+    from app.main import create_app
+
+    print(f"dhlab: serving on http://{host}:{port}/ (Ctrl+C to stop)", flush=True)
+    uvicorn.run(create_app(), host=host, port=port, log_level="warning")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = _join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command == "serve":
+            command_serve(args.host, args.port)
+            return 0
+        if args.command == "robots":
+            output = command_robots()
+        elif args.command == "derive":
+            output = command_derive(args.robot, args.dynamics, args.format)
+        else:
+            q = parse_vector(args.q, "q")
+            output = command_evaluate(args.robot, q, parse_vector(args.qd, "qd"), parse_vector(args.qdd, "qdd"), args.format)
+    except (UsageError, UnknownRobot) as error:
+        print(f"dhlab: {error}".replace("\n", " "), file=sys.stderr)
+        return 2
+    except SpecError as error:
+        print(f"dhlab: invalid robot: {error}".replace("\n", " "), file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f"dhlab: {error}".replace("\n", " "), file=sys.stderr)
+        return 2
+    print(output)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

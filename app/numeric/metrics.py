@@ -1,0 +1,278 @@
+"""How close a configuration is to a singularity: singular values, rank, manipulability, condition number.
+
+Which rows of J count
+---------------------
+Rows of J that are identically zero over the robot's motion (z, ω_x, ω_y of
+a planar arm; ω of a Cartesian robot) are dropped: they are found once per
+robot by evaluating J at a few random configurations within the joint limits.
+Of the remaining *rows in use* the *task rows* are chosen as in
+:mod:`app.symbolic.singularity`: the rows in use when there are n of them,
+else the position rows in use when there are n of those (the planar 2R arm:
+x, y, whose determinant is l1 l2 sin q2), else all rows in use.
+
+Definitions (J_t = the task rows of J, k = min(rows, n))
+-------------------------------------------------------
+* ``singular_values``: the k singular values σ_1 ≥ … ≥ σ_k of J_t, in the
+  units of J (m/rad, 1/rad, 1);
+* ``manipulability`` (Yoshikawa): σ_1 ⋯ σ_k, i.e. √det(J_t J_tᵀ) when
+  J_t has at most n rows and √det(J_tᵀ J_t) otherwise; |det J_t| when square;
+* ``condition_number``: σ_1 / σ_k, capped at :data:`CONDITION_CAP` (1e12)
+  so that it stays a finite JSON number at a singularity;
+* ``rank`` and ``near_singular`` use the *dimensionless* Jacobian
+  J_n = diag(1/L on linear rows, 1 on angular rows) · J_t · diag(L for
+  prismatic joints, 1 for revolute), where L is the characteristic length of
+  the arm at q, the sum of the lengths of its translations (Σ |a_i| + |d_i|,
+  prismatic extensions included; 1 m if that is 0).  Every entry of J_n is a
+  ratio of lengths, so the thresholds do not depend on the size or units of
+  the robot.  ``rank`` counts the singular values of J_n above
+  :data:`RANK_TOLERANCE` (1e-9); ``near_singular`` is True when the smallest
+  singular value of J_n is below :data:`NEAR_SINGULAR_THRESHOLD` (0.05), e.g.
+  within about 6° of the straight elbow of the planar 2R arm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+RANK_TOLERANCE = 1e-9
+NEAR_SINGULAR_THRESHOLD = 0.05
+CONDITION_CAP = 1e12
+ROW_NAMES = ("v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z")
+_ROW_IN_USE_TOLERANCE = 1e-9
+_SAMPLES = 8
+
+
+@dataclass(frozen=True)
+class JacobianMetrics:
+    """Everything :mod:`app.numeric.metrics` says about J at one configuration."""
+
+    singular_values: np.ndarray
+    scaled_singular_values: np.ndarray
+    rank: int
+    manipulability: float
+    condition_number: float
+    near_singular: bool
+    characteristic_length: float
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def full_rank(self) -> int:
+        return len(self.singular_values)
+
+
+def choose_task_rows(rows_in_use: Sequence[int], n: int) -> tuple[int, ...]:
+    """The task rows of J: the rows in use if there are n, else their position rows if there are n, else all.
+
+    >>> choose_task_rows([0, 1, 5], 2)   # planar 2R: x, y
+    (0, 1)
+    >>> choose_task_rows([0, 1, 5], 3)   # planar 3R: x, y, ω_z
+    (0, 1, 5)
+    """
+    rows = tuple(rows_in_use)
+    position = tuple(r for r in rows if r < 3)
+    if len(rows) == n:
+        return rows
+    if len(position) == n:
+        return position
+    return rows
+
+
+def scaled_jacobian(J_task: np.ndarray, task_rows: Sequence[int], prismatic: Sequence[bool], length: float) -> np.ndarray:
+    """J_n = diag(1/L linear, 1 angular) J_t diag(L prismatic, 1 revolute): dimensionless.
+
+    >>> scaled_jacobian(np.array([[2.0, 1.0], [1.0, 0.0]]), [0, 5], [False, True], 2.0)
+    array([[1., 1.],
+           [1., 0.]])
+    """
+    rows = np.array([1.0 / length if r < 3 else 1.0 for r in task_rows])
+    cols = np.array([length if p else 1.0 for p in prismatic])
+    return J_task * rows[:, None] * cols[None, :]
+
+
+def jacobian_metrics(J: np.ndarray, task_rows: Sequence[int], prismatic: Sequence[bool], length: float) -> JacobianMetrics:
+    """Singular values, rank, manipulability, condition number and the near-singular flag (module docstring).
+
+    >>> J = np.array([[0.0, 0.0], [1.8, 0.8], [0, 0], [0, 0], [0, 0], [1.0, 1.0]])   # planar 2R, q2 = 0
+    >>> m = jacobian_metrics(J, (0, 1), [False, False], 1.8)
+    >>> m.rank, m.near_singular, m.condition_number, round(m.manipulability, 12)
+    (1, True, 1000000000000.0, 0.0)
+    """
+    Jt = J[list(task_rows)]
+    if Jt.size == 0:
+        sv = np.zeros(0)
+        svn = np.zeros(0)
+    else:
+        sv = np.linalg.svd(Jt, compute_uv=False)
+        svn = np.linalg.svd(scaled_jacobian(Jt, task_rows, prismatic, length), compute_uv=False)
+    k = len(sv)
+    rank = int(np.sum(svn > RANK_TOLERANCE))
+    manipulability = float(np.prod(sv)) if k else 0.0
+    if k == 0 or sv[-1] <= 0.0 or sv[0] >= CONDITION_CAP * sv[-1]:
+        condition = CONDITION_CAP
+    else:
+        condition = float(sv[0] / sv[-1])
+    smallest = float(svn[-1]) if k else 0.0
+    near = bool(k == 0 or smallest < NEAR_SINGULAR_THRESHOLD)
+    warnings = []
+    if rank < k:
+        warnings.append(
+            f"singular configuration: the Jacobian has rank {rank} instead of {k} "
+            f"(smallest singular value {float(sv[-1]):.3g})"
+        )
+    elif near:
+        warnings.append(
+            f"near a singularity: smallest singular value {float(sv[-1]):.3g} "
+            f"({smallest:.3g} relative to the arm's length {length:.3g} m, below {NEAR_SINGULAR_THRESHOLD})"
+        )
+    return JacobianMetrics(sv, svn, rank, manipulability, condition, near, length, warnings)
+
+
+def batch_manipulability(J: np.ndarray, task_rows: Sequence[int]) -> np.ndarray:
+    """σ_1 ⋯ σ_k of the task rows of each J in an (N, 6, n) stack, by determinants.
+
+    >>> J = np.zeros((1, 6, 2)); J[0, 0] = [1.0, 0.0]; J[0, 1] = [0.0, 2.0]
+    >>> batch_manipulability(J, (0, 1))
+    array([2.])
+    """
+    Jt = J[:, list(task_rows), :]
+    r, n = Jt.shape[1], Jt.shape[2]
+    if r == 0 or n == 0:
+        return np.zeros(J.shape[0])
+    if r == n:
+        return np.abs(np.linalg.det(Jt))
+    gram = Jt @ np.swapaxes(Jt, 1, 2) if r < n else np.swapaxes(Jt, 1, 2) @ Jt
+    return np.sqrt(np.maximum(np.linalg.det(gram), 0.0))
+
+
+class MetricsMixin:
+    """Singularity measures of a :class:`~app.numeric.model.NumericRobot` (see :mod:`app.numeric.metrics`)."""
+
+    _c: Any
+    rows_in_use: tuple[int, ...]
+    task_rows: tuple[int, ...]
+
+    def _detect_rows(self) -> None:
+        c = self._c
+        rng = np.random.default_rng(20261214)
+        peak = np.zeros(6)
+        found = False
+        for _ in range(_SAMPLES):
+            q = [float(rng.uniform(lo, hi)) for lo, hi in c.limits]
+            try:
+                vals, frames, axes = self._main_kinematics(q)
+                J = self._jacobian_from(q, frames, axes)
+            except ValueError:
+                continue
+            found = True
+            L = self._length_from(vals)
+            scale = np.array([1 / L] * 3 + [1.0] * 3)[:, None] * np.array([L if t == "P" else 1.0 for t in c.joint_types])[None, :]
+            peak = np.maximum(peak, np.abs(J * scale).max(axis=1) if c.n else 0.0)
+        rows = tuple(int(r) for r in np.nonzero(peak > _ROW_IN_USE_TOLERANCE)[0]) if found else tuple(range(6))
+        self.rows_in_use = rows
+        self.task_rows = choose_task_rows(rows, c.n)
+
+    def _length_from(self, vals: Sequence[float]) -> float:
+        c = self._c
+        length = c.main_constant_length + sum(abs(vals[m]) for m in c.main_variable_translations)
+        return length if length > 1e-9 else 1.0
+
+    def characteristic_length(self, q: Any) -> float:
+        """L(q) = Σ |a_i| + |d_i| of the serial chain at q (1 m if 0), the length scale of the metrics.
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> NumericRobot.from_robot(load_robot("planar-2r")).characteristic_length([0.1, 0.2])   # l1 + l2
+        1.8
+        """
+        return self._length_from(self._values(self._q(q)))
+
+    def metrics(self, q: Any) -> JacobianMetrics:
+        """All singularity measures at q at once (:func:`jacobian_metrics` of J(q) and L(q)), with joint-limit warnings.
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> m = NumericRobot.from_robot(load_robot("planar-2r")).metrics([0.0, 4.0])
+        >>> m.rank, m.near_singular, m.warnings
+        (2, False, ['q2 = 4 is outside its limits [-3.142, 3.142]'])
+        """
+        qv = self._q(q)
+        vals, frames, axes = self._main_kinematics(qv)
+        J = self._jacobian_from(qv, frames, axes)
+        return self._metrics_from(qv, vals, J)
+
+    def _metrics_from(self, q: list[float], vals: Sequence[float], J: np.ndarray) -> JacobianMetrics:
+        c = self._c
+        result = jacobian_metrics(J, self.task_rows, [t == "P" for t in c.joint_types], self._length_from(vals))
+        for name, value, (lo, hi) in zip(c.joint_names, q, c.limits):
+            if value < lo - 1e-12 or value > hi + 1e-12:
+                result.warnings.append(f"{name} = {value:.4g} is outside its limits [{lo:.4g}, {hi:.4g}]")
+        return result
+
+    def singular_values(self, q: Any) -> np.ndarray:
+        """σ_1 ≥ … ≥ σ_k of the task rows of J(q) (Spong §4.11 manipulability ellipsoid semi-axes).
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> NumericRobot.from_robot(load_robot("planar-2r")).singular_values([0.0, 0.0]).round(6)
+        array([1.969772, 0.      ])
+        """
+        return self.metrics(q).singular_values
+
+    def rank(self, q: Any) -> int:
+        """Numerical rank of the task rows of J(q): singular values of the dimensionless J_n above 1e-9.
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
+        >>> robot.rank([0.0, 0.0]), robot.rank([0.0, 1.0])
+        (1, 2)
+        """
+        return self.metrics(q).rank
+
+    def manipulability(self, q: Any) -> float:
+        """Yoshikawa's manipulability μ = √det(J_t J_tᵀ) = σ_1 ⋯ σ_k of the task rows (Spong §4.11).
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> round(NumericRobot.from_robot(load_robot("planar-2r")).manipulability([0.0, math.pi / 2]), 12)   # l1 l2 |s2|
+        0.8
+        """
+        return self.metrics(q).manipulability
+
+    def condition_number(self, q: Any) -> float:
+        """κ = σ_1 / σ_k of the task rows, capped at 1e12 (so a singular J gives 1e12, not inf).
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> NumericRobot.from_robot(load_robot("planar-2r")).condition_number([0.0, 0.0])
+        1000000000000.0
+        """
+        return self.metrics(q).condition_number
+
+    def near_singular(self, q: Any) -> bool:
+        """True when the smallest singular value of the dimensionless J_n is below 0.05 (module docstring).
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
+        >>> robot.near_singular([0.3, 0.05]), robot.near_singular([0.3, 1.0])
+        (True, False)
+        """
+        return self.metrics(q).near_singular
+
+    def warnings(self, q: Any) -> list[str]:
+        """Human-readable warnings at q: a singular or nearly singular J, joints outside their limits.
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> NumericRobot.from_robot(load_robot("planar-2r")).warnings([0.0, 0.02])
+        ['near a singularity: smallest singular value 0.00805 (0.00447 relative to the arm\\'s length 1.8 m, below 0.05)']
+        """
+        return self.metrics(q).warnings
+
+    def _batch_manipulability(self, J: np.ndarray) -> np.ndarray:
+        return batch_manipulability(J, self.task_rows)
