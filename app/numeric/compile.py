@@ -26,7 +26,7 @@ numpy arrays (a batch of configurations).
 >>> from app.model import load_robot
 >>> compiled = compile_robot(load_robot("planar-2r-remote"))
 >>> [str(v) for v in compiled.variable_exprs], compiled.G.tolist()
-(['q1', 'q2 - q1'], [[1.0, 0.0], [-1.0, 1.0]])
+(['q1', '-q1 + q2'], [[1.0, 0.0], [-1.0, 1.0]])
 """
 
 from __future__ import annotations

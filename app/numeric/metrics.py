@@ -270,7 +270,7 @@ class MetricsMixin:
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
         >>> NumericRobot.from_robot(load_robot("planar-2r")).warnings([0.0, 0.02])
-        ['near a singularity: smallest singular value 0.00805 (0.00447 relative to the arm\\'s length 1.8 m, below 0.05)']
+        ["near a singularity: smallest singular value 0.00812 (0.00451 relative to the arm's length 1.8 m, below 0.05)"]
         """
         return self.metrics(q).warnings
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import sympy
 
 from app.model.robot import STANDARD, DHRow, Motion, Robot
-from app.symbolic.simplify import sum_of_angles, textbook_form
+from app.symbolic.simplify import sum_of_angles
 
 
 def rot_z(theta: sympy.Expr) -> sympy.Matrix:
@@ -173,6 +173,11 @@ def relative_transform(robot: Robot, i: int, j: int) -> sympy.Matrix:
     return compose_motions(motions).frames[-1].applyfunc(sum_of_angles)
 
 
+def _tidy(expr: sympy.Expr) -> sympy.Expr:
+    """Derivatives of sum-of-angles expressions stay in that form: expand and combine, no Pythagoras needed."""
+    return sum_of_angles(sympy.expand(expr))
+
+
 def angular_jacobian(twists: list[MotionTwist], variables: list[sympy.Symbol]) -> sympy.Matrix:
     """J_ω: column j = Σ over rotations ∂(angle)/∂q_j · axis (z_{i-1} for an R joint, any coupling)."""
     columns = []
@@ -184,7 +189,7 @@ def angular_jacobian(twists: list[MotionTwist], variables: list[sympy.Symbol]) -
                 if rate != 0:
                     column += rate * twist.axis
         columns.append(column)
-    return sympy.Matrix.hstack(*columns).applyfunc(textbook_form) if columns else sympy.zeros(3, 0)
+    return sympy.Matrix.hstack(*columns).applyfunc(_tidy) if columns else sympy.zeros(3, 0)
 
 
 def linear_jacobian_at(twists: list[MotionTwist], variables: list[sympy.Symbol], point: sympy.Matrix) -> sympy.Matrix:
@@ -217,6 +222,6 @@ def geometric_jacobian(robot: Robot, kinematics: ChainKinematics | None = None) 
     kinematics = kinematics or chain_kinematics(robot)
     q = robot.joint_variables
     o_n = kinematics.frames[-1][:3, 3]
-    J_v = o_n.jacobian(q).applyfunc(textbook_form)
+    J_v = o_n.jacobian(q).applyfunc(_tidy)
     J_w = angular_jacobian(kinematics.twists, q)
     return sympy.Matrix.vstack(J_v, J_w)

@@ -234,26 +234,32 @@ def factor_trig(expr: sympy.Expr) -> sympy.Expr:
 
 
 def factor_list_trig(expr: sympy.Expr) -> tuple[sympy.Expr, list[tuple[sympy.Expr, int]]]:
-    """(constant, [(factor, multiplicity)]) of a trig polynomial, each factor in sum-of-angles form."""
-    trig = _to_trig_polynomials([expr])
+    """(constant, [(factor, multiplicity)]) of a trig polynomial, each factor in sum-of-angles form.
+
+    Factor the unreduced polynomial first (a product stays a product there), then
+    reduce each factor modulo s² + c² = 1 and factor what remains of it again.
+    """
+    trig = _to_trig_polynomials([expr], reduce=False)
     if trig is None:
         return sympy.factor_list(expr)
-    raw = _to_trig_polynomials([expr], reduce=False).polys[0]
-    candidates = [sympy.factor_list(raw.as_expr())]
-    for reduce_sines in (True, False):
-        poly = _reduce_pythagoras(trig, raw, reduce_sines)
-        candidates.append(sympy.factor_list(poly.as_expr()))
-
-    def quality(candidate):
-        _, factors = candidate
-        return (-len(factors), sum(sympy.count_ops(f) for f, _ in factors))
-
-    coefficient, factors = min(candidates, key=quality)
-    result = []
-    for factor, exponent in factors:
-        factor = textbook_form(factor.xreplace(trig.back))
-        if factor.is_number:
-            coefficient *= factor**exponent
-        else:
-            result.append((factor, exponent))
-    return coefficient, result
+    coefficient, raw_factors = trig.polys[0].factor_list()
+    coefficient = sympy.Rational(trig.ring.domain.to_sympy(coefficient))
+    result: dict[sympy.Expr, int] = {}
+    for raw, exponent in raw_factors:
+        reduced = min(
+            (_reduce_pythagoras(trig, raw, reduce_sines) for reduce_sines in (True, False)),
+            key=lambda p: len(p.terms()),
+        )
+        inner_coefficient, inner = reduced.factor_list() if reduced != raw else (trig.ring.domain.one, [(raw, 1)])
+        coefficient *= sympy.Rational(trig.ring.domain.to_sympy(inner_coefficient)) ** exponent
+        for factor, inner_exponent in inner:
+            value = textbook_form(_to_expr(trig, factor))
+            if value.is_number:
+                coefficient *= value ** (exponent * inner_exponent)
+                continue
+            # normalise the sign so that s3 and -s3 are one factor
+            if value.could_extract_minus_sign():
+                value = -value
+                coefficient *= (-1) ** (exponent * inner_exponent)
+            result[value] = result.get(value, 0) + exponent * inner_exponent
+    return coefficient, list(result.items())

@@ -74,11 +74,11 @@ def jacobian_singularity(robot: Robot, kinematics: ChainKinematics | None = None
         square = sympy.Matrix.vstack(J_v, J[3:, :])
         reference = f"o_{{{k}}}"
         if all(entry == 0 for entry in J_v[:, 3:]):
-            raw = trig_determinant(J_v[:, :3], keep_products=True) * trig_determinant(square[3:, 3:], keep_products=True)
+            blocks = [trig_determinant(J_v[:, :3], keep_products=True), trig_determinant(square[3:, 3:], keep_products=True)]
             method = (f"\\text{{J taken at }} o_{{{k}}} \\text{{, the wrist centre: the block }} J_{{12}} = 0"
                       f"\\text{{, so }} \\det J = \\det J_{{11}} \\cdot \\det J_{{22}}")
         else:
-            raw = trig_determinant(square, keep_products=True)
+            blocks = [trig_determinant(square, keep_products=True)]
             method = f"\\det J \\text{{ of the 6×6 Jacobian taken at }} o_{{{k}}} \\text{{ (the point does not change the determinant)}}"
     else:
         rows = nonzero_rows(J)
@@ -92,23 +92,29 @@ def jacobian_singularity(robot: Robot, kinematics: ChainKinematics | None = None
         else:
             square = (J.T * J).applyfunc(sympy.expand)
             method = "\\det(J^T J) \\text{, zero exactly where rank } J < n \\text{: no } n \\times n \\text{ part of J carries all the motion}"
-        raw = trig_determinant(square, keep_products=True)
-    determinant = textbook_form(raw)
-    constant, items = factor_list_trig(raw)
-    factors = []
-    for factor, _ in items:
-        if factor.free_symbols & set(q):
-            factors.append(factor)
-        else:
-            constant *= factor
+        blocks = [trig_determinant(square, keep_products=True)]
+    determinant = textbook_form(sympy.Mul(*blocks))
+    constant, factors = sympy.Integer(1), []
+    for block in blocks:  # factoring each block alone is much cheaper than factoring their product
+        block_constant, items = factor_list_trig(block)
+        constant *= block_constant
+        for factor, exponent in items:
+            if factor.free_symbols & set(q):
+                factors.append(factor)
+            else:
+                constant *= factor**exponent
     result = SingularityResult(determinant, factors, constant, method, square, reference)
     result.conditions = [describe_factor(robot, kinematics, factor) for factor in factors]
     return result
 
 
 def _solutions(factor: sympy.Expr, variable: sympy.Symbol, limits: tuple[float, float]) -> list[sympy.Expr]:
+    if factor in (sympy.sin(variable), sympy.cos(variable)):
+        solutions = [sympy.Integer(0)] if factor == sympy.sin(variable) else [sympy.pi / 2]
+    else:
+        solutions = None
     try:
-        solutions = sympy.solve(factor, variable)
+        solutions = solutions if solutions is not None else sympy.solve(factor, variable)
     except (NotImplementedError, ValueError, TypeError):
         return []
     real = [s for s in solutions if s.is_real and not s.free_symbols]
@@ -193,26 +199,37 @@ def _geometric_meaning(robot: Robot, kinematics: ChainKinematics, factor: sympy.
         return generic
     rng = random.Random(3)
     generic_config = {joint.variable: rng.uniform(*joint.limits) for joint in robot.joints}
-    singular_facts = _geometric_facts(robot, kinematics, {**parameters, **config})
-    generic_facts = set(_geometric_facts(robot, kinematics, {**parameters, **generic_config}))
+    geometry = _geometry_function(robot, kinematics, parameters)
+    singular_facts = _geometric_facts(robot, geometry(config))
+    generic_facts = set(_geometric_facts(robot, geometry(generic_config)))
     new = [fact for fact in singular_facts if fact not in generic_facts]
     return (new[0][1] if new else generic) + suffix
 
 
-def _geometric_facts(robot: Robot, kinematics: ChainKinematics, substitution: dict) -> list[tuple[tuple, str]]:
-    """Geometric facts about the arm at one configuration, most telling first: (key, sentence)."""
-
-    def numeric(vector: sympy.Matrix) -> np.ndarray:
-        return np.array([float(v) for v in vector.subs(substitution)], dtype=float)
-
-    n = robot.dof
-    axes = []  # (joint index, type, unit axis, point) of each joint's own motion
+def _geometry_function(robot: Robot, kinematics: ChainKinematics, parameters: dict):
+    """Compile, once, q ↦ (each joint's axis and a point on it, the tool position) as numbers."""
+    vectors = []
     for joint in robot.joints:
         twist = kinematics.twists[4 * (joint.index - 1) + _driven_motion(robot, joint)]
-        axes.append((joint.index, joint.type, numeric(twist.axis), numeric(twist.point)))
+        vectors += [twist.axis, twist.point]
+    vectors.append(kinematics.frames[-1][:3, 3])
+    entries = [entry.subs(parameters) for vector in vectors for entry in vector]
+    function = sympy.lambdify(robot.joint_variables, entries, modules="math")
+
+    def evaluate(config: dict) -> tuple[list, np.ndarray]:
+        values = np.array(function(*[config[q] for q in robot.joint_variables]), dtype=float).reshape(-1, 3)
+        axes = [(joint.index, joint.type, values[2 * k], values[2 * k + 1]) for k, joint in enumerate(robot.joints)]
+        return axes, values[-1]
+
+    return evaluate
+
+
+def _geometric_facts(robot: Robot, geometry: tuple[list, np.ndarray]) -> list[tuple[tuple, str]]:
+    """Geometric facts about the arm at one configuration, most telling first: (key, sentence)."""
+    axes, tool = geometry  # axes: (joint index, type, unit axis, point) of each joint's own motion
+    n = robot.dof
     wrist_joints = [i for i, t, _, _ in axes[-3:] if t == "R"] if n == 6 else []
     wrist_centre = axes[-2][3] if len(wrist_joints) == 3 and _axes_meet(axes[-3:]) else None
-    tool = numeric(kinematics.frames[-1][:3, 3])
     reference = wrist_centre if wrist_centre is not None else tool
     reference_name = "the wrist centre" if wrist_centre is not None else "the end effector"
     tolerance = 1e-6 * (1 + np.linalg.norm(tool))

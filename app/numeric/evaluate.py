@@ -1,0 +1,152 @@
+"""The answer of POST /api/evaluate (CONTRACT.md), computed numerically.
+
+>>> answer = evaluate(load_robot("planar-2r"), [0.0, 0.0])
+>>> sorted(answer)
+['C', 'D', 'T', 'condition_number', 'frames', 'gravity', 'jacobian', 'manipulability', 'near_singular', 'rank', 'singular_values', 'tau', 'warnings']
+>>> answer["near_singular"], answer["rank"], answer["manipulability"]
+(True, 1, 0.0)
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Any, Mapping
+
+import numpy as np
+
+from app.model import load_robot
+from app.model.robot import Robot
+from app.model.spec import spec_key
+from app.numeric.model import NumericRobot
+
+ROUND_OFF = 1e-12  # entries below this fraction of their matrix's largest entry are printed as 0
+CACHE_SIZE = 128
+
+
+class _Keyed:
+    """A robot whose identity, for the cache, is its canonical spec."""
+
+    __slots__ = ("key", "robot")
+
+    def __init__(self, robot: Robot):
+        self.key = spec_key(robot)
+        self.robot = robot
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Keyed) and other.key == self.key
+
+
+@lru_cache(maxsize=CACHE_SIZE)
+def _compiled(keyed: _Keyed, items: tuple[tuple[str, float], ...]) -> NumericRobot:
+    return NumericRobot.from_robot(keyed.robot, dict(items) or None)
+
+
+def _parameter_items(parameters: Mapping[str, Any] | None) -> tuple[tuple[str, float], ...]:
+    if not parameters:
+        return ()
+    if not isinstance(parameters, Mapping):
+        raise ValueError("parameters must be an object mapping parameter names to numbers")
+    items = []
+    for name, value in parameters.items():
+        if not isinstance(name, str):
+            raise ValueError(f"parameter names must be strings, not {name!r}")
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+            raise ValueError(f"parameter {name} must be a number, not {value!r}")
+        number = float(value)
+        if not math.isfinite(number):
+            raise ValueError(f"parameter {name} must be a finite number, not {value!r}")
+        items.append((name, number))
+    return tuple(sorted(items))
+
+
+def compiled_robot(robot: Robot | str | dict, parameters: Mapping[str, float] | None = None) -> NumericRobot:
+    """The :class:`NumericRobot` of ``robot`` with ``parameters``, compiled once and cached.
+
+    The cache (``functools.lru_cache``, 128 entries) is keyed on the
+    canonical spec (:func:`app.model.spec.spec_key`) and the sorted parameter
+    overrides, so equal specs share one compiled robot.
+
+    >>> compiled_robot(load_robot("planar-2r")) is compiled_robot(load_robot("planar-2r"))
+    True
+    """
+    if not isinstance(robot, Robot):
+        robot = load_robot(robot)
+    return _compiled(_Keyed(robot), _parameter_items(parameters))
+
+
+def _clean(array: np.ndarray, what: str) -> list:
+    """Plain Python floats, round-off (below ROUND_OFF of the largest entry) as 0; ValueError if not finite."""
+    a = np.asarray(array, dtype=float)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"the {what} is not finite at this configuration")
+    if a.size:
+        scale = float(np.abs(a).max())
+        a = np.where(np.abs(a) <= ROUND_OFF * scale, 0.0, a) + 0.0  # + 0.0 turns -0.0 into 0.0
+    return a.tolist()
+
+
+def _finite(value: float, what: str) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"the {what} is not finite at this configuration")
+    return value
+
+
+def evaluate(
+    robot: Robot | str | dict,
+    q: Any,
+    qd: Any = None,
+    qdd: Any = None,
+    parameters: Mapping[str, float] | None = None,
+) -> dict[str, Any]:
+    """The /api/evaluate answer at (q, q̇, q̈): frames, T, J, singularity measures and, with links, D, C, φ, τ.
+
+    Keys and shapes as in CONTRACT.md; every number is a plain finite float
+    (``rank`` an int, ``near_singular`` a bool).  The metrics are those of
+    :mod:`app.numeric.metrics` (condition number capped at 1e12); at a
+    configuration whose rank is below full, ``manipulability`` is 0.
+    Entries below 1e-12 of their matrix's largest entry are round-off and
+    are given as 0.  ``qd`` and ``qdd`` default to zeros.  Raises ValueError,
+    with a message for the user, for vectors of the wrong length, non-finite
+    values, missing or bad parameters, or a result that is not finite.
+
+    >>> answer = evaluate(load_robot("planar-2r"), [0.0, 1.5707963267948966], qd=[1.0, 0.0])
+    >>> answer["T"][0][3], answer["T"][1][3], round(answer["manipulability"], 12)
+    (1.0, 0.8, 0.8)
+    >>> [[round(x, 12) for x in row] for row in answer["C"]]
+    [[0.0, -0.4], [0.4, 0.0]]
+    """
+    numeric = compiled_robot(robot, parameters)
+    n = numeric.n
+    qv = numeric._q(q, "q")
+    qdv = numeric._q(qd, "qd") if qd is not None else [0.0] * n
+    qddv = numeric._q(qdd, "qdd") if qdd is not None else [0.0] * n
+    vals, frames, axes = numeric._main_kinematics(qv)
+    from app.numeric.kinematics import frames_to_array
+
+    F = frames_to_array(frames)
+    J = numeric._jacobian_from(qv, frames, axes)
+    metrics = numeric._metrics_from(qv, vals, J)
+    full = metrics.rank >= metrics.full_rank
+    answer: dict[str, Any] = {
+        "frames": [_clean(T, f"frame T0^{i}") for i, T in enumerate(F, start=1)],
+        "T": _clean(F[-1], "pose T0^n"),
+        "jacobian": _clean(J, "Jacobian"),
+        "singular_values": _clean(metrics.singular_values, "singular values"),
+        "rank": int(metrics.rank),
+        "manipulability": _finite(metrics.manipulability, "manipulability") if full else 0.0,
+        "condition_number": _finite(metrics.condition_number, "condition number") if full else float(metrics.condition_number if metrics.condition_number else 0.0),
+        "near_singular": bool(metrics.near_singular),
+        "warnings": list(metrics.warnings),
+    }
+    if numeric.has_dynamics:
+        terms = numeric.dynamics(qv, qdv, qddv)
+        answer["D"] = _clean(terms.D, "inertia matrix D")
+        answer["C"] = _clean(terms.C, "Coriolis matrix C")
+        answer["gravity"] = _clean(terms.gravity, "gravity vector")
+        answer["tau"] = _clean(terms.tau, "joint torque vector")
+    return answer
