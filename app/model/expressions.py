@@ -176,7 +176,7 @@ class _Builder:
             raise ExpressionError(f"the operator {_OPERATOR_NAMES.get(op, '?')} is not allowed")
         left = self.build(node.left, depth)
         right = self.build(node.right, depth)
-        if op in (ast.Pow, ast.BitXor):
+        if op is ast.Pow:
             _check_power(left, right)
             return _real(left**right, "the power")
         if op is ast.Div and right == 0:
@@ -215,11 +215,10 @@ _BINARY = {
     ast.Mult: lambda a, b: a * b,
     ast.Div: lambda a, b: a / b,
     ast.Pow: None,
-    ast.BitXor: None,  # '^' means power, as on a calculator
 }
 _OPERATOR_NAMES = {
     ast.FloorDiv: "'//'", ast.Mod: "'%'", ast.MatMult: "'@'", ast.LShift: "'<<'",
-    ast.RShift: "'>>'", ast.BitOr: "'|'", ast.BitAnd: "'&'", ast.Invert: "'~'", ast.Not: "'not'",
+    ast.RShift: "'>>'", ast.BitOr: "'|'", ast.BitXor: "'^'", ast.BitAnd: "'&'", ast.Invert: "'~'", ast.Not: "'not'",
 }
 _NODE_NAMES = {
     "Attribute": "attribute access ('.')", "Subscript": "indexing ('[]')", "Lambda": "'lambda'",
@@ -281,7 +280,8 @@ def parse_expression(
     if _parenthesis_depth(stripped) > MAX_DEPTH:
         raise ExpressionError(f"the expression is nested more than {MAX_DEPTH} levels deep")
     try:
-        tree = ast.parse(stripped, mode="eval")
+        # '^' means power with the precedence of '**' (Python would read it as XOR, binding looser than '+')
+        tree = ast.parse(stripped.replace("^", "**"), mode="eval")
     except SyntaxError as error:
         where = f" at position {error.offset}" if error.offset else ""
         raise ExpressionError(f"syntax error{where}: {error.msg}") from None

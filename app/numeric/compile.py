@@ -73,6 +73,22 @@ _NUMPY_EXTRAS: dict[str, Callable[..., Any]] = {
 
 
 @dataclass(frozen=True)
+class MotionInfo:
+    """One elementary motion of the tree, after parameter substitution.
+
+    ``constant`` motions have a fixed ``value`` (a zero one is dropped from
+    the program); the others have ``index``, their position in v(q).
+    """
+
+    where: str  # e.g. "joint 2, theta" or "body 'link 3', chain row 1, theta"
+    kind: str  # "Rz" | "Tz" | "Tx" | "Rx"
+    expr: sympy.Expr
+    constant: bool
+    value: float | None
+    index: int | None
+
+
+@dataclass(frozen=True)
 class CompiledInertial:
     """One rigid body carrying mass: its numeric inertial data and where it hangs in the tree."""
 
@@ -101,6 +117,7 @@ class Compiled:
     limits: tuple[tuple[float, float], ...]
     parameters: dict[str, float]
     program: tuple[tuple[int, Any], ...]
+    motions: tuple[MotionInfo, ...]  # every elementary motion in program order, constant ones included
     main_length: int
     main_variables: int
     variable_kinds: tuple[str, ...]  # "Rz" | "Rx" | "Tz" | "Tx" per variable motion
@@ -219,6 +236,7 @@ def compile_robot(robot: Robot, parameters: Mapping[str, float] | None = None) -
     n = robot.dof
 
     program: list[tuple[int, Any]] = []
+    motions: list[MotionInfo] = []
     kinds: list[str] = []
     exprs: list[sympy.Expr] = []
     ancestors_of: list[tuple[int, ...]] = []
@@ -241,8 +259,10 @@ def compile_robot(robot: Robot, parameters: Mapping[str, float] | None = None) -
                 instruction = None if value == 0 else ((TRANS_Z if kind == "Tz" else TRANS_X), value)
             if instruction is not None:
                 program.append(instruction)
+            motions.append(MotionInfo(where, kind, expr, True, value, None))
             return
         index = len(exprs)
+        motions.append(MotionInfo(where, kind, expr, False, None, index))
         exprs.append(expr)
         kinds.append(kind)
         current.append(index)
@@ -279,6 +299,7 @@ def compile_robot(robot: Robot, parameters: Mapping[str, float] | None = None) -
     G_const = G_fn = G_np = H_fn = None
     if affine:
         G_const = np.array([[_constant(g, "a derivative") for g in row] for row in G_exprs], dtype=float).reshape(len(exprs), n)
+        G_const.setflags(write=False)
     else:
         flat = [g for row in G_exprs for g in row]
         G_fn = _lambdify(q, flat, numpy=False)
@@ -311,6 +332,7 @@ def compile_robot(robot: Robot, parameters: Mapping[str, float] | None = None) -
         limits=tuple((float(j.limits[0]), float(j.limits[1])) for j in robot.joints),
         parameters=values,
         program=tuple(program),
+        motions=tuple(motions),
         main_length=main_length,
         main_variables=main_variables,
         variable_kinds=tuple(kinds),

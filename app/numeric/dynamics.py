@@ -10,25 +10,29 @@ G_mj = ∂v_m/∂q_j and H_mjk = ∂²v_m/∂q_j∂q_k, so its rates are
 and a generalised force f_m on motion m acts on joint j as τ_j = Σ_m G_mj f_m
 (virtual work).  Two independent computations follow:
 
-* Lagrange (Spong §7.2–7.4): with the Jacobian J_vb, J_ωb of each body's
-  centre of mass by the same chain rule as :meth:`~app.numeric.kinematics.KinematicsMixin.jacobian`,
+* Euler–Lagrange (Spong, Hutchinson & Vidyasagar, *Robot Modeling and
+  Control*, ch. 7; textbook.md problems 8 and 10): with the Jacobians J_vb,
+  J_ωb of each body's centre of mass by the same chain rule as
+  :meth:`~app.numeric.kinematics.KinematicsMixin.jacobian`,
   D(q) = Σ_b m_b J_vbᵀ J_vb + J_ωbᵀ R_b I_b R_bᵀ J_ωb and
   φ(q) = ∂V/∂q = −Σ_b m_b J_vbᵀ g;
 * recursive Newton–Euler in spatial vectors in base coordinates
-  (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, §5.3 and §2.10):
+  (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 2 and §5.3):
   the twist of motion m is ξ_m = (u, p × u) for a rotation about the axis u
   through p and (0, u) for a translation; node velocities are sums over
   ancestors V_m = Σ_{a ≼ m} ξ_a v̇_a, accelerations
   A_b = −(0, g) + Σ_{a ≼ b} (ξ_a v̈_a + V_a × ξ_a v̇_a) (gravity as a base
   acceleration); each body's wrench about the base origin is
-  F_b = (n_c + c × f, f) with f = m a_c, n_c = I ω̇ + ω × I ω; the wrench
-  carried by motion m is the sum over the bodies it moves, f_m = ξ_mᵀ F.
+  F_b = I_b A_b + V_b ×* I_b V_b with I_b its spatial inertia about the base
+  origin (the same as (n_c + c × f, f) with f = m a_c, n_c = I ω̇ + ω × I ω);
+  the wrench carried by motion m is the sum over the bodies it moves, and
+  f_m = ξ_mᵀ F.
   Because the tree is summed with ancestry matrices this runs vectorised over
   many (q̇, q̈) pairs at the same q, which :meth:`DynamicsMixin.coriolis_matrix`
   uses.
 
-The Christoffel Coriolis matrix C (Spong eq. 7.48–7.52: C_kj = Σ_i c_ijk q̇_i,
-c_ijk = ½(∂d_kj/∂q_i + ∂d_ki/∂q_j − ∂d_ij/∂q_k)) comes from the velocity
+The Christoffel Coriolis matrix C (Spong ch. 7, textbook.md problem 10:
+C_kj = Σ_i c_ijk q̇_i, c_ijk = ½(∂d_kj/∂q_i + ∂d_ki/∂q_j − ∂d_ij/∂q_k)) comes from the velocity
 product term h(w) = rnea(q, w, 0) without gravity, which is the quadratic
 form Σ_ij c_ijk w_i w_j; by polarisation
 C[:, j] = ½ (h(q̇ + e_j) − h(q̇) − h(e_j)), exactly.
@@ -41,6 +45,7 @@ from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
+from app.numeric.kinematics import cross as _cross
 from app.numeric.kinematics import run_program
 
 
@@ -63,18 +68,21 @@ class Simulation(NamedTuple):
 
 class _State(NamedTuple):
     xi: np.ndarray  # (M, 6) twists of the variable motions, (ω, v_O)
-    Jv: np.ndarray  # (B, 3, n) com Jacobians
-    Jw: np.ndarray  # (B, 3, n)
+    U: np.ndarray  # (M, 3) axes
+    P: np.ndarray  # (M, 3) points on the axes
     com: np.ndarray  # (B, 3) centres of mass in the base frame
     inertia: np.ndarray  # (B, 3, 3) inertia tensors about the com, base axes
+    spatial: np.ndarray  # (B, 6, 6) spatial inertias about the base origin
     G: np.ndarray  # (M, n)
     H: np.ndarray | None  # (M, n, n)
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+def _skew(c: np.ndarray) -> np.ndarray:
+    """[c]× for each row of a (B, 3) array: [c]× v = c × v."""
+    S = np.zeros(c.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -c[..., 2], c[..., 1], -c[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = c[..., 2], -c[..., 1], c[..., 0]
+    return S
 
 
 class DynamicsMixin:
@@ -102,6 +110,8 @@ class DynamicsMixin:
         self._com_local = np.array([item.com for item in c.inertials], dtype=float).reshape(B, 3)
         self._inertia_local = np.array([item.inertia for item in c.inertials], dtype=float).reshape(B, 3, 3)
         self._body_rows = [(k - 1) if kind == "frame" else (c.n + k) for kind, k in (item.frame_record for item in c.inertials)]
+        for array in (self._S, self._anc, self._mass, self._com_local, self._inertia_local):
+            array.setflags(write=False)
 
     def _require_dynamics(self) -> None:
         if not self._c.has_dynamics:
@@ -112,42 +122,52 @@ class DynamicsMixin:
         vals = self._values(q)
         frames, axes, bodies = run_program(c.program, vals)
         M = len(axes)
-        n = c.n
         G = self._derivatives(q)
         H = self._second_derivatives(q)
         rot = c.variable_rotation
         if M:
             A = np.array(axes, dtype=float)
             U, P = A[:, :3], A[:, 3:]
-            xi = np.zeros((M, 6))
-            xi[rot, :3] = U[rot]
-            xi[rot, 3:] = _cross(P[rot], U[rot])
-            xi[~rot, 3:] = U[~rot]
+            xi = np.concatenate((U * rot[:, None], np.where(rot[:, None], _cross(P, U), U)), axis=1)
         else:
             U = P = np.zeros((0, 3))
             xi = np.zeros((0, 6))
-        records = np.array(frames + bodies, dtype=float).reshape(-1, 3, 4)[self._body_rows]
-        R, o = records[:, :, :3], records[:, :, 3]
-        com = o + np.einsum("bxy,by->bx", R, self._com_local)
+        records = np.array(frames + bodies, dtype=float).reshape(-1, 4, 4)[self._body_rows]
+        R, o = records[:, :3, :3], records[:, :3, 3]
+        com = o + (R @ self._com_local[:, :, None])[:, :, 0]
         inertia = R @ self._inertia_local @ np.swapaxes(R, 1, 2)
-        # com Jacobians by the chain rule over the motions that move each body
-        lin = np.where(rot[None, :, None], _cross(U[None, :, :], com[:, None, :] - P[None, :, :]), U[None, :, :])
-        lin = lin * self._S[:, :, None]
-        ang = (U * rot[:, None])[None, :, :] * self._S[:, :, None]
-        Jv = np.einsum("bmx,mj->bxj", lin, G) if M else np.zeros((len(self._mass), 3, n))
-        Jw = np.einsum("bmx,mj->bxj", ang, G) if M else np.zeros((len(self._mass), 3, n))
-        return _State(xi, Jv, Jw, com, inertia, G, H)
+        # spatial inertia about the base origin (Featherstone ch. 2): [[I_c + m [c]×[c]×ᵀ, m [c]×], [m [c]×ᵀ, m 1]]
+        m = self._mass[:, None, None]
+        cx = _skew(com)
+        spatial = np.empty((len(self._mass), 6, 6))
+        spatial[:, :3, :3] = inertia - m * (cx @ cx)
+        spatial[:, :3, 3:] = m * cx
+        spatial[:, 3:, :3] = -m * cx
+        spatial[:, 3:, 3:] = m * np.eye(3)
+        return _State(xi, U, P, com, inertia, spatial, G, H)
+
+    def _body_jacobians(self, st: _State) -> tuple[np.ndarray, np.ndarray]:
+        """J_vb (B, 3, n) of each body's centre of mass and J_ωb (B, 3, n), by the chain rule over its motions."""
+        rot = self._c.variable_rotation
+        U, P = st.U, st.P
+        lin = np.where(rot[None, :, None], _cross(U[None, :, :], st.com[:, None, :] - P[None, :, :]), U[None, :, :])
+        Jv = np.einsum("bm,bmx,mj->bxj", self._S, lin, st.G)
+        Jw = np.einsum("bm,mx,mj->bxj", self._S, U * rot[:, None], st.G)
+        return Jv, Jw
 
     # -- Lagrange -----------------------------------------------------------------------------------
-    def _inertia_from(self, st: _State) -> np.ndarray:
-        D = np.einsum("b,bxi,bxj->ij", self._mass, st.Jv, st.Jv) + np.einsum("bxi,bxy,byj->ij", st.Jw, st.inertia, st.Jw)
+    def _inertia_from(self, st: _State, jacobians: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        Jv, Jw = jacobians
+        mJv = Jv * self._mass[:, None, None]
+        D = np.einsum("bxi,bxj->ij", mJv, Jv) + np.einsum("bxi,bxj->ij", Jw, st.inertia @ Jw)
         return (D + D.T) / 2
 
-    def _gravity_from(self, st: _State) -> np.ndarray:
-        return -np.einsum("b,bxj,x->j", self._mass, st.Jv, self._c.gravity)
+    def _gravity_from(self, jacobians: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        Jv, _ = jacobians
+        return -np.einsum("b,bxj,x->j", self._mass, Jv, self._c.gravity)
 
     def inertia_matrix(self, q: Any) -> np.ndarray:
-        """D(q) = Σ_b m_b J_vbᵀ J_vb + J_ωbᵀ R_b I_b R_bᵀ J_ωb over links and extra bodies (Spong eq. 7.42).
+        """D(q) = Σ_b m_b J_vbᵀ J_vb + J_ωbᵀ R_b I_b R_bᵀ J_ωb over links and extra bodies (Spong ch. 7).
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -157,10 +177,11 @@ class DynamicsMixin:
                [0.61, 0.21]])
         """
         self._require_dynamics()
-        return self._inertia_from(self._state(self._q(q)))
+        st = self._state(self._q(q))
+        return self._inertia_from(st, self._body_jacobians(st))
 
     def gravity_vector(self, q: Any) -> np.ndarray:
-        """φ(q) = ∂V/∂q = −Σ_b m_b J_vbᵀ g, V = −Σ_b m_b gᵀ r_cb (Spong eq. 7.55, g the gravity vector).
+        """φ(q) = ∂V/∂q = −Σ_b m_b J_vbᵀ g, V = −Σ_b m_b gᵀ r_cb (Spong ch. 7; g is the gravity vector).
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -168,36 +189,35 @@ class DynamicsMixin:
         array([18.639,  3.924])
         """
         self._require_dynamics()
-        return self._gravity_from(self._state(self._q(q)))
+        return self._gravity_from(self._body_jacobians(self._state(self._q(q))))
 
     # -- Newton–Euler -------------------------------------------------------------------------------
     def _rnea_batch(self, st: _State, QD: np.ndarray, QDD: np.ndarray, gscale: np.ndarray) -> np.ndarray:
         """τ for K rows of (q̇, q̈, gravity factor) at one q: (K, n)."""
         xi, G = st.xi, st.G
-        vd = QD @ G.T  # (K, M)
+        vd = QD @ G.T  # (K, M) motion rates
         vdd = QDD @ G.T
         if st.H is not None:
             vdd = vdd + np.einsum("mjk,Kj,Kk->Km", st.H, QD, QD)
-        xv = xi[None, :, :] * vd[:, :, None]  # (K, M, 6)
-        V = np.einsum("am,Kmx->Kax", self._anc, xv)  # node velocities
+        xv = xi[None, :, :] * vd[:, :, None]  # (K, M, 6) ξ_m v̇_m
+        V = self._anc @ xv  # (K, M, 6) velocity of the frame after each motion
+        # κ_m = V_m × ξ_m v̇_m (spatial motion cross product (ω, v) × (ω', v') = (ω × ω', ω × v' + v × ω'))
         w, v = V[..., :3], V[..., 3:]
-        tw, tv = xv[..., :3], xv[..., 3:]
-        kappa = np.concatenate((_cross(w, tw), _cross(w, tv) + _cross(v, tw)), axis=-1)  # V_m × ξ_m v̇_m
-        zeta = xi[None, :, :] * vdd[:, :, None] + kappa
-        Vb = np.einsum("bm,Kmx->Kbx", self._S, xv)
-        Ab = np.einsum("bm,Kmx->Kbx", self._S, zeta)
-        w, vO = Vb[..., :3], Vb[..., 3:]
-        wd = Ab[..., :3]
-        aO = Ab[..., 3:] - gscale[:, None, None] * self._c.gravity[None, None, :]
-        c = st.com[None, :, :]
-        vc = vO + _cross(w, c)
-        ac = aO + _cross(wd, c) + _cross(w, vc)
-        f = self._mass[None, :, None] * ac
-        Iw = np.einsum("bxy,Kby->Kbx", st.inertia, w)
-        nc = np.einsum("bxy,Kby->Kbx", st.inertia, wd) + _cross(w, Iw)
-        nO = nc + _cross(np.broadcast_to(c, f.shape), f)
-        F = np.concatenate((nO, f), axis=-1)  # (K, B, 6) wrenches about the base origin
-        Fm = np.einsum("bm,Kbx->Kmx", self._S, F)
+        cr = _cross(np.stack((w, w, v), axis=-2), np.stack((xv[..., :3], xv[..., 3:], xv[..., :3]), axis=-2))
+        zeta = xi[None, :, :] * vdd[:, :, None]
+        zeta[..., :3] += cr[..., 0, :]
+        zeta[..., 3:] += cr[..., 1, :] + cr[..., 2, :]
+        Vb = self._S @ xv  # (K, B, 6) body velocities
+        Ab = self._S @ zeta  # body accelerations, then gravity as a base acceleration −(0, g)
+        Ab[..., 3:] -= gscale[:, None, None] * self._c.gravity
+        I = st.spatial[None]
+        h = (I @ Vb[..., None])[..., 0]  # momenta
+        F = (I @ Ab[..., None])[..., 0]  # F_b = I_b A_b + V_b ×* I_b V_b
+        wb, vb = Vb[..., :3], Vb[..., 3:]
+        cr = _cross(np.stack((wb, vb, wb), axis=-2), np.stack((h[..., :3], h[..., 3:], h[..., 3:]), axis=-2))
+        F[..., :3] += cr[..., 0, :] + cr[..., 1, :]
+        F[..., 3:] += cr[..., 2, :]
+        Fm = self._S.T @ F  # (K, M, 6) wrench carried by each motion
         fm = np.einsum("Kmx,mx->Km", Fm, xi)
         return fm @ G
 
@@ -227,7 +247,7 @@ class DynamicsMixin:
         return 0.5 * (h[:n] - h[n:2 * n] - h[2 * n][None, :]).T
 
     def coriolis_matrix(self, q: Any, qd: Any) -> np.ndarray:
-        """C(q, q̇) with C_kj = Σ_i c_ijk q̇_i, the Christoffel form (Spong eq. 7.52), for which Ḋ − 2C is skew.
+        """C(q, q̇) with C_kj = Σ_i c_ijk q̇_i, the Christoffel form (Spong ch. 7), for which Ḋ − 2C is skew.
 
         Computed by polarisation of the Newton–Euler velocity term (module docstring).
 
@@ -265,10 +285,11 @@ class DynamicsMixin:
         gscale[-1] = 1.0
         h = self._rnea_batch(st, QD, QDD, gscale)
         C = 0.5 * (h[:n] - h[n:2 * n] - h[2 * n][None, :]).T
-        return DynamicsTerms(self._inertia_from(st), C, self._gravity_from(st), h[-1])
+        jacobians = self._body_jacobians(st)
+        return DynamicsTerms(self._inertia_from(st, jacobians), C, self._gravity_from(jacobians), h[-1])
 
     def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
-        """q̈ = D(q)⁻¹ (τ − C(q, q̇) q̇ − φ(q)) (Spong eq. 7.61), with C q̇ + φ from one Newton–Euler pass.
+        """q̈ = D(q)⁻¹ (τ − C(q, q̇) q̇ − φ(q)) (Spong ch. 7), with C q̇ + φ from one Newton–Euler pass.
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -287,7 +308,7 @@ class DynamicsMixin:
     def _forward(self, st: _State, qd: Sequence[float], tau: Sequence[float]) -> np.ndarray:
         n = self._c.n
         bias = self._rnea_batch(st, np.array([qd], dtype=float), np.zeros((1, n)), np.ones(1))[0]
-        D = self._inertia_from(st)
+        D = self._inertia_from(st, self._body_jacobians(st))
         try:
             qdd = np.linalg.solve(D, np.asarray(tau, dtype=float) - bias)
         except np.linalg.LinAlgError:
@@ -297,7 +318,7 @@ class DynamicsMixin:
         return qdd
 
     def kinetic_energy(self, q: Any, qd: Any) -> float:
-        """K = ½ q̇ᵀ D(q) q̇ (Spong eq. 7.42).
+        """K = ½ q̇ᵀ D(q) q̇ (Spong ch. 7).
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -309,7 +330,7 @@ class DynamicsMixin:
         return float(0.5 * w @ self.inertia_matrix(q) @ w)
 
     def potential_energy(self, q: Any) -> float:
-        """V = −Σ_b m_b gᵀ r_cb, the potential energy in the gravity field g (Spong eq. 7.55), zero at the base origin.
+        """V = −Σ_b m_b gᵀ r_cb, the potential energy in the gravity field g (Spong ch. 7), zero at the base origin.
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot

@@ -18,6 +18,8 @@ import numpy as np
 from app.model import load_robot
 from app.model.robot import Robot
 from app.model.spec import spec_key
+from app.numeric.kinematics import frames_to_array
+from app.numeric.metrics import CONDITION_CAP
 from app.numeric.model import NumericRobot
 
 ROUND_OFF = 1e-12  # entries below this fraction of their matrix's largest entry are printed as 0
@@ -78,14 +80,21 @@ def compiled_robot(robot: Robot | str | dict, parameters: Mapping[str, float] | 
     return _compiled(_Keyed(robot), _parameter_items(parameters))
 
 
-def _clean(array: np.ndarray, what: str) -> list:
-    """Plain Python floats, round-off (below ROUND_OFF of the largest entry) as 0; ValueError if not finite."""
+def _clean(array: np.ndarray, what: str, per_matrix: bool = False) -> list:
+    """Plain Python floats, round-off (below ROUND_OFF of the largest entry) as 0; ValueError if not finite.
+
+    With ``per_matrix`` the scale is taken per matrix of a stack (the frames).
+
+    >>> _clean(np.array([[1.0, 6e-17], [-0.0, 2.0]]), "matrix")
+    [[1.0, 0.0], [0.0, 2.0]]
+    """
     a = np.asarray(array, dtype=float)
     if not np.all(np.isfinite(a)):
         raise ValueError(f"the {what} is not finite at this configuration")
     if a.size:
-        scale = float(np.abs(a).max())
-        a = np.where(np.abs(a) <= ROUND_OFF * scale, 0.0, a) + 0.0  # + 0.0 turns -0.0 into 0.0
+        magnitude = np.abs(a)
+        scale = magnitude.max(axis=(-2, -1), keepdims=True) if per_matrix else magnitude.max()
+        a = np.where(magnitude <= ROUND_OFF * scale, 0.0, a) + 0.0  # + 0.0 turns -0.0 into 0.0
     return a.tolist()
 
 
@@ -108,7 +117,8 @@ def evaluate(
     Keys and shapes as in CONTRACT.md; every number is a plain finite float
     (``rank`` an int, ``near_singular`` a bool).  The metrics are those of
     :mod:`app.numeric.metrics` (condition number capped at 1e12); at a
-    configuration whose rank is below full, ``manipulability`` is 0.
+    configuration whose rank is below full, ``manipulability`` is 0 and
+    ``condition_number`` is the cap 1e12.
     Entries below 1e-12 of their matrix's largest entry are round-off and
     are given as 0.  ``qd`` and ``qdd`` default to zeros.  Raises ValueError,
     with a message for the user, for vectors of the wrong length, non-finite
@@ -126,20 +136,18 @@ def evaluate(
     qdv = numeric._q(qd, "qd") if qd is not None else [0.0] * n
     qddv = numeric._q(qdd, "qdd") if qdd is not None else [0.0] * n
     vals, frames, axes = numeric._main_kinematics(qv)
-    from app.numeric.kinematics import frames_to_array
-
     F = frames_to_array(frames)
     J = numeric._jacobian_from(qv, frames, axes)
-    metrics = numeric._metrics_from(qv, vals, J)
+    metrics = numeric._metrics_from(qv, vals, J, frames, axes)
     full = metrics.rank >= metrics.full_rank
     answer: dict[str, Any] = {
-        "frames": [_clean(T, f"frame T0^{i}") for i, T in enumerate(F, start=1)],
+        "frames": _clean(F, "frames T0^i", per_matrix=True),
         "T": _clean(F[-1], "pose T0^n"),
         "jacobian": _clean(J, "Jacobian"),
         "singular_values": _clean(metrics.singular_values, "singular values"),
         "rank": int(metrics.rank),
         "manipulability": _finite(metrics.manipulability, "manipulability") if full else 0.0,
-        "condition_number": _finite(metrics.condition_number, "condition number") if full else float(metrics.condition_number if metrics.condition_number else 0.0),
+        "condition_number": _finite(metrics.condition_number, "condition number") if full else CONDITION_CAP,
         "near_singular": bool(metrics.near_singular),
         "warnings": list(metrics.warnings),
     }

@@ -1,14 +1,14 @@
 """Forward kinematics and the geometric Jacobian, numerically, from elementary motions.
 
 A frame is kept as its three axes x, y, z and origin p in the base frame.
-Post-multiplying by an elementary motion (Spong §3.2, the DH transform
+Post-multiplying by an elementary motion (Spong ch. 3, the DH transform
 A_i = Rot_z(θ) Trans_z(d) Trans_x(a) Rot_x(α) built one factor at a time)
 changes only a few of them:
 
 * Rot_z(v): x' = c x + s y, y' = c y − s x;  Rot_x(v): y' = c y + s z, z' = c z − s y;
 * Trans_z(v): p' = p + v z;  Trans_x(v): p' = p + v x.
 
-The geometric Jacobian (Spong §4.6) is assembled by the chain rule over the
+The geometric Jacobian (Spong ch. 4) is assembled by the chain rule over the
 motions: a motion m of value v_m(q) contributes the twist ξ_m (in the base
 frame, referred to the tool point o_n) times ∂v_m/∂q_j to column j,
 
@@ -36,26 +36,26 @@ _cos = math.cos
 _sin = math.sin
 
 
-def run_program(program: Sequence[tuple[int, Any]], vals: Sequence[float], stop: int | None = None):
+def run_program(program: Sequence[tuple[int, Any]], vals: Sequence[float]):
     """Run a motion program with floats: the DH frames, the axis of each variable motion, the body frames.
 
-    Returns ``(frames, axes, bodies)``: ``frames[k-1]`` and ``bodies[b]`` are
-    12-tuples ``(x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2)`` (the top
-    three rows of the 4×4 transform, row by row) and ``axes[m]`` is
+    Returns ``(frames, axes, bodies)``: ``frames`` and ``bodies`` are flat
+    lists of 16 floats a frame, the 4×4 transforms row by row
+    (``frames[16 (k-1) : 16 k]`` is T0^k), and ``axes[m]`` is
     ``(u0, u1, u2, p0, p1, p2)``, the axis and a point of variable motion m in
     the base frame.
 
     >>> from app.numeric.compile import VAR_RZ, TRANS_X, SAVE
     >>> frames, axes, _ = run_program([(VAR_RZ, 0), (TRANS_X, 2.0), (SAVE, 1)], [math.pi / 2])
-    >>> [round(v, 12) + 0.0 for v in frames[0]]
-    [0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 1.0, 0.0]
+    >>> [round(v, 12) + 0.0 for v in frames]
+    [0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
     """
     x0 = y1 = z2 = 1.0
     x1 = x2 = y0 = y2 = z0 = z1 = p0 = p1 = p2 = 0.0
-    frames: list[tuple[float, ...]] = []
+    frames: list[float] = []
     axes: list[tuple[float, ...]] = []
-    bodies: list[tuple[float, ...]] = []
-    for code, arg in (program if stop is None else program[:stop]):
+    bodies: list[float] = []
+    for code, arg in program:
         if code == VAR_RZ:
             v = vals[arg]
             c = _cos(v)
@@ -63,7 +63,7 @@ def run_program(program: Sequence[tuple[int, Any]], vals: Sequence[float], stop:
             x0, x1, x2, y0, y1, y2 = c * x0 + s * y0, c * x1 + s * y1, c * x2 + s * y2, c * y0 - s * x0, c * y1 - s * x1, c * y2 - s * x2
             axes.append((z0, z1, z2, p0, p1, p2))
         elif code == SAVE:
-            frames.append((x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2))
+            frames += (x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2, 0.0, 0.0, 0.0, 1.0)
         elif code == TRANS_X:
             p0 += arg * x0
             p1 += arg * x1
@@ -115,9 +115,9 @@ def run_program(program: Sequence[tuple[int, Any]], vals: Sequence[float], stop:
                 x0 = y1 = z2 = 1.0
                 x1 = x2 = y0 = y2 = z0 = z1 = p0 = p1 = p2 = 0.0
             else:
-                x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2 = frames[arg - 1]
+                x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2 = frames[16 * arg - 16:16 * arg - 4]
         elif code == BODY:
-            bodies.append((x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2))
+            bodies += (x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2, 0.0, 0.0, 0.0, 1.0)
         else:  # pragma: no cover - the compiler emits only the codes above
             raise AssertionError(f"unknown instruction {code}")
     return frames, axes, bodies
@@ -142,17 +142,13 @@ def twists_at(axes: Sequence[tuple[float, ...]], rotation: Sequence[bool], point
     return result
 
 
-def frames_to_array(frames: Sequence[tuple[float, ...]]) -> np.ndarray:
-    """(k, 4, 4) homogeneous transforms from 12-tuples (see :func:`run_program`).
+def frames_to_array(frames: Sequence[float]) -> np.ndarray:
+    """(k, 4, 4) homogeneous transforms from a flat list of 16 k floats (see :func:`run_program`).
 
-    >>> frames_to_array([(1.0, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)])[0, 0]
+    >>> frames_to_array([1.0, 0.0, 0.0, 5.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0])[0, 0]
     array([1., 0., 0., 5.])
     """
-    flat: list[float] = []
-    for f in frames:
-        flat.extend(f)
-        flat.extend((0.0, 0.0, 0.0, 1.0))
-    return np.array(flat, dtype=float).reshape(len(frames), 4, 4)
+    return np.array(frames, dtype=float).reshape(-1, 4, 4)
 
 
 class BatchKinematics(NamedTuple):
@@ -163,7 +159,12 @@ class BatchKinematics(NamedTuple):
     manipulability: np.ndarray
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b over the last axis, broadcasting (faster than ``np.cross`` on small arrays).
+
+    >>> cross(np.array([1.0, 0.0, 0.0]), np.array([[0.0, 1.0, 0.0]]))
+    array([[0., 0., 1.]])
+    """
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
@@ -238,6 +239,12 @@ def check_vector(values: Any, n: int, name: str) -> list[float]:
     ...
     ValueError: q must have 2 values (one per joint), got 1
     """
+    if type(values) is list and len(values) == n:
+        try:
+            if all(type(v) is float for v in values) and math.isfinite(sum(values) * 0.0):
+                return values
+        except OverflowError:  # pragma: no cover
+            pass
     if isinstance(values, np.ndarray):
         if values.ndim != 1:
             raise ValueError(f"{name} must be a vector of {n} numbers, got an array of shape {values.shape}")
@@ -273,9 +280,12 @@ class KinematicsMixin:
             vals = self._c.values(*q)
         except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
             raise ValueError(f"the DH table cannot be evaluated at q = {q}: {error}") from None
-        for v in vals:
-            if not math.isfinite(v):
-                raise ValueError(f"the DH table is not finite at q = {q}")
+        try:
+            finite = math.isfinite(sum(vals))
+        except TypeError:  # a complex value
+            finite = False
+        if not finite and not all(isinstance(v, float) and math.isfinite(v) for v in vals):
+            raise ValueError(f"the DH table is not finite at q = {q}")
         return vals
 
     def _derivatives(self, q: list[float]) -> np.ndarray:
@@ -310,7 +320,7 @@ class KinematicsMixin:
         """(vals, frames, axes) of the serial chain at q (validated floats)."""
         c = self._c
         vals = self._values(q)
-        frames, axes, _ = run_program(c.program, vals, c.main_length)
+        frames, axes, _ = run_program(self._main_program, vals)
         return vals, frames, axes
 
     def _jacobian_from(self, q: list[float], frames, axes) -> np.ndarray:
@@ -318,14 +328,48 @@ class KinematicsMixin:
         M = c.main_variables
         if M == 0:
             return np.zeros((6, c.n))
-        f = frames[-1]
-        tw = twists_at(axes, self._main_rotation, (f[3], f[7], f[11]))
+        tw = twists_at(axes, self._main_rotation, (frames[-13], frames[-9], frames[-5]))
+        columns = self._jacobian_columns
+        if columns is None:  # G depends on q
+            G = self._derivatives(q)[:M]
+            return (G.T @ np.array(tw)).T
+        cols = []
+        for terms in columns:
+            if len(terms) == 1:
+                m, k = terms[0]
+                cols.append(tw[m] if k == 1.0 else [k * x for x in tw[m]])
+            else:
+                col = [0.0] * 6
+                for m, k in terms:
+                    t = tw[m]
+                    col = [a + k * b for a, b in zip(col, t)]
+                cols.append(col)
+        return np.array(cols, dtype=float).T
+
+    def _jacobian_derivative_from(self, q: list[float], frames, axes) -> np.ndarray:
+        c = self._c
+        M, n = c.main_variables, c.n
+        if M == 0:
+            return np.zeros((n, 6, n))
+        tw = np.array(twists_at(axes, self._main_rotation, (frames[-13], frames[-9], frames[-5])))
+        v, w = tw[:, :3], tw[:, 3:]
+        wv = cross(w[:, None, :], v[None, :, :])  # [a, b] = ω_a × v_b
+        ww = cross(w[:, None, :], w[None, :, :])  # [a, b] = ω_a × ω_b
+        upstream = self._upstream  # [a, b]: motion a is motion b or comes before it
+        P = np.empty((M, M, 6))  # P[a, b] = ∂ξ_b/∂v_a
+        P[..., :3] = np.where(upstream, wv, np.swapaxes(wv, 0, 1))
+        P[..., 3:] = np.where(upstream, ww, 0.0)
         G = self._derivatives(q)[:M]
-        return (G.T @ np.array(tw)).T
+        A = np.tensordot(G, P, axes=(0, 0))  # (j, b, x) = Σ_a G_aj P[a, b, x]
+        dJ = np.tensordot(A, G, axes=(1, 0))  # (j, x, k) = Σ_b A[j, b, x] G_bk
+        H = self._second_derivatives(q)
+        if H is not None:
+            dJ = dJ + np.einsum("bkj,bx->jxk", H[:M], tw)
+        return dJ
 
     # -- public ---------------------------------------------------------------------------------
     def frames(self, q: Any) -> np.ndarray:
-        """T0^1 … T0^n, an (n, 4, 4) array: the products A_1 ⋯ A_i of the DH matrices (Spong eq. 3.10–3.13).
+        """T0^1 … T0^n, an (n, 4, 4) array: the products A_1 ⋯ A_i of the DH matrices (Spong ch. 3).
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -338,7 +382,7 @@ class KinematicsMixin:
         return frames_to_array(frames)
 
     def end_pose(self, q: Any) -> np.ndarray:
-        """T0^n = A_1 ⋯ A_n, the 4×4 pose of the last DH frame (Spong eq. 3.13).
+        """T0^n = A_1 ⋯ A_n, the 4×4 pose of the last DH frame (Spong ch. 3).
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -347,10 +391,10 @@ class KinematicsMixin:
         array([1.8, 0. , 0. ])
         """
         _, frames, _ = self._main_kinematics(self._q(q))
-        return frames_to_array(frames[-1:])[0]
+        return frames_to_array(frames[-16:])[0]
 
     def jacobian(self, q: Any) -> np.ndarray:
-        """The geometric Jacobian J(q), 6 × n, [v; ω] in the base frame at o_n (Spong eq. 4.64–4.67).
+        """The geometric Jacobian J(q), 6 × n, [v; ω] in the base frame at o_n (Spong ch. 4).
 
         Column j = Σ_m ∂v_m/∂q_j ξ_m over the elementary motions (module
         docstring), so a coupled drive such as θ2 = q2 − q1 is exact.
@@ -366,6 +410,26 @@ class KinematicsMixin:
         qv = self._q(q)
         _, frames, axes = self._main_kinematics(qv)
         return self._jacobian_from(qv, frames, axes)
+
+    def jacobian_derivative(self, q: Any) -> np.ndarray:
+        """∂J/∂q_j for j = 1..n, an (n, 6, n) array (the kinematic Hessian; J̇ = Σ_j ∂J/∂q_j q̇_j).
+
+        With ξ = [v; ω] the twist of a motion at the tool point, a motion a
+        moves the twist of motion b by ∂ξ_b/∂v_a = [ω_a × v_b; ω_a × ω_b]
+        when a is b or comes before it (the axis of b is carried along) and
+        by [ω_b × v_a; 0] when a comes after b (only the tool point moves);
+        then ∂J[:, k]/∂q_j = Σ_ab G_aj G_bk ∂ξ_b/∂v_a + Σ_b H_bkj ξ_b.
+
+        >>> from app.model import load_robot
+        >>> from app.numeric import NumericRobot
+        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
+        >>> robot.jacobian_derivative([0.0, 0.0])[1][:2].round(12) + 0.0   # ∂J_v/∂q2 = −l2 [c12, c12; s12, s12]
+        array([[-0.8, -0.8],
+               [ 0. ,  0. ]])
+        """
+        qv = self._q(q)
+        _, frames, axes = self._main_kinematics(qv)
+        return self._jacobian_derivative_from(qv, frames, axes)
 
     def frames_and_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
         """(frames(q), jacobian(q)) from one pass over the chain.
@@ -404,7 +468,7 @@ class KinematicsMixin:
         N = Q.shape[0]
         M = len(c.variable_exprs)
         cols = [Q[:, j] for j in range(c.n)]
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"):  # domain errors become NaN, refused below
             if c.affine:
                 offsets = np.array([float(v) for v in c.values(*([0.0] * c.n))]) if M else np.zeros(0)
                 vals = Q @ c.G.T + offsets
@@ -420,17 +484,24 @@ class KinematicsMixin:
         T[:, :3, 3] = P
         T[:, 3, 3] = 1.0
         Mm = c.main_variables
-        tw = np.zeros((N, Mm, 6))
-        for m, ((u, p), rot) in enumerate(zip(axes, self._main_rotation)):
-            if rot:
-                tw[:, m, :3] = _cross(u, P - p)
-                tw[:, m, 3:] = u
-            else:
-                tw[:, m, :3] = u
-        if c.affine:
-            J = np.einsum("Nmx,mj->Nxj", tw, c.G[:Mm])
-        else:
+        twists = []
+        for (u, p), rot in zip(axes, self._main_rotation):
+            twists.append((cross(u, P - p), u) if rot else (u, None))
+        J = np.zeros((N, 6, c.n))
+        if self._jacobian_columns is not None:
+            for j, terms in enumerate(self._jacobian_columns):
+                for m, k in terms:
+                    lin, ang = twists[m]
+                    J[:, :3, j] += lin if k == 1.0 else k * lin
+                    if ang is not None:
+                        J[:, 3:, j] += ang if k == 1.0 else k * ang
+        elif Mm:
             flat = [np.broadcast_to(np.asarray(g, float), (N,)) for g in c.G_numpy(*cols)]
             G = np.stack(flat, axis=-1).reshape(N, M, c.n)[:, :Mm]
-            J = np.einsum("Nmx,Nmj->Nxj", tw, G)
+            if not np.all(np.isfinite(G)):
+                raise ValueError("the derivatives of the DH table are not finite at some of the configurations")
+            for m, (lin, ang) in enumerate(twists):
+                J[:, :3, :] += lin[:, :, None] * G[:, m, None, :]
+                if ang is not None:
+                    J[:, 3:, :] += ang[:, :, None] * G[:, m, None, :]
         return BatchKinematics(T, J, self._batch_manipulability(J))

@@ -23,11 +23,21 @@ Definitions (J_t = the task rows of J, k = min(rows, n))
   prismatic joints, 1 for revolute), where L is the characteristic length of
   the arm at q, the sum of the lengths of its translations (Σ |a_i| + |d_i|,
   prismatic extensions included; 1 m if that is 0).  Every entry of J_n is a
-  ratio of lengths, so the thresholds do not depend on the size or units of
+  ratio of lengths, so the tests below do not depend on the size or units of
   the robot.  ``rank`` counts the singular values of J_n above
-  :data:`RANK_TOLERANCE` (1e-9); ``near_singular`` is True when the smallest
-  singular value of J_n is below :data:`NEAR_SINGULAR_THRESHOLD` (0.05), e.g.
-  within about 6° of the straight elbow of the planar 2R arm.
+  :data:`RANK_TOLERANCE` (1e-9).
+* ``near_singular``: the rank is below k, or the configuration is within
+  :data:`NEAR_SINGULAR_DISTANCE` (5°) of a singular configuration, by the
+  first-order estimate of the joint-space distance d = σ_k / |∇σ_k| with σ_k
+  the smallest singular value of J_n and ∂σ_k/∂q_j = u_kᵀ (∂J_n/∂q_j) v_k
+  (u_k, v_k its singular vectors, ∂J/∂q_j exactly, from
+  :meth:`~app.numeric.kinematics.KinematicsMixin.jacobian_derivative`;
+  prismatic joints are measured in units of L).  Where σ_k vanishes linearly,
+  as for sin q2 of the planar 2R elbow or sin q5 of a spherical wrist, d is
+  the angle to the singular configuration (1° away gives d = 1.0°).  A bare
+  threshold on σ_k was not used: a 6-axis arm's σ_k is small at most poses
+  (the PUMA's median is 0.07), so no single value separates "near" from
+  "far" across robots.
 """
 
 from __future__ import annotations
@@ -39,7 +49,7 @@ from typing import Any, Sequence
 import numpy as np
 
 RANK_TOLERANCE = 1e-9
-NEAR_SINGULAR_THRESHOLD = 0.05
+NEAR_SINGULAR_DISTANCE = math.radians(5.0)
 CONDITION_CAP = 1e12
 ROW_NAMES = ("v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z")
 _ROW_IN_USE_TOLERANCE = 1e-9
@@ -57,6 +67,7 @@ class JacobianMetrics:
     condition_number: float
     near_singular: bool
     characteristic_length: float
+    singularity_distance: float  # first-order joint-space distance to a singular configuration (inf: none in sight)
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -90,24 +101,51 @@ def scaled_jacobian(J_task: np.ndarray, task_rows: Sequence[int], prismatic: Seq
     """
     rows = np.array([1.0 / length if r < 3 else 1.0 for r in task_rows])
     cols = np.array([length if p else 1.0 for p in prismatic])
-    return J_task * rows[:, None] * cols[None, :]
+    return J_task * (rows[:, None] * cols[None, :])
 
 
-def jacobian_metrics(J: np.ndarray, task_rows: Sequence[int], prismatic: Sequence[bool], length: float) -> JacobianMetrics:
+def singularity_distance(sigma: float, u: np.ndarray, v: np.ndarray, dJ: np.ndarray) -> float:
+    """d = σ_k / |∇σ_k| with ∂σ_k/∂q_j = uᵀ (∂J_n/∂q_j) v: the first-order distance to where σ_k = 0.
+
+    ``dJ`` stacks the ∂J_n/∂q_j, shape (n, rows, n).
+
+    >>> # J_n = diag(1, sin q) at q = 0.1: σ_2 = sin 0.1, ∂J_n/∂q = diag(0, cos 0.1)
+    >>> d = singularity_distance(math.sin(0.1), np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([np.diag([0.0, math.cos(0.1)])]))
+    >>> round(d, 6)   # tan 0.1
+    0.100335
+    """
+    if sigma <= 0.0:
+        return 0.0
+    gradient = float(np.linalg.norm((dJ @ v) @ u))
+    return sigma / gradient if gradient > 0.0 else math.inf
+
+
+def jacobian_metrics(
+    J: np.ndarray,
+    task_rows: Sequence[int],
+    prismatic: Sequence[bool],
+    length: float,
+    jacobian_derivatives: Sequence[np.ndarray] | None = None,
+    revolute_only: bool = False,
+) -> JacobianMetrics:
     """Singular values, rank, manipulability, condition number and the near-singular flag (module docstring).
+
+    ``jacobian_derivatives`` are ∂J/∂q_j (6 × n each, prismatic q_j per unit
+    length L); without them only the rank decides ``near_singular``.
 
     >>> J = np.array([[0.0, 0.0], [1.8, 0.8], [0, 0], [0, 0], [0, 0], [1.0, 1.0]])   # planar 2R, q2 = 0
     >>> m = jacobian_metrics(J, (0, 1), [False, False], 1.8)
-    >>> m.rank, m.near_singular, m.condition_number, round(m.manipulability, 12)
-    (1, True, 1000000000000.0, 0.0)
+    >>> m.rank, m.near_singular, m.condition_number, round(m.manipulability, 12), m.singularity_distance
+    (1, True, 1000000000000.0, 0.0, 0.0)
     """
-    Jt = J[list(task_rows)]
+    rows = list(task_rows)
+    Jt = J[rows]
     if Jt.size == 0:
-        sv = np.zeros(0)
-        svn = np.zeros(0)
+        sv = svn = np.zeros(0)
+        U = Vt = np.zeros((0, 0))
     else:
         sv = np.linalg.svd(Jt, compute_uv=False)
-        svn = np.linalg.svd(scaled_jacobian(Jt, task_rows, prismatic, length), compute_uv=False)
+        U, svn, Vt = np.linalg.svd(scaled_jacobian(Jt, rows, prismatic, length))
     k = len(sv)
     rank = int(np.sum(svn > RANK_TOLERANCE))
     manipulability = float(np.prod(sv)) if k else 0.0
@@ -115,8 +153,14 @@ def jacobian_metrics(J: np.ndarray, task_rows: Sequence[int], prismatic: Sequenc
         condition = CONDITION_CAP
     else:
         condition = float(sv[0] / sv[-1])
-    smallest = float(svn[-1]) if k else 0.0
-    near = bool(k == 0 or smallest < NEAR_SINGULAR_THRESHOLD)
+    if rank < k or k == 0:
+        distance = 0.0
+    elif jacobian_derivatives is None:
+        distance = math.inf
+    else:
+        dJn = scaled_jacobian(np.asarray(jacobian_derivatives)[:, rows, :], rows, prismatic, length)
+        distance = singularity_distance(float(svn[k - 1]), U[:, k - 1], Vt[k - 1], dJn)
+    near = bool(rank < k or k == 0 or distance < NEAR_SINGULAR_DISTANCE)
     warnings = []
     if rank < k:
         warnings.append(
@@ -124,11 +168,12 @@ def jacobian_metrics(J: np.ndarray, task_rows: Sequence[int], prismatic: Sequenc
             f"(smallest singular value {float(sv[-1]):.3g})"
         )
     elif near:
+        how_far = f"{math.degrees(distance):.2g}°" if revolute_only else f"{distance:.2g} (radians; prismatic joints in units of {length:.3g} m)"
         warnings.append(
-            f"near a singularity: smallest singular value {float(sv[-1]):.3g} "
-            f"({smallest:.3g} relative to the arm's length {length:.3g} m, below {NEAR_SINGULAR_THRESHOLD})"
+            f"near a singularity: about {how_far} from a singular configuration "
+            f"(smallest singular value {float(sv[-1]):.3g})"
         )
-    return JacobianMetrics(sv, svn, rank, manipulability, condition, near, length, warnings)
+    return JacobianMetrics(sv, svn, rank, manipulability, condition, near, length, distance, warnings)
 
 
 def batch_manipulability(J: np.ndarray, task_rows: Sequence[int]) -> np.ndarray:
@@ -202,18 +247,23 @@ class MetricsMixin:
         qv = self._q(q)
         vals, frames, axes = self._main_kinematics(qv)
         J = self._jacobian_from(qv, frames, axes)
-        return self._metrics_from(qv, vals, J)
+        return self._metrics_from(qv, vals, J, frames, axes)
 
-    def _metrics_from(self, q: list[float], vals: Sequence[float], J: np.ndarray) -> JacobianMetrics:
+    def _metrics_from(self, q: list[float], vals: Sequence[float], J: np.ndarray, frames, axes) -> JacobianMetrics:
         c = self._c
-        result = jacobian_metrics(J, self.task_rows, [t == "P" for t in c.joint_types], self._length_from(vals))
+        length = self._length_from(vals)
+        prismatic = [t == "P" for t in c.joint_types]
+        dJ = self._jacobian_derivative_from(q, frames, axes)
+        if any(prismatic):
+            dJ = dJ * np.array([length if p else 1.0 for p in prismatic])[:, None, None]  # per unit q_j / L
+        result = jacobian_metrics(J, self.task_rows, prismatic, length, jacobian_derivatives=dJ, revolute_only=not any(prismatic))
         for name, value, (lo, hi) in zip(c.joint_names, q, c.limits):
             if value < lo - 1e-12 or value > hi + 1e-12:
                 result.warnings.append(f"{name} = {value:.4g} is outside its limits [{lo:.4g}, {hi:.4g}]")
         return result
 
     def singular_values(self, q: Any) -> np.ndarray:
-        """σ_1 ≥ … ≥ σ_k of the task rows of J(q) (Spong §4.11 manipulability ellipsoid semi-axes).
+        """σ_1 ≥ … ≥ σ_k of the task rows of J(q) (the semi-axes of the manipulability ellipsoid, Spong ch. 4).
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -234,7 +284,7 @@ class MetricsMixin:
         return self.metrics(q).rank
 
     def manipulability(self, q: Any) -> float:
-        """Yoshikawa's manipulability μ = √det(J_t J_tᵀ) = σ_1 ⋯ σ_k of the task rows (Spong §4.11).
+        """Yoshikawa's manipulability μ = √det(J_t J_tᵀ) = σ_1 ⋯ σ_k of the task rows (Yoshikawa 1985; Spong ch. 4).
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -254,7 +304,7 @@ class MetricsMixin:
         return self.metrics(q).condition_number
 
     def near_singular(self, q: Any) -> bool:
-        """True when the smallest singular value of the dimensionless J_n is below 0.05 (module docstring).
+        """True at a singular configuration or within about 5° of one (first-order estimate, module docstring).
 
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
@@ -270,7 +320,7 @@ class MetricsMixin:
         >>> from app.model import load_robot
         >>> from app.numeric import NumericRobot
         >>> NumericRobot.from_robot(load_robot("planar-2r")).warnings([0.0, 0.02])
-        ["near a singularity: smallest singular value 0.00812 (0.00451 relative to the arm's length 1.8 m, below 0.05)"]
+        ['near a singularity: about 1.1° from a singular configuration (smallest singular value 0.00812)']
         """
         return self.metrics(q).warnings
 

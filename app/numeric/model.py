@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from typing import Mapping
 
+import numpy as np
+
 from app.model.robot import Robot
 from app.numeric.compile import Compiled, compile_robot
 from app.numeric.dynamics import DynamicsMixin
@@ -38,6 +40,14 @@ class NumericRobot(KinematicsMixin, MetricsMixin, DynamicsMixin):
         self.name = name
         M = compiled.main_variables
         self._main_rotation = [bool(r) for r in compiled.variable_rotation[:M]]
+        self._main_program = compiled.program[:compiled.main_length]
+        self._upstream = np.triu(np.ones((M, M), dtype=bool))[:, :, None]
+        # per joint j, the (motion, ∂v_m/∂q_j) pairs of the serial chain, when G is constant
+        self._jacobian_columns = None
+        if compiled.G is not None:
+            self._jacobian_columns = [
+                [(m, float(compiled.G[m, j])) for m in range(M) if compiled.G[m, j] != 0.0] for j in range(compiled.n)
+            ]
         self._detect_rows()
         if compiled.has_dynamics:
             self._setup_dynamics()

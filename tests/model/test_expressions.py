@@ -156,3 +156,11 @@ def _evaluate_reference(text, values):
         return values[token] if token in values else float(token)
 
     return expression()
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [("q2 + q2^2/4", q2 + q2**2 / 4), ("2*q1^2", 2 * q1**2), ("-q1^2", -(q1**2)), ("q1^2^2", q1**4)],
+)
+def test_caret_is_power_with_the_precedence_of_double_star(text, expected):
+    assert parse_expression(text) == expected

@@ -1,0 +1,68 @@
+"""Fast numeric functions generated from the simplified symbolic results.
+
+The textbook-form T0^i and J of a robot, with its parameter values substituted,
+are compiled by ``lambdify`` with common-subexpression elimination into one
+flat function of q using the ``math`` module (a few microseconds a call: no
+numpy overhead on tiny arrays).  The direct algorithms of :mod:`app.numeric`
+stay the reference; tests compare the two.
+
+Safe: the expressions were built by dhlab's own parser from whitelisted nodes,
+so the generated source contains only arithmetic, ``math`` functions and the
+joint variables.
+
+>>> from app.model import load_robot
+>>> fast = kinematics_function(load_robot("planar-2r"))
+>>> frames, J = fast([0.0, 0.0])
+>>> frames[-1][0][3], J[1][0]
+(1.8, 1.8)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+
+import sympy
+
+from app.model.expressions import symbol
+from app.model.robot import Robot
+from app.symbolic.kinematics import chain_kinematics, geometric_jacobian
+
+Frames = list[list[list[float]]]
+
+
+def _substitution(robot: Robot, parameters: Mapping[str, float] | None) -> dict:
+    values = {**robot.parameters, **(parameters or {})}
+    missing = [s.name for s in robot.parameter_symbols() if s.name not in values]
+    if missing:
+        raise ValueError(f"no value for the parameter{'s' if len(missing) > 1 else ''} {', '.join(missing)}")
+    return {symbol(name): sympy.Float(value) for name, value in values.items()}
+
+
+def _floats(expr: sympy.Expr) -> sympy.Expr:
+    """Rational coefficients as floats, so the generated code does not divide at every call."""
+    return expr.xreplace({r: sympy.Float(r) for r in expr.atoms(sympy.Rational) if not r.is_Integer})
+
+
+def kinematics_function(robot: Robot, parameters: Mapping[str, float] | None = None) -> Callable[[list[float]], tuple[Frames, list[list[float]]]]:
+    """q ↦ (T0^1 … T0^n as nested lists, J as a 6×n nested list), compiled from the symbolic results."""
+    substitution = _substitution(robot, parameters)
+    kinematics = chain_kinematics(robot)
+    J = geometric_jacobian(robot, kinematics)
+    n = robot.dof
+    entries = [frame[r, c] for frame in kinematics.frames for r in range(3) for c in range(4)]
+    entries += list(J)
+    entries = [_floats(sympy.sympify(e).xreplace(substitution)) for e in entries]
+    flat = sympy.lambdify(robot.joint_variables, entries, modules="math", cse=True)
+    last_row = [0.0, 0.0, 0.0, 1.0]
+
+    def evaluate(q: list[float]) -> tuple[Frames, list[list[float]]]:
+        values = flat(*q)
+        frames = []
+        for i in range(n):
+            base = 12 * i
+            frames.append([values[base:base + 4], values[base + 4:base + 8], values[base + 8:base + 12], last_row])
+        jacobian_start = 12 * n
+        jacobian = [values[jacobian_start + r * n: jacobian_start + (r + 1) * n] for r in range(6)]
+        return frames, jacobian
+
+    return evaluate
