@@ -155,9 +155,21 @@ def numeric_section() -> list[dict]:
     qd = rng.uniform(-1, 1, 6)
     qdd = rng.uniform(-1, 1, 6)
     rows = []
-    ours_fk_j = per_call(lambda: robot.frames_and_jacobian(q))
-    ours_svd = per_call(lambda: robot.metrics(q))
-    ours_dyn = per_call(lambda: robot.dynamics(q, qd, qdd), number=500)
+    from app.symbolic.codegen import dynamics_function, kinematics_function
+
+    direct_fk_j = per_call(lambda: robot.frames_and_jacobian(q))
+    direct_dyn = per_call(lambda: robot.dynamics(q, qd, qdd), number=500)
+    start = time.perf_counter()
+    fast_kinematics = kinematics_function(load_robot("puma560"))
+    kinematics_compile = time.perf_counter() - start
+    start = time.perf_counter()
+    fast_dynamics = dynamics_function(load_robot("puma560"))
+    dynamics_compile = time.perf_counter() - start
+    q_list, qd_list, qdd_list = list(q), list(qd), list(qdd)
+    ours_fk_j = per_call(lambda: fast_kinematics(q_list))
+    ours_svd = per_call(lambda: np.linalg.svd(np.array(fast_kinematics(q_list)[1]), compute_uv=False))
+    ours_dyn = per_call(lambda: fast_dynamics(q_list, qd_list, qdd_list), number=500)
+    print(f"{'generated code compiled once per robot (kinematics / dynamics)':58} {kinematics_compile:.2f} s / {dynamics_compile:.1f} s")
 
     rtb_fk_j = rtb_coriolis = rtb_rne = None
     try:
@@ -176,9 +188,11 @@ def numeric_section() -> list[dict]:
     except ImportError as error:  # the bench extra is not installed
         print(f"(baselines skipped: {error})")
         pin_fk_j = pin_dyn = None
-    rows.append(show("frames + J", ours_fk_j, "µs", rtb_fk_j, "RTB fkine + jacob0", "≤ 10 µs, ≥ 10× RTB"))
-    rows.append(show("frames + J + SVD metrics", ours_svd, "µs", rtb_fk_j, "RTB fkine + jacob0", "≤ 30 µs"))
-    rows.append(show("D, C, gravity, τ together", ours_dyn, "µs", rtb_coriolis, "RTB coriolis alone", "≤ 100 µs"))
+    rows.append(show("frames + J (generated)", ours_fk_j, "µs", rtb_fk_j, "RTB fkine + jacob0", "≤ 10 µs, ≥ 10× RTB"))
+    rows.append(show("frames + J (direct algorithm)", direct_fk_j, "µs", rtb_fk_j, "RTB fkine + jacob0"))
+    rows.append(show("frames + J + singular values (generated)", ours_svd, "µs", rtb_fk_j, "RTB fkine + jacob0", "≤ 30 µs"))
+    rows.append(show("D, C, gravity, τ together (generated)", ours_dyn, "µs", rtb_coriolis, "RTB coriolis alone", "≤ 100 µs"))
+    rows.append(show("D, C, gravity, τ together (direct algorithm)", direct_dyn, "µs", rtb_coriolis, "RTB coriolis alone"))
     if rtb_rne:
         show("  (RTB rne alone, for scale)", rtb_rne, "µs")
     if pin_fk_j:
@@ -187,7 +201,7 @@ def numeric_section() -> list[dict]:
 
     Q = rng.uniform(-1, 1, (10_000, 6))
     batch = min(timeit.repeat(lambda: robot.batch_kinematics(Q), repeat=5, number=1))
-    loop = per_call(lambda: robot.frames_and_jacobian(q), number=200) * 10_000
+    loop = direct_fk_j * 10_000
     rows.append(show("batch: 10,000 configurations, FK + J", batch, "ms", loop, "10,000 single calls", "≤ 20 ms"))
     return rows
 

@@ -66,3 +66,48 @@ def kinematics_function(robot: Robot, parameters: Mapping[str, float] | None = N
         return frames, jacobian
 
     return evaluate
+
+
+def dynamics_function(robot: Robot, parameters: Mapping[str, float] | None = None):
+    """(q, q̇, q̈) ↦ (D, C, φ, τ) as nested lists, compiled from the symbolic D, Christoffel C and φ.
+
+    >>> from app.model import load_robot
+    >>> fast = dynamics_function(load_robot("planar-2r"))
+    >>> D, C, phi, tau = fast([0.0, 0.0], [0.0, 0.0], [0.0, 0.0])
+    >>> round(D[1][1], 6), round(phi[1], 6)   # I2 + m2 lc2², m2 g lc2
+    (0.21, 3.924)
+    """
+    from app.symbolic.dynamics import (
+        body_jacobians,
+        christoffel_symbols,
+        coriolis_matrix,
+        gravity_vector,
+        inertia_matrix,
+        potential_energy,
+        velocity_symbols,
+    )
+
+    substitution = _substitution(robot, parameters)
+    n = robot.dof
+    q = robot.joint_variables
+    qd = velocity_symbols(q)
+    bodies = body_jacobians(robot)
+    D = inertia_matrix(robot, bodies)
+    C = coriolis_matrix(christoffel_symbols(D, q), qd)
+    phi = gravity_vector(potential_energy(robot, bodies), q)
+    entries = [D[i, j] for i in range(n) for j in range(n)] + list(C) + list(phi)
+    entries = [_floats(sympy.sympify(e).xreplace(substitution)) for e in entries]
+    flat = sympy.lambdify(q + qd, entries, modules="math", cse=True)
+
+    def evaluate(q_: list[float], qd_: list[float], qdd_: list[float]):
+        values = flat(*q_, *qd_)
+        D_ = [values[i * n:(i + 1) * n] for i in range(n)]
+        C_ = [values[n * n + i * n: n * n + (i + 1) * n] for i in range(n)]
+        phi_ = values[2 * n * n:]
+        tau = [
+            sum(D_[k][j] * qdd_[j] + C_[k][j] * qd_[j] for j in range(n)) + phi_[k]
+            for k in range(n)
+        ]
+        return D_, C_, phi_, tau
+
+    return evaluate
