@@ -1,28 +1,82 @@
 """The ASGI application (``app.main:app``), built by :func:`create_app`.
 
-The API routes live in ``app/api`` (one router per concern); this module only
-assembles them.  The full REST service of CONTRACT.md is the API issue's work;
-until then the app serves the health check and the built-in robots.
+Routers live in ``app/api/routes`` (one per concern), thin layers over the
+pure core.  Start-up opens the derivation cache, starts the worker pool and
+warms the cache for the built-in robots in the background.
 """
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
+import logging
 from typing import Any
 
-from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi_offline import FastAPIOffline
 
 from app import __version__
-from app.api.robots import router as robots_router
+from app.api.cache import DerivationCache
+from app.api.middleware import BodyLimitMiddleware, SecureHeadersMiddleware
+from app.api.problems import install_problem_handlers
+from app.api.routes import derivations, evaluate, health, robots
+from app.api.settings import Settings
+from app.api.workers import DerivationService
+from app.model.spec import builtin_robot_ids, load_robot
+
+log = logging.getLogger("dhlab")
+WARM_TIMEOUT = 600.0
 
 
-def create_app(settings: dict[str, Any] | None = None) -> FastAPI:
-    app = FastAPI(title="dhlab", version=__version__, description="Robot-arm kinematics and dynamics from DH tables, derived step by step.")
+async def warm_builtin_cache(service: DerivationService) -> None:
+    """Derive every built-in robot once, one at a time, so the first students get cached answers."""
+    for robot_id in builtin_robot_ids():
+        robot = load_robot(robot_id)
+        kinds = ["kinematics"] + (["dynamics"] if robot.has_dynamics else [])
+        for kind in kinds:
+            try:
+                await service.derive(kind, robot, timeout=WARM_TIMEOUT)
+            except asyncio.CancelledError:
+                raise
+            except Exception as error:  # warming is best effort; requests report their own errors
+                log.info("warming %s %s skipped: %s", robot_id, kind, getattr(error, "detail", error))
 
-    @app.get("/healthz")
-    def healthz() -> dict[str, str]:
-        return {"status": "ok", "version": __version__}
 
-    app.include_router(robots_router)
+def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffline:
+    if isinstance(settings, dict):
+        settings = Settings(**settings)
+    settings = settings or Settings()
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app):
+        cache = DerivationCache(settings.cache_dir)
+        service = DerivationService(settings, cache)
+        service.start()
+        app.state.derivations = service
+        warming = asyncio.create_task(warm_builtin_cache(service)) if settings.warm_builtins else None
+        try:
+            yield
+        finally:
+            if warming is not None:
+                warming.cancel()
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await warming
+            service.stop()
+
+    app = FastAPIOffline(
+        title="dhlab",
+        version=__version__,
+        description="Robot-arm kinematics and dynamics from DH tables, derived step by step in the textbook's notation.",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+    install_problem_handlers(app)
+    for module in (health, robots, derivations, evaluate):
+        app.include_router(module.router)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["content-type"])
+    app.add_middleware(SecureHeadersMiddleware)
+    app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
     return app
 
 

@@ -1,0 +1,102 @@
+"""Content-addressed cache of derivations: in memory and in SQLite on disk, stored as JSON (never pickle).
+
+Key: sha256 of the derivation kind, the canonical spec JSON and the dhlab and
+sympy versions.  Any disk problem (corrupt file, read-only directory, full
+disk) is logged and the cache degrades to memory only: never an error to the user.
+
+>>> cache = DerivationCache(None)
+>>> cache.put("k", {"a": 1}); cache.get("k")
+{'a': 1}
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import sqlite3
+import threading
+from collections import OrderedDict
+from pathlib import Path
+from typing import Any
+
+import sympy
+
+from app import __version__
+
+log = logging.getLogger("dhlab.cache")
+MEMORY_ENTRIES = 256
+
+
+def cache_key(kind: str, spec_json: str) -> str:
+    text = json.dumps([kind, spec_json, __version__, sympy.__version__])
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+class DerivationCache:
+    def __init__(self, directory: Path | None):
+        self._memory: OrderedDict[str, str] = OrderedDict()
+        self._lock = threading.Lock()
+        self._db: sqlite3.Connection | None = None
+        if directory is not None:
+            self._open(Path(directory))
+
+    def _open(self, directory: Path) -> None:
+        path = directory / "derivations.sqlite3"
+        try:
+            directory.mkdir(parents=True, exist_ok=True)
+            db = sqlite3.connect(path, check_same_thread=False, timeout=5)
+            db.execute("CREATE TABLE IF NOT EXISTS derivation (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+            db.execute("SELECT COUNT(*) FROM derivation").fetchone()
+            db.commit()
+            self._db = db
+        except (sqlite3.Error, OSError) as error:
+            log.warning("derivation cache at %s unusable (%s); keeping results in memory only", path, error)
+            self._db = None
+
+    @property
+    def persistent(self) -> bool:
+        return self._db is not None
+
+    def get(self, key: str) -> dict[str, Any] | None:
+        with self._lock:
+            text = self._memory.get(key)
+            if text is not None:
+                self._memory.move_to_end(key)
+            elif self._db is not None:
+                try:
+                    row = self._db.execute("SELECT value FROM derivation WHERE key = ?", (key,)).fetchone()
+                    text = row[0] if row else None
+                except sqlite3.Error as error:
+                    log.warning("derivation cache read failed (%s); recomputing", error)
+                    text = None
+        if text is None:
+            return None
+        try:
+            value = json.loads(text)
+        except ValueError:
+            log.warning("derivation cache entry %s is corrupt; recomputing", key[:12])
+            return None
+        if not isinstance(value, dict):
+            return None
+        self._remember(key, text)
+        return value
+
+    def put(self, key: str, value: dict[str, Any]) -> None:
+        text = json.dumps(value, separators=(",", ":"))
+        self._remember(key, text)
+        with self._lock:
+            if self._db is None:
+                return
+            try:
+                self._db.execute("INSERT OR REPLACE INTO derivation (key, value) VALUES (?, ?)", (key, text))
+                self._db.commit()
+            except sqlite3.Error as error:
+                log.warning("derivation cache write failed (%s); result kept in memory", error)
+
+    def _remember(self, key: str, text: str) -> None:
+        with self._lock:
+            self._memory[key] = text
+            self._memory.move_to_end(key)
+            while len(self._memory) > MEMORY_ENTRIES:
+                self._memory.popitem(last=False)

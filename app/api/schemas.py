@@ -1,0 +1,140 @@
+"""Request and response models: the shapes of CONTRACT.md, with examples for the OpenAPI schema."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+EXAMPLE_SPEC: dict[str, Any] = {
+    "name": "Planar 2R",
+    "convention": "standard",
+    "joints": [
+        {"type": "R", "q": "q1", "a": "l1", "alpha": "0", "d": "0", "theta": "q1"},
+        {"type": "R", "q": "q2", "a": "l2", "alpha": "0", "d": "0", "theta": "q2"},
+    ],
+    "parameters": {"l1": 1.0, "l2": 0.8},
+}
+ROBOT_FIELD = Field(
+    description="a built-in robot id (GET /api/robots) or a robot spec (CONTRACT.md, 'Robot spec')",
+    examples=["planar-2r", EXAMPLE_SPEC],
+)
+
+
+class RobotRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"robot": "planar-2r"}, {"robot": EXAMPLE_SPEC}]})
+    robot: str | dict[str, Any] = ROBOT_FIELD
+
+
+class EvaluateRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"robot": "planar-2r", "q": [0.3, 1.2], "qd": [0.1, 0.0]}]})
+    robot: str | dict[str, Any] = ROBOT_FIELD
+    q: list[float] = Field(max_length=8, description="joint values (rad for R, m for P), one per joint")
+    qd: list[float] | None = Field(default=None, max_length=8, description="joint velocities (default 0)")
+    qdd: list[float] | None = Field(default=None, max_length=8, description="joint accelerations (default 0)")
+    parameters: dict[str, float] | None = Field(default=None, max_length=200, description="override parameter values")
+
+
+class Matrix(BaseModel):
+    rows: int
+    cols: int
+    entries: list[list[str]]
+    latex: str
+
+
+class Expression(BaseModel):
+    expr: str
+    latex: str
+
+
+class Step(BaseModel):
+    title: str
+    latex: str
+
+
+class Condition(BaseModel):
+    latex: str
+    description: str
+
+
+class Singularity(BaseModel):
+    expression: Expression
+    factors: list[Expression]
+    conditions: list[Condition]
+
+
+class KinematicsResponse(BaseModel):
+    joint_variables: list[str]
+    A: list[Matrix]
+    T: Matrix
+    jacobian: Matrix
+    singularity: Singularity
+    steps: list[Step]
+
+
+class Christoffel(BaseModel):
+    i: int
+    j: int
+    k: int
+    expr: str
+    latex: str
+
+
+class DynamicsResponse(BaseModel):
+    D: Matrix
+    christoffel: list[Christoffel]
+    C: Matrix
+    V: Expression
+    phi: list[Expression]
+    tau: list[Expression]
+    steps: list[Step]
+
+
+class EvaluateResponse(BaseModel):
+    frames: list[list[list[float]]]
+    T: list[list[float]]
+    jacobian: list[list[float]]
+    singular_values: list[float]
+    rank: int
+    manipulability: float
+    condition_number: float
+    near_singular: bool
+    warnings: list[str]
+    D: list[list[float]] | None = None
+    C: list[list[float]] | None = None
+    gravity: list[float] | None = None
+    tau: list[float] | None = None
+
+
+class RobotSummary(BaseModel):
+    id: str
+    name: str
+    dof: int
+    convention: str
+    description: str
+
+
+class Health(BaseModel):
+    status: str
+    version: str
+
+
+class ProblemItem(BaseModel):
+    loc: list[str | int]
+    msg: str
+
+
+class ProblemDocument(BaseModel):
+    type: str
+    title: str
+    status: int
+    detail: str
+    errors: list[ProblemItem]
+
+
+def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    """OpenAPI entries for the problem documents a route can answer."""
+    return {
+        status: {"model": ProblemDocument, "content": {"application/problem+json": {"schema": ProblemDocument.model_json_schema()}}}
+        for status in statuses
+    }
