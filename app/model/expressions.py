@@ -171,11 +171,21 @@ class _Builder:
         raise ExpressionError(f"the operator {_OPERATOR_NAMES.get(type(node.op), '?')} is not allowed")
 
     def _BinOp(self, node: ast.BinOp, depth: int) -> sympy.Expr:
-        op = type(node.op)
+        # Walk a left-leaning chain (a + b - c * d ...) iteratively: a long flat sum is not deep nesting.
+        chain = []
+        while isinstance(node, ast.BinOp) and type(node.op) in _CHAINED:
+            chain.append(node)
+            node = node.left
+        if chain:
+            result = self.build(node, depth)
+            for link in reversed(chain):
+                result = self._combine(type(link.op), result, self.build(link.right, depth))
+            return result
+        return self._combine(type(node.op), self.build(node.left, depth), self.build(node.right, depth))
+
+    def _combine(self, op: type, left: sympy.Expr, right: sympy.Expr) -> sympy.Expr:
         if op not in _BINARY:
             raise ExpressionError(f"the operator {_OPERATOR_NAMES.get(op, '?')} is not allowed")
-        left = self.build(node.left, depth)
-        right = self.build(node.right, depth)
         if op is ast.Pow:
             _check_power(left, right)
             return _real(left**right, "the power")
@@ -216,6 +226,7 @@ _BINARY = {
     ast.Div: lambda a, b: a / b,
     ast.Pow: None,
 }
+_CHAINED = (ast.Add, ast.Sub, ast.Mult, ast.Div)
 _OPERATOR_NAMES = {
     ast.FloorDiv: "'//'", ast.Mod: "'%'", ast.MatMult: "'@'", ast.LShift: "'<<'",
     ast.RShift: "'>>'", ast.BitOr: "'|'", ast.BitXor: "'^'", ast.BitAnd: "'&'", ast.Invert: "'~'", ast.Not: "'not'",

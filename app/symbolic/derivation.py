@@ -161,7 +161,9 @@ def _singularity_steps(singularity, notation: Notation) -> list[dict]:
     steps = [_step("Square part of J used for the determinant", singularity.method)]
     steps.append(_step("Determinant", r"\det = " + notation.latex(singularity.determinant)))
     parts = [notation.latex(singularity.constant)] if singularity.constant != 1 else []
-    parts += [rf"\left({notation.latex(f)}\right)" if f.is_Add else notation.latex(f) for f in singularity.factors]
+    for factor, power in zip(singularity.factors, singularity.multiplicities):
+        text = rf"\left({notation.latex(factor)}\right)" if factor.is_Add or (power > 1 and not factor.is_Symbol) else notation.latex(factor)
+        parts.append(f"{text}^{{{power}}}" if power > 1 else text)
     factored = r" \cdot ".join(parts)
     steps.append(_step("Factored", r"\det = " + (factored or "1")))
     if singularity.conditions:

@@ -78,7 +78,10 @@ def inertia_matrix(robot: Robot, bodies: list[BodyJacobians] | None = None) -> s
     exprs = []
     for body in bodies:
         exprs += [body.mass, *body.inertia, *body.rotation, *body.J_vc, *body.J_w]
-    ring_ = TrigRing(exprs)
+    try:
+        ring_ = TrigRing(exprs)
+    except ValueError:  # e.g. a cell such as theta = sqrt(q1): no polynomial form, plain sympy instead
+        return _inertia_matrix_by_expansion(robot, bodies)
     polys = iter(ring_.polys)
 
     def take(rows: int, cols: int) -> list[list]:
@@ -104,6 +107,19 @@ def inertia_matrix(robot: Robot, bodies: list[BodyJacobians] | None = None) -> s
     return D
 
 
+def _inertia_matrix_by_expansion(robot: Robot, bodies: list[BodyJacobians]) -> sympy.Matrix:
+    n = robot.dof
+    D = sympy.zeros(n, n)
+    for body in bodies:
+        world_inertia = body.rotation * body.inertia * body.rotation.T
+        D += body.mass * body.J_vc.T * body.J_vc + body.J_w.T * world_inertia * body.J_w
+    masses = mass_symbols(robot)
+    for a in range(n):
+        for b in range(a, n):
+            D[a, b] = D[b, a] = textbook_form(D[a, b], collect_on=masses)
+    return D
+
+
 def kinetic_energy(D: sympy.Matrix, velocities: list[sympy.Symbol]) -> sympy.Expr:
     """K = ½ q̇ᵀ D(q) q̇ (Spong eq. 7.50)."""
     qd = sympy.Matrix(velocities)
@@ -116,13 +132,19 @@ def christoffel_symbols(D: sympy.Matrix, variables: list[sympy.Symbol]) -> dict[
     The derivatives are taken in the polynomial ring of :class:`TrigRing` (exact and fast).
     """
     n = len(variables)
-    ring_ = TrigRing(list(D))
-    d = [[ring_.polys[a * n + b] for b in range(n)] for a in range(n)]
+    try:
+        ring_ = TrigRing(list(D))
+    except ValueError:  # no polynomial form: differentiate the expressions themselves
+        ring_ = None
     derivative = {}
     for a in range(n):
         for b in range(a, n):
             for k in range(n):
-                derivative[(a, b, k)] = derivative[(b, a, k)] = ring_.diff(d[a][b], variables[k])
+                if ring_ is None:
+                    value = sympy.diff(D[a, b], variables[k])
+                else:
+                    value = ring_.diff(ring_.polys[a * n + b], variables[k])
+                derivative[(a, b, k)] = derivative[(b, a, k)] = value
     half = sympy.Rational(1, 2)
     symbols = {}
     for i in range(n):
@@ -132,7 +154,10 @@ def christoffel_symbols(D: sympy.Matrix, variables: list[sympy.Symbol]) -> dict[
                     symbols[(i + 1, j + 1, k + 1)] = symbols[(j + 1, i + 1, k + 1)]
                     continue
                 value = derivative[(k, j, i)] + derivative[(k, i, j)] - derivative[(i, j, k)]
-                symbols[(i + 1, j + 1, k + 1)] = half * ring_.to_expr(value) if value != 0 else sympy.Integer(0)
+                if value == 0:
+                    symbols[(i + 1, j + 1, k + 1)] = sympy.Integer(0)
+                else:
+                    symbols[(i + 1, j + 1, k + 1)] = half * (textbook_form(value) if ring_ is None else ring_.to_expr(value))
     return symbols
 
 

@@ -65,17 +65,42 @@ def _to_trig_polynomials(exprs: list[sympy.Expr], reduce: bool = True) -> _TrigP
         substitution[sympy.cos(a)] = cosines[a]
         substitution[sympy.sin(a)] = sines[a]
     polynomial_exprs = [e.xreplace(substitution) for e in expanded]
-    if any(e.atoms(sympy.cos, sympy.sin, sympy.tan) for e in polynomial_exprs):
-        return None
-    trig_symbols = set(cosines.values()) | set(sines.values())
-    others = sorted(set().union(*(e.free_symbols for e in polynomial_exprs)) - trig_symbols, key=lambda s: s.name)
-    generators = list(cosines.values()) + list(sines.values()) + others or [sympy.Symbol("_unused")]
     try:
-        R, *_ = ring(generators, sympy.QQ)
-        polys = [R.from_expr(e) if e.free_symbols else R(sympy.Rational(e)) for e in polynomial_exprs]
-    except (sympy.polys.polyerrors.PolynomialError, ValueError, TypeError, sympy.CoercionFailed):
-        return None
-    back = {cosines[a]: sympy.cos(a) for a in angles} | {sines[a]: sympy.sin(a) for a in angles}
+        # anything else (cos of a constant offset, 1/k, sqrt(l)) becomes an opaque generator
+        parsed, options = sympy.parallel_poly_from_expr(polynomial_exprs, domain=sympy.QQ)
+    except (sympy.polys.polyerrors.PolynomialError, sympy.polys.polyerrors.GeneratorsNeeded):
+        parsed, options = None, None
+    trig_symbols = list(cosines.values()) + list(sines.values())
+    opaque: dict[sympy.Symbol, sympy.Expr] = {}
+    stand_ins = {}
+    for generator in (options.gens if options is not None else []):
+        if generator in trig_symbols or generator.is_Symbol:
+            stand_ins[generator] = generator
+        else:
+            stand_ins[generator] = sympy.Symbol(f"_g{len(opaque)}", real=True)
+            opaque[stand_ins[generator]] = generator
+    if any(e.free_symbols & set(angles) for e in opaque.values()):
+        return None  # a joint angle inside an opaque generator: not a trig polynomial
+    others = sorted((g for g in stand_ins.values() if g not in trig_symbols), key=lambda s: s.name)
+    generators = trig_symbols + others or [sympy.Symbol("_unused")]
+    R, *_ = ring(generators, sympy.QQ)
+    position = {g: i for i, g in enumerate(generators)}
+    polys = []
+    for index, expr in enumerate(polynomial_exprs):
+        if parsed is None:
+            polys.append(R(sympy.Rational(expr)) if expr.is_Rational else None)
+            if polys[-1] is None:
+                return None
+            continue
+        terms = {}
+        for monomial, coefficient in parsed[index].terms():
+            exponents = [0] * len(generators)
+            for generator, power in zip(options.gens, monomial):
+                if power:
+                    exponents[position[stand_ins[generator]]] = power
+            terms[tuple(exponents)] = R.domain.convert(coefficient)
+        polys.append(R(terms))
+    back = {cosines[a]: sympy.cos(a) for a in angles} | {sines[a]: sympy.sin(a) for a in angles} | opaque
     trig = _TrigPolynomial(ring=R, polys=polys, cosines=cosines, sines=sines, back=back)
     if reduce:
         trig.polys = [_reduce_pythagoras(trig, p, reduce_sines=True) for p in polys]
@@ -185,8 +210,8 @@ def textbook_form(expr: sympy.Expr, collect_on: list[sympy.Symbol] | None = None
     if expr.is_number:
         return expr
     trig = _to_trig_polynomials([expr])
-    if trig is None:
-        return sum_of_angles(sympy.expand(expr))
+    if trig is None:  # rare (θ = sqrt(q1)); the worker's time limit bounds trigsimp
+        return sum_of_angles(sympy.trigsimp(sympy.expand(expr)))
     result = sum_of_angles(_to_expr(trig, trig.polys[0]))
     if collect_on:
         present = [s for s in collect_on if s in result.free_symbols]
@@ -240,8 +265,11 @@ def factor_list_trig(expr: sympy.Expr) -> tuple[sympy.Expr, list[tuple[sympy.Exp
     reduce each factor modulo s² + c² = 1 and factor what remains of it again.
     """
     trig = _to_trig_polynomials([expr], reduce=False)
-    if trig is None:
-        return sympy.factor_list(expr)
+    if trig is None:  # not a trig polynomial (e.g. θ = sqrt(q1)): factor what sympy can see
+        factored = sympy.factor(expr)
+        coefficient, rest = factored.as_coeff_Mul()
+        items = [factor.as_base_exp() for factor in sympy.Mul.make_args(rest) if factor != 1]
+        return coefficient, [(base, exponent) for base, exponent in items if exponent > 0]  # denominators never vanish
     coefficient, raw_factors = trig.polys[0].factor_list()
     coefficient = sympy.Rational(trig.ring.domain.to_sympy(coefficient))
     result: dict[sympy.Expr, int] = {}

@@ -37,7 +37,8 @@ ROW_NAMES = ["v_x", "v_y", "v_z", "\\omega_x", "\\omega_y", "\\omega_z"]
 @dataclass
 class SingularityResult:
     determinant: sympy.Expr
-    factors: list[sympy.Expr]  # the factors that depend on the joint variables
+    factors: list[sympy.Expr]  # the distinct factors that depend on the joint variables
+    multiplicities: list[int]  # the power of each factor in the determinant
     constant: sympy.Expr  # the product of the factors that do not
     method: str  # how the square part was chosen, for the derivation step
     square_part: sympy.Matrix
@@ -94,16 +95,17 @@ def jacobian_singularity(robot: Robot, kinematics: ChainKinematics | None = None
             method = "\\det(J^T J) \\text{, zero exactly where rank } J < n \\text{: no } n \\times n \\text{ part of J carries all the motion}"
         blocks = [trig_determinant(square, keep_products=True)]
     determinant = textbook_form(sympy.Mul(*blocks))
-    constant, factors = sympy.Integer(1), []
+    constant, powers = sympy.Integer(1), {}
     for block in blocks:  # factoring each block alone is much cheaper than factoring their product
         block_constant, items = factor_list_trig(block)
         constant *= block_constant
         for factor, exponent in items:
             if factor.free_symbols & set(q):
-                factors.append(factor)
+                powers[factor] = powers.get(factor, 0) + exponent
             else:
                 constant *= factor**exponent
-    result = SingularityResult(determinant, factors, constant, method, square, reference)
+    factors, multiplicities = list(powers), list(powers.values())
+    result = SingularityResult(determinant, factors, multiplicities, constant, method, square, reference)
     result.conditions = [describe_factor(robot, kinematics, factor) for factor in factors]
     return result
 
@@ -137,7 +139,7 @@ def describe_factor(robot: Robot, kinematics: ChainKinematics, factor: sympy.Exp
     if len(variables) == 1:
         joint = robot.joints[robot.joint_variables.index(variables[0])]
         solutions = _solutions(factor, variables[0], joint.limits)
-        if solutions:
+        if solutions and factor != variables[0]:
             latex += r" \;\Leftrightarrow\; " + ", ".join(f"{notation.latex(variables[0])} = {notation.latex(s)}" for s in solutions)
     description = _geometric_meaning(robot, kinematics, factor, variables)
     return {"latex": latex, "description": description}
