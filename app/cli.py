@@ -97,17 +97,22 @@ def _format_table(rows: list[list[str]]) -> str:
     return "\n".join("  " + "  ".join(cell.rjust(widths[c]) for c, cell in enumerate(row)) for row in rows)
 
 
-def _matrix_text(matrix: dict, joint_variables) -> str:
+def _shorthand(text: str, joint_variables) -> str:
+    """An entry of a result in textbook shorthand (c1, s23); the plain entry if it is too long to re-parse."""
     from app.symbolic.notation import textbook_text
 
-    rows = [[textbook_text(parse_expression(e, max_length=TRUSTED_LENGTH), joint_variables) for e in row] for row in matrix["entries"]]
-    return _format_table(rows)
+    try:
+        return textbook_text(parse_expression(text, max_length=TRUSTED_LENGTH), joint_variables)
+    except ExpressionError:
+        return text
+
+
+def _matrix_text(matrix: dict, joint_variables) -> str:
+    return _format_table([[_shorthand(e, joint_variables) for e in row] for row in matrix["entries"]])
 
 
 def _expression_text(expression: dict, joint_variables) -> str:
-    from app.symbolic.notation import textbook_text
-
-    return textbook_text(parse_expression(expression["expr"], max_length=TRUSTED_LENGTH), joint_variables)
+    return _shorthand(expression["expr"], joint_variables)
 
 
 def _numbers_text(matrix: Sequence[Sequence[float]]) -> str:
