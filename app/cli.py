@@ -222,7 +222,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as error:
         print(f"dhlab: {error}".replace("\n", " "), file=sys.stderr)
         return 2
-    print(output)
+    try:
+        print(output)
+    except BrokenPipeError:  # `dhlab robots | head -1`
+        sys.stderr.close()
     return 0
 
 

@@ -46,6 +46,7 @@ class DerivationCache:
         try:
             directory.mkdir(parents=True, exist_ok=True)
             db = sqlite3.connect(path, check_same_thread=False, timeout=5)
+            db.execute("PRAGMA journal_mode=WAL")  # replicas on one host read while one writes
             db.execute("CREATE TABLE IF NOT EXISTS derivation (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
             db.execute("SELECT COUNT(*) FROM derivation").fetchone()
             db.commit()

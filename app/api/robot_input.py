@@ -6,7 +6,7 @@ from typing import Any
 
 from app.api.problems import ProblemError, spec_error
 from app.model.robot import Robot
-from app.model.spec import SpecError, UnknownRobot, builtin_robot_ids, load_robot, robot_from_spec
+from app.model.spec import SpecError, UnknownRobot, builtin_robot_ids, cached_robot_from_spec, load_robot
 
 
 def robot_from_request(robot: str | dict[str, Any]) -> Robot:
@@ -15,7 +15,7 @@ def robot_from_request(robot: str | dict[str, Any]) -> Robot:
             if robot not in builtin_robot_ids():
                 raise UnknownRobot(f"unknown robot {robot!r}; built-in robots: {', '.join(builtin_robot_ids())}")
             return load_robot(robot)
-        return robot_from_spec(robot)
+        return cached_robot_from_spec(robot)
     except UnknownRobot as error:
         raise ProblemError(404, str(error), [{"loc": ["robot"], "msg": str(error)}]) from None
     except SpecError as error:

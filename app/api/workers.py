@@ -72,7 +72,7 @@ class DerivationService:
 
     async def derive(self, kind: str, robot: Robot, timeout: float | None = None) -> dict[str, Any]:
         key = cache_key(kind, spec_key(robot))
-        cached = self.cache.get(key)
+        cached = await asyncio.to_thread(self.cache.get, key)  # SQLite and JSON: off the event loop
         if cached is not None:
             return cached
         task = self._inflight.get(key)
@@ -87,7 +87,7 @@ class DerivationService:
 
     async def _compute(self, kind: str, robot: Robot, key: str, timeout: float) -> dict[str, Any]:
         result = await self._run(kind, robot, timeout)
-        self.cache.put(key, result)
+        await asyncio.to_thread(self.cache.put, key, result)
         return result
 
     async def _run(self, kind: str, robot: Robot, timeout: float) -> dict[str, Any]:

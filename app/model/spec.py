@@ -21,6 +21,8 @@ P; ``gravity`` ``["0", "0", "-g"]``; ``g`` = 9.81 when used and not given.
 
 from __future__ import annotations
 
+import copy
+import functools
 import json
 import math
 import os
@@ -46,6 +48,7 @@ ROW_KEYS = ("a", "alpha", "d", "theta")
 INERTIAL_KEYS = {"mass", "com", "inertia"}
 BODY_KEYS = INERTIAL_KEYS | {"name", "frame", "chain"}
 TIME_DERIVATIVE_SUFFIXES = ("_dot", "_ddot")
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 @dataclass(frozen=True)
@@ -82,21 +85,53 @@ def robots_directory() -> Path:
 
 
 def builtin_robot_ids() -> list[str]:
-    return sorted(path.stem for path in robots_directory().glob("*.yaml"))
+    return list(_builtin_ids(robots_directory()))
+
+
+@functools.lru_cache(maxsize=8)
+def _builtin_ids(directory: Path) -> tuple[str, ...]:
+    return tuple(sorted(path.stem for path in directory.glob("*.yaml")))
 
 
 def builtin_spec(robot_id: str) -> dict[str, Any]:
-    """The raw spec of a built-in robot."""
+    """The raw spec of a built-in robot (a fresh copy: callers may change it)."""
     if robot_id not in builtin_robot_ids():
         raise UnknownRobot(f"unknown robot {robot_id!r}; built-in robots: {', '.join(builtin_robot_ids())}")
+    return copy.deepcopy(_read_builtin(robot_id))
+
+
+@functools.lru_cache(maxsize=64)
+def _read_builtin(robot_id: str) -> dict[str, Any]:
     with open(robots_directory() / f"{robot_id}.yaml", encoding="utf-8") as handle:
-        return yaml.safe_load(handle)
+        return yaml.load(handle, Loader=_YAML_LOADER)
+
+
+@functools.lru_cache(maxsize=64)
+def _builtin_robot(robot_id: str) -> Robot:
+    return robot_from_spec(_read_builtin(robot_id))
+
+
+@functools.lru_cache(maxsize=512)
+def _robot_from_json(text: str) -> Robot:
+    return robot_from_spec(json.loads(text))
+
+
+def cached_robot_from_spec(spec: Any) -> Robot:
+    """robot_from_spec, remembered by the spec's sorted JSON (a classroom sends the same specs again and again).
+
+    Robots are immutable, so sharing them is safe; SpecError is not cached.
+    """
+    try:
+        text = json.dumps(spec, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError):
+        return robot_from_spec(spec)
+    return _robot_from_json(text)
 
 
 def read_spec_file(path: Path) -> dict[str, Any]:
     text = path.read_text(encoding="utf-8")
     try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+        data = json.loads(text) if path.suffix == ".json" else yaml.load(text, Loader=_YAML_LOADER)
     except (json.JSONDecodeError, yaml.YAMLError) as error:
         raise SpecError([Problem((), f"{path} is not valid {'JSON' if path.suffix == '.json' else 'YAML'}: {error}".splitlines()[0])]) from None
     return data
@@ -108,7 +143,7 @@ def load_robot(source: str | dict[str, Any] | Path) -> Robot:
         return robot_from_spec(source)
     text = str(source)
     if isinstance(source, str) and source in builtin_robot_ids():
-        return robot_from_spec(builtin_spec(source))
+        return _builtin_robot(source)
     path = Path(text)
     if path.suffix in (".yaml", ".yml", ".json") and path.is_file():
         return robot_from_spec(read_spec_file(path))

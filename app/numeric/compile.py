@@ -20,8 +20,11 @@ parameter values:
   tree of motions that leave the serial chain at DH frame k.
 
 The result, :class:`Compiled`, is a flat *program* of instructions that
-:mod:`app.numeric.kinematics` runs with Python floats (one configuration) or
-numpy arrays (a batch of configurations).
+:mod:`app.numeric.kinematics` runs with Python floats (one configuration) and
+:mod:`app.numeric.batch` with numpy arrays (a batch of configurations), plus
+the index structures the algorithms need at every call (the Jacobian's
+chain-rule terms, the ancestry of motions and bodies, the inertial data as
+arrays) and the rows of J the metrics use (:mod:`app.numeric.metrics`).
 
 >>> from app.model import load_robot
 >>> compiled = compile_robot(load_robot("planar-2r-remote"))
@@ -32,7 +35,7 @@ numpy arrays (a batch of configurations).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Mapping
 
 import numpy as np
@@ -40,16 +43,11 @@ import sympy
 
 from app.model.expressions import symbol
 from app.model.robot import Robot
-
-# Instruction codes of a motion program (see :func:`compile_robot`).
-VAR_RZ, VAR_RX, VAR_TZ, VAR_TX = 0, 1, 2, 3  # variable motion, argument: index into v(q)
-ROT_Z, ROT_X = 4, 5  # constant rotation, arguments: (cos, sin)
-TRANS_Z, TRANS_X = 6, 7  # constant translation, argument: distance
-RZ_QUARTER, RX_QUARTER = 8, 9  # constant ±π/2 rotation, argument: sin (±1)
-RZ_HALF, RX_HALF = 10, 11  # constant π rotation
-SAVE = 12  # the current frame is DH frame k (argument k, 1-based)
-LOAD = 13  # restart from DH frame k (argument k; 0 = base) for a body branch
-BODY = 14  # the current frame is the frame of extra body b (argument b)
+from app.numeric.kinematics import (  # the instruction set of a motion program
+    BODY, LOAD, ROT_X, ROT_Z, RX_HALF, RX_QUARTER, RZ_HALF, RZ_QUARTER, SAVE, TRANS_X, TRANS_Z,
+    VAR_RX, VAR_RZ, VAR_TX, VAR_TZ,
+)
+from app.numeric.metrics import choose_task_rows, detect_rows_in_use
 
 VARIABLE_CODES = {"Rz": VAR_RZ, "Rx": VAR_RX, "Tz": VAR_TZ, "Tx": VAR_TX}
 _QUARTER_TOLERANCE = 1e-15
@@ -104,6 +102,12 @@ class CompiledInertial:
 class Compiled:
     """A robot with parameter values substituted, as a program of elementary motions.
 
+    This is the immutable *model* of the robot (in the sense of Pinocchio's
+    model/data split): every function of :mod:`app.numeric.kinematics`,
+    :mod:`app.numeric.batch`, :mod:`app.numeric.metrics` and
+    :mod:`app.numeric.dynamics` takes it first and returns its results,
+    storing nothing, so one model may be shared between threads.
+
     ``program`` is a tuple of ``(code, argument)`` pairs.  The serial chain
     comes first (``program[:main_length]``, ending with ``SAVE n``); each extra
     body follows as ``LOAD k``, its chain's motions and ``BODY b``.  Variable
@@ -136,6 +140,19 @@ class Compiled:
     inertials: tuple[CompiledInertial, ...]  # empty when the robot has no links
     gravity: np.ndarray  # (3,) physical gravitational acceleration in the base frame
     has_dynamics: bool
+    # index structures for the algorithms, derived once from the fields above (see _derived_fields)
+    main_program: tuple[tuple[int, Any], ...]  # program[:main_length]: the serial chain
+    main_rotation: tuple[bool, ...]  # per variable motion of the serial chain, True for a rotation
+    jacobian_terms: tuple[tuple[tuple[int, float], ...], ...] | None  # per joint j, (m, G_mj) with G_mj ≠ 0 on the serial chain; None when G depends on q
+    upstream: np.ndarray  # (main_variables, main_variables, 1) bool: [a, b] motion a is motion b or comes before it
+    body_motions: np.ndarray  # (B, M) 1.0 where motion m moves inertial body b
+    motion_ancestry: np.ndarray  # (M, M) 1.0 at [m, a] where motion a is motion m or one of its ancestors
+    body_masses: np.ndarray  # (B,)
+    com_in_body: np.ndarray  # (B, 3) centres of mass, each in its body's frame
+    inertia_in_body: np.ndarray  # (B, 3, 3) inertia tensors about the com, body axes
+    body_record_rows: np.ndarray  # (B,) int: the row of each body's frame in the stacked T0^1 … T0^n and body frames
+    rows_in_use: tuple[int, ...]  # the rows of J that are not identically zero (app.numeric.metrics)
+    task_rows: tuple[int, ...]  # the rows of J the singularity metrics use (app.numeric.metrics)
 
 
 def parameter_values(robot: Robot, parameters: Mapping[str, float] | None = None) -> dict[str, float]:
@@ -324,8 +341,10 @@ def compile_robot(robot: Robot, parameters: Mapping[str, float] | None = None) -
             tensor = np.array([[number(inertial.inertia[i, j], "inertia tensor") for j in range(3)] for i in range(3)])
             inertials.append(CompiledInertial(label, record, mass, com, (tensor + tensor.T) / 2, ancestors))
     gravity = np.array([_constant(g.xreplace(subs), "gravity") for g in robot.gravity])
+    rotation = np.array([k[0] == "R" for k in kinds], dtype=bool)
+    derived = _derived_fields(tuple(program[:main_length]), rotation, main_variables, G_const, n, tuple(ancestors_of), tuple(inertials))
 
-    return Compiled(
+    model = Compiled(
         n=n,
         joint_names=tuple(v.name for v in q),
         joint_types=tuple(j.type for j in robot.joints),
@@ -337,7 +356,7 @@ def compile_robot(robot: Robot, parameters: Mapping[str, float] | None = None) -
         main_variables=main_variables,
         variable_kinds=tuple(kinds),
         variable_exprs=tuple(exprs),
-        variable_rotation=np.array([k[0] == "R" for k in kinds], dtype=bool),
+        variable_rotation=rotation,
         values=values_fn,
         values_numpy=values_np,
         affine=affine,
@@ -351,4 +370,49 @@ def compile_robot(robot: Robot, parameters: Mapping[str, float] | None = None) -
         inertials=tuple(inertials),
         gravity=gravity,
         has_dynamics=robot.has_dynamics,
+        **derived,
+        rows_in_use=(),  # placeholder: the rows are found by sampling J of this very model
+        task_rows=(),
+    )
+    rows = detect_rows_in_use(model)
+    return replace(model, rows_in_use=rows, task_rows=choose_task_rows(rows, n))
+
+
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
+
+
+def _derived_fields(
+    main_program: tuple[tuple[int, Any], ...],
+    rotation: np.ndarray,
+    main_variables: int,
+    G: np.ndarray | None,
+    n: int,
+    motion_ancestors: tuple[tuple[int, ...], ...],
+    inertials: tuple[CompiledInertial, ...],
+) -> dict[str, Any]:
+    """The index structures of :class:`Compiled` that the kinematics and dynamics use at every call."""
+    M, B, Mm = len(motion_ancestors), len(inertials), main_variables
+    jacobian_terms = None
+    if G is not None:
+        jacobian_terms = tuple(tuple((m, float(G[m, j])) for m in range(Mm) if G[m, j] != 0.0) for j in range(n))
+    body_motions = np.zeros((B, M))
+    for b, item in enumerate(inertials):
+        body_motions[b, list(item.ancestors)] = 1.0
+    motion_ancestry = np.zeros((M, M))
+    for m, ancestors in enumerate(motion_ancestors):
+        motion_ancestry[m, list(ancestors)] = 1.0
+    records = [(k - 1) if kind == "frame" else (n + k) for kind, k in (item.frame_record for item in inertials)]
+    return dict(
+        main_program=main_program,
+        main_rotation=tuple(bool(r) for r in rotation[:Mm]),
+        jacobian_terms=jacobian_terms,
+        upstream=_read_only(np.triu(np.ones((Mm, Mm), dtype=bool))[:, :, None]),
+        body_motions=_read_only(body_motions),
+        motion_ancestry=_read_only(motion_ancestry),
+        body_masses=_read_only(np.array([item.mass for item in inertials], dtype=float)),
+        com_in_body=_read_only(np.array([item.com for item in inertials], dtype=float).reshape(B, 3)),
+        inertia_in_body=_read_only(np.array([item.inertia for item in inertials], dtype=float).reshape(B, 3, 3)),
+        body_record_rows=_read_only(np.array(records, dtype=np.intp)),
     )

@@ -13,7 +13,7 @@ and a generalised force f_m on motion m acts on joint j as τ_j = Σ_m G_mj f_m
 * Euler–Lagrange (Spong, Hutchinson & Vidyasagar, *Robot Modeling and
   Control*, ch. 7; textbook.md problems 8 and 10): with the Jacobians J_vb,
   J_ωb of each body's centre of mass by the same chain rule as
-  :meth:`~app.numeric.kinematics.KinematicsMixin.jacobian`,
+  :func:`~app.numeric.kinematics.jacobian`,
   D(q) = Σ_b m_b J_vbᵀ J_vb + J_ωbᵀ R_b I_b R_bᵀ J_ωb and
   φ(q) = ∂V/∂q = −Σ_b m_b J_vbᵀ g;
 * recursive Newton–Euler in spatial vectors in base coordinates
@@ -28,8 +28,7 @@ and a generalised force f_m on motion m acts on joint j as τ_j = Σ_m G_mj f_m
   the wrench carried by motion m is the sum over the bodies it moves, and
   f_m = ξ_mᵀ F.
   Because the tree is summed with ancestry matrices this runs vectorised over
-  many (q̇, q̈) pairs at the same q, which :meth:`DynamicsMixin.coriolis_matrix`
-  uses.
+  many (q̇, q̈) pairs at the same q, which :func:`coriolis_matrix` uses.
 
 The Christoffel Coriolis matrix C (Spong ch. 7, textbook.md problem 10:
 C_kj = Σ_i c_ijk q̇_i, c_ijk = ½(∂d_kj/∂q_i + ∂d_ki/∂q_j − ∂d_ij/∂q_k)) comes from the velocity
@@ -41,12 +40,15 @@ C[:, j] = ½ (h(q̇ + e_j) − h(q̇) − h(e_j)), exactly.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Sequence
 
 import numpy as np
 
+from app.numeric.kinematics import check_vector, motion_derivatives, motion_second_derivatives, motion_values, run_program
 from app.numeric.kinematics import cross as _cross
-from app.numeric.kinematics import run_program
+
+if TYPE_CHECKING:
+    from app.numeric.compile import Compiled
 
 
 class DynamicsTerms(NamedTuple):
@@ -66,13 +68,15 @@ class Simulation(NamedTuple):
     qd: np.ndarray
 
 
-class _State(NamedTuple):
-    xi: np.ndarray  # (M, 6) twists of the variable motions, (ω, v_O)
-    U: np.ndarray  # (M, 3) axes
-    P: np.ndarray  # (M, 3) points on the axes
-    com: np.ndarray  # (B, 3) centres of mass in the base frame
-    inertia: np.ndarray  # (B, 3, 3) inertia tensors about the com, base axes
-    spatial: np.ndarray  # (B, 6, 6) spatial inertias about the base origin
+class _TreeState(NamedTuple):
+    """The tree of motions and the bodies at one q, shared by the dynamics functions."""
+
+    xi: np.ndarray  # (M, 6) twists of the variable motions, (ω, v_O), base frame
+    U: np.ndarray  # (M, 3) axes, base frame
+    P: np.ndarray  # (M, 3) points on the axes, base frame
+    com_in_base: np.ndarray  # (B, 3) centres of mass
+    inertia_in_base: np.ndarray  # (B, 3, 3) inertia tensors about the com, base axes
+    spatial_at_origin: np.ndarray  # (B, 6, 6) spatial inertias about the base origin, base axes
     G: np.ndarray  # (M, n)
     H: np.ndarray | None  # (M, n, n)
 
@@ -85,323 +89,311 @@ def _skew(c: np.ndarray) -> np.ndarray:
     return S
 
 
-class DynamicsMixin:
-    """Dynamics of a :class:`~app.numeric.model.NumericRobot` (see :mod:`app.numeric.dynamics`)."""
+def _require_dynamics(model: Compiled) -> None:
+    if not model.has_dynamics:
+        raise ValueError("this robot has no links (masses, centres of mass, inertia tensors), so it has no dynamics")
 
-    _c: Any
-    _S: np.ndarray  # (B, M) 1 where motion m moves body b
-    _anc: np.ndarray  # (M, M) 1 where motion m is motion a or one of its ancestors
-    _mass: np.ndarray  # (B,)
-    _com_local: np.ndarray  # (B, 3)
-    _inertia_local: np.ndarray  # (B, 3, 3)
-    _body_rows: list[int]  # per body, its row in the stacked frame records
 
-    def _setup_dynamics(self) -> None:
-        c = self._c
-        M = len(c.variable_exprs)
-        B = len(c.inertials)
-        self._S = np.zeros((B, M))
-        for b, item in enumerate(c.inertials):
-            self._S[b, list(item.ancestors)] = 1.0
-        self._anc = np.zeros((M, M))
-        for m, ancestors in enumerate(c.motion_ancestors):
-            self._anc[m, list(ancestors)] = 1.0
-        self._mass = np.array([item.mass for item in c.inertials], dtype=float)
-        self._com_local = np.array([item.com for item in c.inertials], dtype=float).reshape(B, 3)
-        self._inertia_local = np.array([item.inertia for item in c.inertials], dtype=float).reshape(B, 3, 3)
-        self._body_rows = [(k - 1) if kind == "frame" else (c.n + k) for kind, k in (item.frame_record for item in c.inertials)]
-        for array in (self._S, self._anc, self._mass, self._com_local, self._inertia_local):
-            array.setflags(write=False)
+def _tree_state(model: Compiled, q: list[float]) -> _TreeState:
+    vals = motion_values(model, q)
+    frames, axes, bodies = run_program(model.program, vals)
+    M = len(axes)
+    G = motion_derivatives(model, q)
+    H = motion_second_derivatives(model, q)
+    rot = model.variable_rotation
+    if M:
+        A = np.array(axes, dtype=float)
+        U, P = A[:, :3], A[:, 3:]
+        xi = np.concatenate((U * rot[:, None], np.where(rot[:, None], _cross(P, U), U)), axis=1)
+    else:
+        U = P = np.zeros((0, 3))
+        xi = np.zeros((0, 6))
+    records = np.array(frames + bodies, dtype=float).reshape(-1, 4, 4)[model.body_record_rows]
+    R, o = records[:, :3, :3], records[:, :3, 3]
+    com = o + (R @ model.com_in_body[:, :, None])[:, :, 0]
+    inertia = R @ model.inertia_in_body @ np.swapaxes(R, 1, 2)
+    # spatial inertia about the base origin (Featherstone ch. 2): [[I_c + m [c]×[c]×ᵀ, m [c]×], [m [c]×ᵀ, m 1]]
+    m = model.body_masses[:, None, None]
+    cx = _skew(com)
+    spatial = np.empty((len(model.body_masses), 6, 6))
+    spatial[:, :3, :3] = inertia - m * (cx @ cx)
+    spatial[:, :3, 3:] = m * cx
+    spatial[:, 3:, :3] = -m * cx
+    spatial[:, 3:, 3:] = m * np.eye(3)
+    return _TreeState(xi, U, P, com, inertia, spatial, G, H)
 
-    def _require_dynamics(self) -> None:
-        if not self._c.has_dynamics:
-            raise ValueError("this robot has no links (masses, centres of mass, inertia tensors), so it has no dynamics")
 
-    def _state(self, q: list[float]) -> _State:
-        c = self._c
-        vals = self._values(q)
-        frames, axes, bodies = run_program(c.program, vals)
-        M = len(axes)
-        G = self._derivatives(q)
-        H = self._second_derivatives(q)
-        rot = c.variable_rotation
-        if M:
-            A = np.array(axes, dtype=float)
-            U, P = A[:, :3], A[:, 3:]
-            xi = np.concatenate((U * rot[:, None], np.where(rot[:, None], _cross(P, U), U)), axis=1)
-        else:
-            U = P = np.zeros((0, 3))
-            xi = np.zeros((0, 6))
-        records = np.array(frames + bodies, dtype=float).reshape(-1, 4, 4)[self._body_rows]
-        R, o = records[:, :3, :3], records[:, :3, 3]
-        com = o + (R @ self._com_local[:, :, None])[:, :, 0]
-        inertia = R @ self._inertia_local @ np.swapaxes(R, 1, 2)
-        # spatial inertia about the base origin (Featherstone ch. 2): [[I_c + m [c]×[c]×ᵀ, m [c]×], [m [c]×ᵀ, m 1]]
-        m = self._mass[:, None, None]
-        cx = _skew(com)
-        spatial = np.empty((len(self._mass), 6, 6))
-        spatial[:, :3, :3] = inertia - m * (cx @ cx)
-        spatial[:, :3, 3:] = m * cx
-        spatial[:, 3:, :3] = -m * cx
-        spatial[:, 3:, 3:] = m * np.eye(3)
-        return _State(xi, U, P, com, inertia, spatial, G, H)
+def _body_jacobians(model: Compiled, st: _TreeState) -> tuple[np.ndarray, np.ndarray]:
+    """J_vb (B, 3, n) of each body's centre of mass and J_ωb (B, 3, n), by the chain rule over its motions."""
+    rot = model.variable_rotation
+    U, P = st.U, st.P
+    lin = np.where(rot[None, :, None], _cross(U[None, :, :], st.com_in_base[:, None, :] - P[None, :, :]), U[None, :, :])
+    Jv = np.einsum("bm,bmx,mj->bxj", model.body_motions, lin, st.G)
+    Jw = np.einsum("bm,mx,mj->bxj", model.body_motions, U * rot[:, None], st.G)
+    return Jv, Jw
 
-    def _body_jacobians(self, st: _State) -> tuple[np.ndarray, np.ndarray]:
-        """J_vb (B, 3, n) of each body's centre of mass and J_ωb (B, 3, n), by the chain rule over its motions."""
-        rot = self._c.variable_rotation
-        U, P = st.U, st.P
-        lin = np.where(rot[None, :, None], _cross(U[None, :, :], st.com[:, None, :] - P[None, :, :]), U[None, :, :])
-        Jv = np.einsum("bm,bmx,mj->bxj", self._S, lin, st.G)
-        Jw = np.einsum("bm,mx,mj->bxj", self._S, U * rot[:, None], st.G)
-        return Jv, Jw
 
-    # -- Lagrange -----------------------------------------------------------------------------------
-    def _inertia_from(self, st: _State, jacobians: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        Jv, Jw = jacobians
-        mJv = Jv * self._mass[:, None, None]
-        D = np.einsum("bxi,bxj->ij", mJv, Jv) + np.einsum("bxi,bxj->ij", Jw, st.inertia @ Jw)
-        return (D + D.T) / 2
+# -- Lagrange -----------------------------------------------------------------------------------
+def _inertia_from(model: Compiled, st: _TreeState, jacobians: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    Jv, Jw = jacobians
+    mJv = Jv * model.body_masses[:, None, None]
+    D = np.einsum("bxi,bxj->ij", mJv, Jv) + np.einsum("bxi,bxj->ij", Jw, st.inertia_in_base @ Jw)
+    return (D + D.T) / 2
 
-    def _gravity_from(self, jacobians: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
-        Jv, _ = jacobians
-        return -np.einsum("b,bxj,x->j", self._mass, Jv, self._c.gravity)
 
-    def inertia_matrix(self, q: Any) -> np.ndarray:
-        """D(q) = Σ_b m_b J_vbᵀ J_vb + J_ωbᵀ R_b I_b R_bᵀ J_ωb over links and extra bodies (Spong ch. 7).
+def _gravity_from(model: Compiled, jacobians: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    Jv, _ = jacobians
+    return -np.einsum("b,bxj,x->j", model.body_masses, Jv, model.gravity)
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.inertia_matrix([0.0, 0.0]).round(6)   # d11 = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2) + I1 + I2, …
-        array([[2.36, 0.61],
-               [0.61, 0.21]])
-        """
-        self._require_dynamics()
-        st = self._state(self._q(q))
-        return self._inertia_from(st, self._body_jacobians(st))
 
-    def gravity_vector(self, q: Any) -> np.ndarray:
-        """φ(q) = ∂V/∂q = −Σ_b m_b J_vbᵀ g, V = −Σ_b m_b gᵀ r_cb (Spong ch. 7; g is the gravity vector).
+def inertia_matrix(model: Compiled, q: Any) -> np.ndarray:
+    """D(q) = Σ_b m_b J_vbᵀ J_vb + J_ωbᵀ R_b I_b R_bᵀ J_ωb over links and extra bodies (Spong ch. 7).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> NumericRobot.from_robot(load_robot("planar-2r")).gravity_vector([0.0, 0.0]).round(4)   # (m1 lc1 + m2 l1 + m2 lc2) g, m2 lc2 g
-        array([18.639,  3.924])
-        """
-        self._require_dynamics()
-        return self._gravity_from(self._body_jacobians(self._state(self._q(q))))
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> inertia_matrix(compile_robot(load_robot("planar-2r")), [0.0, 0.0]).round(6)   # d11 = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2) + I1 + I2, …
+    array([[2.36, 0.61],
+           [0.61, 0.21]])
+    """
+    _require_dynamics(model)
+    st = _tree_state(model, check_vector(q, model.n, "q"))
+    return _inertia_from(model, st, _body_jacobians(model, st))
 
-    # -- Newton–Euler -------------------------------------------------------------------------------
-    def _rnea_batch(self, st: _State, QD: np.ndarray, QDD: np.ndarray, gscale: np.ndarray) -> np.ndarray:
-        """τ for K rows of (q̇, q̈, gravity factor) at one q: (K, n)."""
-        xi, G = st.xi, st.G
-        vd = QD @ G.T  # (K, M) motion rates
-        vdd = QDD @ G.T
-        if st.H is not None:
-            vdd = vdd + np.einsum("mjk,Kj,Kk->Km", st.H, QD, QD)
-        xv = xi[None, :, :] * vd[:, :, None]  # (K, M, 6) ξ_m v̇_m
-        V = self._anc @ xv  # (K, M, 6) velocity of the frame after each motion
-        # κ_m = V_m × ξ_m v̇_m (spatial motion cross product (ω, v) × (ω', v') = (ω × ω', ω × v' + v × ω'))
-        w, v = V[..., :3], V[..., 3:]
-        cr = _cross(np.stack((w, w, v), axis=-2), np.stack((xv[..., :3], xv[..., 3:], xv[..., :3]), axis=-2))
-        zeta = xi[None, :, :] * vdd[:, :, None]
-        zeta[..., :3] += cr[..., 0, :]
-        zeta[..., 3:] += cr[..., 1, :] + cr[..., 2, :]
-        Vb = self._S @ xv  # (K, B, 6) body velocities
-        Ab = self._S @ zeta  # body accelerations, then gravity as a base acceleration −(0, g)
-        Ab[..., 3:] -= gscale[:, None, None] * self._c.gravity
-        I = st.spatial[None]
-        h = (I @ Vb[..., None])[..., 0]  # momenta
-        F = (I @ Ab[..., None])[..., 0]  # F_b = I_b A_b + V_b ×* I_b V_b
-        wb, vb = Vb[..., :3], Vb[..., 3:]
-        cr = _cross(np.stack((wb, vb, wb), axis=-2), np.stack((h[..., :3], h[..., 3:], h[..., 3:]), axis=-2))
-        F[..., :3] += cr[..., 0, :] + cr[..., 1, :]
-        F[..., 3:] += cr[..., 2, :]
-        Fm = self._S.T @ F  # (K, M, 6) wrench carried by each motion
-        fm = np.einsum("Kmx,mx->Km", Fm, xi)
-        return fm @ G
 
-    def rnea(self, q: Any, qd: Any, qdd: Any, gravity: bool = True) -> np.ndarray:
-        """τ = D(q) q̈ + C(q, q̇) q̇ + φ(q) by recursive Newton–Euler over the tree of motions (Featherstone §5.3).
+def gravity_vector(model: Compiled, q: Any) -> np.ndarray:
+    """φ(q) = ∂V/∂q = −Σ_b m_b J_vbᵀ g, V = −Σ_b m_b gᵀ r_cb (Spong ch. 7; g is the gravity vector).
 
-        ``gravity=False`` leaves out φ.
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> gravity_vector(compile_robot(load_robot("planar-2r")), [0.0, 0.0]).round(4)   # (m1 lc1 + m2 l1 + m2 lc2) g, m2 lc2 g
+    array([18.639,  3.924])
+    """
+    _require_dynamics(model)
+    st = _tree_state(model, check_vector(q, model.n, "q"))
+    return _gravity_from(model, _body_jacobians(model, st))
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.rnea([0.0, 0.0], [0.0, 0.0], [1.0, 0.0]).round(4)   # first column of D plus φ
-        array([20.999,  4.534])
-        """
-        self._require_dynamics()
-        qv = self._q(q)
-        QD = np.array([self._q(qd, "qd")])
-        QDD = np.array([self._q(qdd, "qdd")])
-        return self._rnea_batch(self._state(qv), QD, QDD, np.array([1.0 if gravity else 0.0]))[0]
 
-    def _coriolis_from(self, st: _State, qd: list[float]) -> np.ndarray:
-        n = self._c.n
-        eye = np.eye(n)
-        w = np.array(qd)
-        QD = np.vstack((w[None, :] + eye, eye, w[None, :]))
-        h = self._rnea_batch(st, QD, np.zeros_like(QD), np.zeros(2 * n + 1))
-        return 0.5 * (h[:n] - h[n:2 * n] - h[2 * n][None, :]).T
+# -- Newton–Euler -------------------------------------------------------------------------------
+def _rnea_batch(model: Compiled, st: _TreeState, QD: np.ndarray, QDD: np.ndarray, gscale: np.ndarray) -> np.ndarray:
+    """τ for K rows of (q̇, q̈, gravity factor) at one q: (K, n)."""
+    xi, G = st.xi, st.G
+    S = model.body_motions
+    vd = QD @ G.T  # (K, M) motion rates
+    vdd = QDD @ G.T
+    if st.H is not None:
+        vdd = vdd + np.einsum("mjk,Kj,Kk->Km", st.H, QD, QD)
+    xv = xi[None, :, :] * vd[:, :, None]  # (K, M, 6) ξ_m v̇_m
+    V = model.motion_ancestry @ xv  # (K, M, 6) velocity of the frame after each motion
+    # κ_m = V_m × ξ_m v̇_m (spatial motion cross product (ω, v) × (ω', v') = (ω × ω', ω × v' + v × ω'))
+    w, v = V[..., :3], V[..., 3:]
+    cr = _cross(np.stack((w, w, v), axis=-2), np.stack((xv[..., :3], xv[..., 3:], xv[..., :3]), axis=-2))
+    zeta = xi[None, :, :] * vdd[:, :, None]
+    zeta[..., :3] += cr[..., 0, :]
+    zeta[..., 3:] += cr[..., 1, :] + cr[..., 2, :]
+    Vb = S @ xv  # (K, B, 6) body velocities
+    Ab = S @ zeta  # body accelerations, then gravity as a base acceleration −(0, g)
+    Ab[..., 3:] -= gscale[:, None, None] * model.gravity
+    I = st.spatial_at_origin[None]
+    h = (I @ Vb[..., None])[..., 0]  # momenta
+    F = (I @ Ab[..., None])[..., 0]  # F_b = I_b A_b + V_b ×* I_b V_b
+    wb, vb = Vb[..., :3], Vb[..., 3:]
+    cr = _cross(np.stack((wb, vb, wb), axis=-2), np.stack((h[..., :3], h[..., 3:], h[..., 3:]), axis=-2))
+    F[..., :3] += cr[..., 0, :] + cr[..., 1, :]
+    F[..., 3:] += cr[..., 2, :]
+    Fm = S.T @ F  # (K, M, 6) wrench carried by each motion
+    fm = np.einsum("Kmx,mx->Km", Fm, xi)
+    return fm @ G
 
-    def coriolis_matrix(self, q: Any, qd: Any) -> np.ndarray:
-        """C(q, q̇) with C_kj = Σ_i c_ijk q̇_i, the Christoffel form (Spong ch. 7), for which Ḋ − 2C is skew.
 
-        Computed by polarisation of the Newton–Euler velocity term (module docstring).
+def _polarisation_rates(qd: list[float]) -> np.ndarray:
+    """The 2n + 1 rows q̇ + e_j, e_j, q̇ whose velocity terms give C by polarisation (module docstring)."""
+    eye = np.eye(len(qd))
+    w = np.array(qd)
+    return np.vstack((w[None, :] + eye, eye, w[None, :]))
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.coriolis_matrix([0.0, math.pi / 2], [1.0, 0.0]).round(6) + 0.0   # h = −m2 l1 lc2 s2 = −0.4: [[h q̇2, h(q̇1 + q̇2)], [−h q̇1, 0]]
-        array([[ 0. , -0.4],
-               [ 0.4,  0. ]])
-        """
-        self._require_dynamics()
-        return self._coriolis_from(self._state(self._q(q)), self._q(qd, "qd"))
 
-    def dynamics(self, q: Any, qd: Any = None, qdd: Any = None) -> DynamicsTerms:
-        """D, C, φ and τ = D q̈ + C q̇ + φ (from Newton–Euler) at one state, sharing the kinematics.
+def _coriolis_by_polarisation(h: np.ndarray, n: int) -> np.ndarray:
+    """C[:, j] = ½ (h(q̇ + e_j) − h(e_j) − h(q̇)) from the velocity terms h of :func:`_polarisation_rates`."""
+    return 0.5 * (h[:n] - h[n:2 * n] - h[2 * n][None, :]).T
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> terms = NumericRobot.from_robot(load_robot("planar-2r")).dynamics([0.1, 0.2], [0.3, 0.4], [0.5, 0.6])
-        >>> [a.shape for a in terms]
-        [(2, 2), (2, 2), (2,), (2,)]
-        """
-        self._require_dynamics()
-        n = self._c.n
-        qv = self._q(q)
-        qdv = self._q(qd, "qd") if qd is not None else [0.0] * n
-        qddv = self._q(qdd, "qdd") if qdd is not None else [0.0] * n
-        st = self._state(qv)
-        eye = np.eye(n)
-        w = np.array(qdv)
-        QD = np.vstack((w[None, :] + eye, eye, w[None, :], w[None, :]))
-        QDD = np.zeros_like(QD)
-        QDD[-1] = qddv
-        gscale = np.zeros(2 * n + 2)
-        gscale[-1] = 1.0
-        h = self._rnea_batch(st, QD, QDD, gscale)
-        C = 0.5 * (h[:n] - h[n:2 * n] - h[2 * n][None, :]).T
-        jacobians = self._body_jacobians(st)
-        return DynamicsTerms(self._inertia_from(st, jacobians), C, self._gravity_from(jacobians), h[-1])
 
-    def forward_dynamics(self, q: Any, qd: Any, tau: Any) -> np.ndarray:
-        """q̈ = D(q)⁻¹ (τ − C(q, q̇) q̇ − φ(q)) (Spong ch. 7), with C q̇ + φ from one Newton–Euler pass.
+def rnea(model: Compiled, q: Any, qd: Any, qdd: Any, gravity: bool = True) -> np.ndarray:
+    """τ = D(q) q̈ + C(q, q̇) q̇ + φ(q) by recursive Newton–Euler over the tree of motions (Featherstone §5.3).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> q, qd = [0.1, 0.2], [0.3, -0.4]
-        >>> tau = robot.rnea(q, qd, [1.0, 2.0])
-        >>> robot.forward_dynamics(q, qd, tau).round(9)
-        array([1., 2.])
-        """
-        self._require_dynamics()
-        qv = self._q(q)
-        qdv = self._q(qd, "qd")
-        tauv = self._q(tau, "tau")
-        return self._forward(self._state(qv), qdv, tauv)
+    ``gravity=False`` leaves out φ.
 
-    def _forward(self, st: _State, qd: Sequence[float], tau: Sequence[float]) -> np.ndarray:
-        n = self._c.n
-        bias = self._rnea_batch(st, np.array([qd], dtype=float), np.zeros((1, n)), np.ones(1))[0]
-        D = self._inertia_from(st, self._body_jacobians(st))
-        try:
-            qdd = np.linalg.solve(D, np.asarray(tau, dtype=float) - bias)
-        except np.linalg.LinAlgError:
-            raise ValueError("the inertia matrix D(q) is singular here (a joint moves no mass), so q̈ is not determined") from None
-        if not np.all(np.isfinite(qdd)):
-            raise ValueError("the joint accelerations are not finite (D(q) is singular or nearly so)")
-        return qdd
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> rnea(compile_robot(load_robot("planar-2r")), [0.0, 0.0], [0.0, 0.0], [1.0, 0.0]).round(4)   # first column of D plus φ
+    array([20.999,  4.534])
+    """
+    _require_dynamics(model)
+    n = model.n
+    qv = check_vector(q, n, "q")
+    QD = np.array([check_vector(qd, n, "qd")])
+    QDD = np.array([check_vector(qdd, n, "qdd")])
+    return _rnea_batch(model, _tree_state(model, qv), QD, QDD, np.array([1.0 if gravity else 0.0]))[0]
 
-    def kinetic_energy(self, q: Any, qd: Any) -> float:
-        """K = ½ q̇ᵀ D(q) q̇ (Spong ch. 7).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> round(NumericRobot.from_robot(load_robot("planar-2r")).kinetic_energy([0.0, 0.0], [0.0, 1.0]), 6)   # ½ d22
-        0.105
-        """
-        self._require_dynamics()
-        w = np.array(self._q(qd, "qd"))
-        return float(0.5 * w @ self.inertia_matrix(q) @ w)
+def coriolis_matrix(model: Compiled, q: Any, qd: Any) -> np.ndarray:
+    """C(q, q̇) with C_kj = Σ_i c_ijk q̇_i, the Christoffel form (Spong ch. 7), for which Ḋ − 2C is skew.
 
-    def potential_energy(self, q: Any) -> float:
-        """V = −Σ_b m_b gᵀ r_cb, the potential energy in the gravity field g (Spong ch. 7), zero at the base origin.
+    Computed by polarisation of the Newton–Euler velocity term (module docstring).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> round(NumericRobot.from_robot(load_robot("planar-2r")).potential_energy([math.pi / 2, 0.0]), 6)   # (m1 lc1 + m2 (l1 + lc2)) g
-        18.639
-        """
-        self._require_dynamics()
-        st = self._state(self._q(q))
-        return float(-np.einsum("b,bx,x->", self._mass, st.com, self._c.gravity))
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> coriolis_matrix(compile_robot(load_robot("planar-2r")), [0.0, math.pi / 2], [1.0, 0.0]).round(6) + 0.0   # h = −m2 l1 lc2 s2 = −0.4: [[h q̇2, h(q̇1 + q̇2)], [−h q̇1, 0]]
+    array([[ 0. , -0.4],
+           [ 0.4,  0. ]])
+    """
+    _require_dynamics(model)
+    st = _tree_state(model, check_vector(q, model.n, "q"))
+    QD = _polarisation_rates(check_vector(qd, model.n, "qd"))
+    h = _rnea_batch(model, st, QD, np.zeros_like(QD), np.zeros(2 * model.n + 1))
+    return _coriolis_by_polarisation(h, model.n)
 
-    def simulate(
-        self,
-        q0: Any,
-        qd0: Any,
-        tau: Callable[[float, np.ndarray, np.ndarray], Any] | Sequence[float] | None = None,
-        dt: float = 1e-3,
-        steps: int = 1000,
-    ) -> Simulation:
-        """Integrate D q̈ + C q̇ + φ = τ from (q0, q̇0) with classical fixed-step Runge–Kutta 4.
 
-        ``tau`` is None (no torque: the arm swings freely and conserves
-        K + V), a constant vector, or a function ``tau(t, q, qd)``.
+def dynamics(model: Compiled, q: Any, qd: Any = None, qdd: Any = None) -> DynamicsTerms:
+    """D, C, φ and τ = D q̈ + C q̇ + φ (from Newton–Euler) at one state, sharing the kinematics; q̇, q̈ default to 0.
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> sim = robot.simulate([0.0, 0.0], [0.0, 0.0], dt=0.01, steps=10)
-        >>> sim.t.shape, sim.q.shape, bool(sim.q[-1, 0] < 0)   # the arm starts to fall
-        ((11,), (11, 2), True)
-        """
-        self._require_dynamics()
-        n = self._c.n
-        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
-            raise ValueError(f"dt must be a positive number of seconds, not {dt!r}")
-        if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0 or steps > 10_000_000:
-            raise ValueError(f"steps must be a whole number from 0 to 10,000,000, not {steps!r}")
-        q = np.array(self._q(q0, "q0"))
-        qd = np.array(self._q(qd0, "qd0"))
-        if tau is None:
-            zero = [0.0] * n
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> terms = dynamics(compile_robot(load_robot("planar-2r")), [0.1, 0.2], [0.3, 0.4], [0.5, 0.6])
+    >>> [a.shape for a in terms]
+    [(2, 2), (2, 2), (2,), (2,)]
+    """
+    _require_dynamics(model)
+    n = model.n
+    qv = check_vector(q, n, "q")
+    qdv = check_vector(qd, n, "qd") if qd is not None else [0.0] * n
+    qddv = check_vector(qdd, n, "qdd") if qdd is not None else [0.0] * n
+    st = _tree_state(model, qv)
+    QD = np.vstack((_polarisation_rates(qdv), np.array(qdv)[None, :]))  # …, and (q̇, q̈) with gravity for τ
+    QDD = np.zeros_like(QD)
+    QDD[-1] = qddv
+    gscale = np.zeros(2 * n + 2)
+    gscale[-1] = 1.0
+    h = _rnea_batch(model, st, QD, QDD, gscale)
+    jacobians = _body_jacobians(model, st)
+    return DynamicsTerms(_inertia_from(model, st, jacobians), _coriolis_by_polarisation(h, n), _gravity_from(model, jacobians), h[-1])
 
-            def torque(t, q, qd):
-                return zero
-        elif callable(tau):
-            def torque(t, q, qd):
-                return self._q(tau(t, q, qd), "tau")
-        else:
-            constant = self._q(tau, "tau")
 
-            def torque(t, q, qd):
-                return constant
+def _forward(model: Compiled, st: _TreeState, qd: Sequence[float], tau: Sequence[float]) -> np.ndarray:
+    n = model.n
+    bias = _rnea_batch(model, st, np.array([qd], dtype=float), np.zeros((1, n)), np.ones(1))[0]
+    D = _inertia_from(model, st, _body_jacobians(model, st))
+    try:
+        qdd = np.linalg.solve(D, np.asarray(tau, dtype=float) - bias)
+    except np.linalg.LinAlgError:
+        raise ValueError("the inertia matrix D(q) is singular here (a joint moves no mass), so q̈ is not determined") from None
+    if not np.all(np.isfinite(qdd)):
+        raise ValueError("the joint accelerations are not finite (D(q) is singular or nearly so)")
+    return qdd
 
-        def f(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-            ql = q.tolist()
-            return self._forward(self._state(ql), qd.tolist(), torque(t, q, qd))
 
-        ts = np.zeros(steps + 1)
-        Q = np.zeros((steps + 1, n))
-        QD = np.zeros((steps + 1, n))
-        Q[0], QD[0] = q, qd
-        t = 0.0
-        for k in range(1, steps + 1):
-            a1 = f(t, q, qd)
-            q2, qd2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
-            a2 = f(t + 0.5 * dt, q2, qd2)
-            q3, qd3 = q + 0.5 * dt * qd2, qd + 0.5 * dt * a2
-            a3 = f(t + 0.5 * dt, q3, qd3)
-            q4, qd4 = q + dt * qd3, qd + dt * a3
-            a4 = f(t + dt, q4, qd4)
-            q = q + dt / 6 * (qd + 2 * qd2 + 2 * qd3 + qd4)
-            qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-            t = k * dt
-            ts[k], Q[k], QD[k] = t, q, qd
-        return Simulation(ts, Q, QD)
+def forward_dynamics(model: Compiled, q: Any, qd: Any, tau: Any) -> np.ndarray:
+    """q̈ = D(q)⁻¹ (τ − C(q, q̇) q̇ − φ(q)) (Spong ch. 7), with C q̇ + φ from one Newton–Euler pass.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> model = compile_robot(load_robot("planar-2r"))
+    >>> q, qd = [0.1, 0.2], [0.3, -0.4]
+    >>> forward_dynamics(model, q, qd, rnea(model, q, qd, [1.0, 2.0])).round(9)
+    array([1., 2.])
+    """
+    _require_dynamics(model)
+    n = model.n
+    qv = check_vector(q, n, "q")
+    qdv = check_vector(qd, n, "qd")
+    tauv = check_vector(tau, n, "tau")
+    return _forward(model, _tree_state(model, qv), qdv, tauv)
+
+
+def kinetic_energy(model: Compiled, q: Any, qd: Any) -> float:
+    """K = ½ q̇ᵀ D(q) q̇ (Spong ch. 7).
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> round(kinetic_energy(compile_robot(load_robot("planar-2r")), [0.0, 0.0], [0.0, 1.0]), 6)   # ½ d22
+    0.105
+    """
+    _require_dynamics(model)
+    w = np.array(check_vector(qd, model.n, "qd"))
+    return float(0.5 * w @ inertia_matrix(model, q) @ w)
+
+
+def potential_energy(model: Compiled, q: Any) -> float:
+    """V = −Σ_b m_b gᵀ r_cb, the potential energy in the gravity field g (Spong ch. 7), zero at the base origin.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> round(potential_energy(compile_robot(load_robot("planar-2r")), [math.pi / 2, 0.0]), 6)   # (m1 lc1 + m2 (l1 + lc2)) g
+    18.639
+    """
+    _require_dynamics(model)
+    st = _tree_state(model, check_vector(q, model.n, "q"))
+    return float(-np.einsum("b,bx,x->", model.body_masses, st.com_in_base, model.gravity))
+
+
+def simulate(
+    model: Compiled,
+    q0: Any,
+    qd0: Any,
+    tau: Callable[[float, np.ndarray, np.ndarray], Any] | Sequence[float] | None = None,
+    dt: float = 1e-3,
+    steps: int = 1000,
+) -> Simulation:
+    """Integrate D q̈ + C q̇ + φ = τ from (q0, q̇0) with classical fixed-step Runge–Kutta 4.
+
+    ``tau`` is None (no torque: the arm swings freely and conserves
+    K + V), a constant vector, or a function ``tau(t, q, qd)``.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> sim = simulate(compile_robot(load_robot("planar-2r")), [0.0, 0.0], [0.0, 0.0], dt=0.01, steps=10)
+    >>> sim.t.shape, sim.q.shape, bool(sim.q[-1, 0] < 0)   # the arm starts to fall
+    ((11,), (11, 2), True)
+    """
+    _require_dynamics(model)
+    n = model.n
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt must be a positive number of seconds, not {dt!r}")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0 or steps > 10_000_000:
+        raise ValueError(f"steps must be a whole number from 0 to 10,000,000, not {steps!r}")
+    q = np.array(check_vector(q0, n, "q0"))
+    qd = np.array(check_vector(qd0, n, "qd0"))
+    if tau is None:
+        zero = [0.0] * n
+
+        def torque(t, q, qd):
+            return zero
+    elif callable(tau):
+        def torque(t, q, qd):
+            return check_vector(tau(t, q, qd), n, "tau")
+    else:
+        constant = check_vector(tau, n, "tau")
+
+        def torque(t, q, qd):
+            return constant
+
+    def f(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return _forward(model, _tree_state(model, q.tolist()), qd.tolist(), torque(t, q, qd))
+
+    ts = np.zeros(steps + 1)
+    Q = np.zeros((steps + 1, n))
+    QD = np.zeros((steps + 1, n))
+    Q[0], QD[0] = q, qd
+    t = 0.0
+    for k in range(1, steps + 1):
+        a1 = f(t, q, qd)
+        q2, qd2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
+        a2 = f(t + 0.5 * dt, q2, qd2)
+        q3, qd3 = q + 0.5 * dt * qd2, qd + 0.5 * dt * a2
+        a3 = f(t + 0.5 * dt, q3, qd3)
+        q4, qd4 = q + dt * qd3, qd + dt * a3
+        a4 = f(t + dt, q4, qd4)
+        q = q + dt / 6 * (qd + 2 * qd2 + 2 * qd3 + qd4)
+        qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        t = k * dt
+        ts[k], Q[k], QD[k] = t, q, qd
+    return Simulation(ts, Q, QD)

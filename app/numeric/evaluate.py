@@ -18,8 +18,9 @@ import numpy as np
 from app.model import load_robot
 from app.model.robot import Robot
 from app.model.spec import spec_key
-from app.numeric.kinematics import frames_to_array
-from app.numeric.metrics import CONDITION_CAP
+from app.numeric.dynamics import dynamics
+from app.numeric.kinematics import chain_kinematics, check_vector, frames_to_array, jacobian_from
+from app.numeric.metrics import CONDITION_CAP, metrics_from
 from app.numeric.model import NumericRobot
 
 ROUND_OFF = 1e-12  # entries below this fraction of their matrix's largest entry are printed as 0
@@ -130,15 +131,15 @@ def evaluate(
     >>> [[round(x, 12) for x in row] for row in answer["C"]]
     [[0.0, -0.4], [0.4, 0.0]]
     """
-    numeric = compiled_robot(robot, parameters)
-    n = numeric.n
-    qv = numeric._q(q, "q")
-    qdv = numeric._q(qd, "qd") if qd is not None else [0.0] * n
-    qddv = numeric._q(qdd, "qdd") if qdd is not None else [0.0] * n
-    vals, frames, axes = numeric._main_kinematics(qv)
-    F = frames_to_array(frames)
-    J = numeric._jacobian_from(qv, frames, axes)
-    metrics = numeric._metrics_from(qv, vals, J, frames, axes)
+    model = compiled_robot(robot, parameters).compiled
+    n = model.n
+    qv = check_vector(q, n, "q")
+    qdv = check_vector(qd, n, "qd") if qd is not None else [0.0] * n
+    qddv = check_vector(qdd, n, "qdd") if qdd is not None else [0.0] * n
+    chain = chain_kinematics(model, qv)
+    F = frames_to_array(chain.frames)
+    J = jacobian_from(model, chain)
+    metrics = metrics_from(model, chain, J)
     full = metrics.rank >= metrics.full_rank
     answer: dict[str, Any] = {
         "frames": _clean(F, "frames T0^i", per_matrix=True),
@@ -151,8 +152,8 @@ def evaluate(
         "near_singular": bool(metrics.near_singular),
         "warnings": list(metrics.warnings),
     }
-    if numeric.has_dynamics:
-        terms = numeric.dynamics(qv, qdv, qddv)
+    if model.has_dynamics:
+        terms = dynamics(model, qv, qdv, qddv)
         answer["D"] = _clean(terms.D, "inertia matrix D")
         answer["C"] = _clean(terms.C, "Coriolis matrix C")
         answer["gravity"] = _clean(terms.gravity, "gravity vector")

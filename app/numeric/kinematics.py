@@ -18,19 +18,41 @@ frame, referred to the tool point o_n) times ∂v_m/∂q_j to column j,
 which reduces to the textbook columns [z_{i−1} × (o_n − o_{i−1}); z_{i−1}] and
 [z_{i−1}; 0] for an ordinary DH table and is exact for coupled drives
 (θ2 = q2 − q1 gives column 1 the twists of both rotations).
+
+Every function takes the compiled model (:class:`~app.numeric.compile.Compiled`,
+immutable, from :func:`~app.numeric.compile.compile_robot`) first.  One pass
+over the serial chain, :func:`chain_kinematics`, gives a :class:`ChainKinematics`
+that :func:`jacobian_from`, :func:`jacobian_derivative_from` and
+:func:`app.numeric.metrics.metrics_from` share.
+
+>>> from app.model import load_robot
+>>> from app.numeric.compile import compile_robot
+>>> model = compile_robot(load_robot("planar-2r"))
+>>> T0_i, J = frames_and_jacobian(model, [0.0, 0.0])
+>>> float(T0_i[-1, 0, 3]), J[1].tolist()   # x of o_2 = l1 + l2; ∂y/∂q = [l1 + l2, l2]
+(1.8, [1.8, 0.8])
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple, Sequence
 
 import numpy as np
 
-from app.numeric.compile import (
-    BODY, LOAD, ROT_X, ROT_Z, RX_HALF, RX_QUARTER, RZ_HALF, RZ_QUARTER, SAVE, TRANS_X, TRANS_Z,
-    VAR_RX, VAR_RZ, VAR_TX, VAR_TZ,
-)
+if TYPE_CHECKING:
+    from app.numeric.compile import Compiled
+
+# The instruction set of a motion program: (code, argument) pairs, emitted by
+# app.numeric.compile and run by run_program (and app.numeric.batch.run_program_batch).
+VAR_RZ, VAR_RX, VAR_TZ, VAR_TX = 0, 1, 2, 3  # variable motion, argument: index into v(q)
+ROT_Z, ROT_X = 4, 5  # constant rotation, arguments: (cos, sin)
+TRANS_Z, TRANS_X = 6, 7  # constant translation, argument: distance
+RZ_QUARTER, RX_QUARTER = 8, 9  # constant ±π/2 rotation, argument: sin (±1)
+RZ_HALF, RX_HALF = 10, 11  # constant π rotation
+SAVE = 12  # the current frame is DH frame k (argument k, 1-based)
+LOAD = 13  # restart from DH frame k (argument k; 0 = base) for a body branch
+BODY = 14  # the current frame is the frame of extra body b (argument b)
 
 _cos = math.cos
 _sin = math.sin
@@ -45,7 +67,6 @@ def run_program(program: Sequence[tuple[int, Any]], vals: Sequence[float]):
     ``(u0, u1, u2, p0, p1, p2)``, the axis and a point of variable motion m in
     the base frame.
 
-    >>> from app.numeric.compile import VAR_RZ, TRANS_X, SAVE
     >>> frames, axes, _ = run_program([(VAR_RZ, 0), (TRANS_X, 2.0), (SAVE, 1)], [math.pi / 2])
     >>> [round(v, 12) + 0.0 for v in frames]
     [0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
@@ -151,14 +172,6 @@ def frames_to_array(frames: Sequence[float]) -> np.ndarray:
     return np.array(frames, dtype=float).reshape(-1, 4, 4)
 
 
-class BatchKinematics(NamedTuple):
-    """Tool poses (N, 4, 4), geometric Jacobians (N, 6, n) and manipulability (N,) of N configurations."""
-
-    T: np.ndarray
-    jacobian: np.ndarray
-    manipulability: np.ndarray
-
-
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a × b over the last axis, broadcasting (faster than ``np.cross`` on small arrays).
 
@@ -168,65 +181,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
-
-
-def run_program_batch(program: Sequence[tuple[int, Any]], vals: np.ndarray, stop: int):
-    """:func:`run_program` vectorised over N configurations (``vals`` is (N, M)).
-
-    Returns ``(X, Y, Z, P, axes)``: the tool frame's axes and origin, each
-    (N, 3), and per variable motion of the serial chain the pair
-    ``(u, p)`` of (N, 3) arrays.  Arrays are never modified in place.
-
-    >>> from app.numeric.compile import VAR_RZ, TRANS_X, SAVE
-    >>> X, Y, Z, P, axes = run_program_batch([(VAR_RZ, 0), (TRANS_X, 2.0), (SAVE, 1)], np.array([[0.0], [math.pi]]), 3)
-    >>> P.round(12) + 0.0
-    array([[ 2.,  0.,  0.],
-           [-2.,  0.,  0.]])
-    """
-    N = vals.shape[0]
-    X = np.broadcast_to(np.array([1.0, 0.0, 0.0]), (N, 3))
-    Y = np.broadcast_to(np.array([0.0, 1.0, 0.0]), (N, 3))
-    Z = np.broadcast_to(np.array([0.0, 0.0, 1.0]), (N, 3))
-    P = np.zeros((N, 3))
-    axes: list[tuple[np.ndarray, np.ndarray]] = []
-    for code, arg in program[:stop]:
-        if code == VAR_RZ or code == VAR_RX:
-            v = vals[:, arg]
-            c = np.cos(v)[:, None]
-            s = np.sin(v)[:, None]
-            if code == VAR_RZ:
-                X, Y = c * X + s * Y, c * Y - s * X
-                axes.append((Z, P))
-            else:
-                Y, Z = c * Y + s * Z, c * Z - s * Y
-                axes.append((X, P))
-        elif code == VAR_TZ or code == VAR_TX:
-            u = Z if code == VAR_TZ else X
-            axes.append((u, P))
-            P = P + vals[:, arg][:, None] * u
-        elif code == TRANS_X:
-            P = P + arg * X
-        elif code == TRANS_Z:
-            P = P + arg * Z
-        elif code == ROT_Z:
-            c, s = arg
-            X, Y = c * X + s * Y, c * Y - s * X
-        elif code == ROT_X:
-            c, s = arg
-            Y, Z = c * Y + s * Z, c * Z - s * Y
-        elif code == RZ_QUARTER:
-            X, Y = (Y, -X) if arg > 0 else (-Y, X)
-        elif code == RX_QUARTER:
-            Y, Z = (Z, -Y) if arg > 0 else (-Z, Y)
-        elif code == RZ_HALF:
-            X, Y = -X, -Y
-        elif code == RX_HALF:
-            Y, Z = -Y, -Z
-        elif code in (SAVE, LOAD, BODY):
-            pass
-        else:  # pragma: no cover
-            raise AssertionError(f"unknown instruction {code}")
-    return X, Y, Z, P, axes
 
 
 def check_vector(values: Any, n: int, name: str) -> list[float]:
@@ -266,242 +220,228 @@ def check_vector(values: Any, n: int, name: str) -> list[float]:
     return result
 
 
-class KinematicsMixin:
-    """Forward kinematics and the geometric Jacobian of a :class:`~app.numeric.model.NumericRobot`."""
 
-    _c: Any  # the Compiled robot
 
-    # -- helpers --------------------------------------------------------------------------------
-    def _q(self, q: Any, name: str = "q") -> list[float]:
-        return check_vector(q, self._c.n, name)
+# -- v(q) and its derivatives ---------------------------------------------------------------------
+def motion_values(model: Compiled, q: list[float]) -> list[float]:
+    """v(q): the value of every variable motion at q (validated floats), as a ValueError if not finite.
 
-    def _values(self, q: list[float]) -> list[float]:
-        try:
-            vals = self._c.values(*q)
-        except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
-            raise ValueError(f"the DH table cannot be evaluated at q = {q}: {error}") from None
-        try:
-            finite = math.isfinite(sum(vals))
-        except TypeError:  # a complex value
-            finite = False
-        if not finite and not all(isinstance(v, float) and math.isfinite(v) for v in vals):
-            raise ValueError(f"the DH table is not finite at q = {q}")
-        return vals
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> motion_values(compile_robot(load_robot("planar-2r-remote")), [0.5, 2.0])   # θ1 = q1, θ2 = q2 − q1
+    [0.5, 1.5]
+    """
+    try:
+        vals = model.values(*q)
+    except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
+        raise ValueError(f"the DH table cannot be evaluated at q = {q}: {error}") from None
+    try:
+        finite = math.isfinite(sum(vals))
+    except TypeError:  # a complex value
+        finite = False
+    if not finite and not all(isinstance(v, float) and math.isfinite(v) for v in vals):
+        raise ValueError(f"the DH table is not finite at q = {q}")
+    return vals
 
-    def _derivatives(self, q: list[float]) -> np.ndarray:
-        """G = ∂v/∂q (M × n) at q."""
-        c = self._c
-        if c.G is not None:
-            return c.G
-        try:
-            flat = c.G_function(*q)
-        except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
-            raise ValueError(f"the derivatives of the DH table cannot be evaluated at q = {q}: {error}") from None
-        G = np.array(flat, dtype=float).reshape(len(c.variable_exprs), c.n)
-        if not np.all(np.isfinite(G)):
-            raise ValueError(f"the derivatives of the DH table are not finite at q = {q}")
-        return G
 
-    def _second_derivatives(self, q: list[float]) -> np.ndarray | None:
-        """H = ∂²v/∂q∂q (M × n × n) at q, None when every motion is affine in q."""
-        c = self._c
-        if c.H_function is None:
-            return None
-        try:
-            flat = c.H_function(*q)
-        except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
-            raise ValueError(f"the second derivatives of the DH table cannot be evaluated at q = {q}: {error}") from None
-        H = np.array(flat, dtype=float).reshape(len(c.variable_exprs), c.n, c.n)
-        if not np.all(np.isfinite(H)):
-            raise ValueError(f"the second derivatives of the DH table are not finite at q = {q}")
-        return H
+def motion_derivatives(model: Compiled, q: list[float]) -> np.ndarray:
+    """G(q) = ∂v/∂q, (M × n): the chain-rule factors of the motions (constant when v is affine in q).
 
-    def _main_kinematics(self, q: list[float]):
-        """(vals, frames, axes) of the serial chain at q (validated floats)."""
-        c = self._c
-        vals = self._values(q)
-        frames, axes, _ = run_program(self._main_program, vals)
-        return vals, frames, axes
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> motion_derivatives(compile_robot(load_robot("planar-2r-remote")), [0.5, 2.0]).tolist()
+    [[1.0, 0.0], [-1.0, 1.0]]
+    """
+    if model.G is not None:
+        return model.G
+    try:
+        flat = model.G_function(*q)
+    except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
+        raise ValueError(f"the derivatives of the DH table cannot be evaluated at q = {q}: {error}") from None
+    G = np.array(flat, dtype=float).reshape(len(model.variable_exprs), model.n)
+    if not np.all(np.isfinite(G)):
+        raise ValueError(f"the derivatives of the DH table are not finite at q = {q}")
+    return G
 
-    def _jacobian_from(self, q: list[float], frames, axes) -> np.ndarray:
-        c = self._c
-        M = c.main_variables
-        if M == 0:
-            return np.zeros((6, c.n))
-        tw = twists_at(axes, self._main_rotation, (frames[-13], frames[-9], frames[-5]))
-        columns = self._jacobian_columns
-        if columns is None:  # G depends on q
-            G = self._derivatives(q)[:M]
-            return (G.T @ np.array(tw)).T
-        cols = []
-        for terms in columns:
-            if len(terms) == 1:
-                m, k = terms[0]
-                cols.append(tw[m] if k == 1.0 else [k * x for x in tw[m]])
-            else:
-                col = [0.0] * 6
-                for m, k in terms:
-                    t = tw[m]
-                    col = [a + k * b for a, b in zip(col, t)]
-                cols.append(col)
-        return np.array(cols, dtype=float).T
 
-    def _jacobian_derivative_from(self, q: list[float], frames, axes) -> np.ndarray:
-        c = self._c
-        M, n = c.main_variables, c.n
-        if M == 0:
-            return np.zeros((n, 6, n))
-        tw = np.array(twists_at(axes, self._main_rotation, (frames[-13], frames[-9], frames[-5])))
-        v, w = tw[:, :3], tw[:, 3:]
-        wv = cross(w[:, None, :], v[None, :, :])  # [a, b] = ω_a × v_b
-        ww = cross(w[:, None, :], w[None, :, :])  # [a, b] = ω_a × ω_b
-        upstream = self._upstream  # [a, b]: motion a is motion b or comes before it
-        P = np.empty((M, M, 6))  # P[a, b] = ∂ξ_b/∂v_a
-        P[..., :3] = np.where(upstream, wv, np.swapaxes(wv, 0, 1))
-        P[..., 3:] = np.where(upstream, ww, 0.0)
-        G = self._derivatives(q)[:M]
-        A = np.tensordot(G, P, axes=(0, 0))  # (j, b, x) = Σ_a G_aj P[a, b, x]
-        dJ = np.tensordot(A, G, axes=(1, 0))  # (j, x, k) = Σ_b A[j, b, x] G_bk
-        H = self._second_derivatives(q)
-        if H is not None:
-            dJ = dJ + np.einsum("bkj,bx->jxk", H[:M], tw)
-        return dJ
+def motion_second_derivatives(model: Compiled, q: list[float]) -> np.ndarray | None:
+    """H(q) = ∂²v/∂q∂q, (M × n × n), or None when every motion is affine in q.
 
-    # -- public ---------------------------------------------------------------------------------
-    def frames(self, q: Any) -> np.ndarray:
-        """T0^1 … T0^n, an (n, 4, 4) array: the products A_1 ⋯ A_i of the DH matrices (Spong ch. 3).
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> model = compile_robot(load_robot({"joints": [{"type": "R", "theta": "q1**2 / 2"}]}))
+    >>> motion_second_derivatives(model, [0.3]).tolist(), motion_second_derivatives(compile_robot(load_robot("planar-2r")), [0.0, 0.0])
+    ([[[1.0]]], None)
+    """
+    if model.H_function is None:
+        return None
+    try:
+        flat = model.H_function(*q)
+    except (ValueError, ZeroDivisionError, OverflowError, TypeError) as error:
+        raise ValueError(f"the second derivatives of the DH table cannot be evaluated at q = {q}: {error}") from None
+    H = np.array(flat, dtype=float).reshape(len(model.variable_exprs), model.n, model.n)
+    if not np.all(np.isfinite(H)):
+        raise ValueError(f"the second derivatives of the DH table are not finite at q = {q}")
+    return H
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.frames([0.0, math.pi / 2])[:, :2, 3].round(12) + 0.0   # l1 = 1, l2 = 0.8
-        array([[1. , 0. ],
-               [1. , 0.8]])
-        """
-        _, frames, _ = self._main_kinematics(self._q(q))
-        return frames_to_array(frames)
 
-    def end_pose(self, q: Any) -> np.ndarray:
-        """T0^n = A_1 ⋯ A_n, the 4×4 pose of the last DH frame (Spong ch. 3).
+# -- one pass over the serial chain -----------------------------------------------------------------
+class ChainKinematics(NamedTuple):
+    """The serial chain at one configuration, from one run of its motion program (:func:`chain_kinematics`)."""
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.end_pose([0.0, 0.0])[:3, 3]
-        array([1.8, 0. , 0. ])
-        """
-        _, frames, _ = self._main_kinematics(self._q(q))
-        return frames_to_array(frames[-16:])[0]
+    q: list[float]  # the configuration, validated
+    values: list[float]  # v(q)
+    frames: list[float]  # T0^1 … T0^n, 16 floats each, row by row (see run_program)
+    axes: list[tuple[float, ...]]  # per variable motion of the chain: its axis u and a point p, base frame
 
-    def jacobian(self, q: Any) -> np.ndarray:
-        """The geometric Jacobian J(q), 6 × n, [v; ω] in the base frame at o_n (Spong ch. 4).
 
-        Column j = Σ_m ∂v_m/∂q_j ξ_m over the elementary motions (module
-        docstring), so a coupled drive such as θ2 = q2 − q1 is exact.
+def chain_kinematics(model: Compiled, q: Any) -> ChainKinematics:
+    """Validate q and run the serial chain's motion program once: v(q), T0^1 … T0^n and the motion axes.
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.jacobian([0.0, 0.0])[[0, 1, 5]]   # rows x, y, ω_z: [[0, 0], [l1 + l2, l2], [1, 1]]
-        array([[0. , 0. ],
-               [1.8, 0.8],
-               [1. , 1. ]])
-        """
-        qv = self._q(q)
-        _, frames, axes = self._main_kinematics(qv)
-        return self._jacobian_from(qv, frames, axes)
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> chain = chain_kinematics(compile_robot(load_robot("planar-2r")), [0.0, 0.0])
+    >>> chain.values, chain.frames[3], chain.frames[16 + 3]   # x of o_1 = l1, x of o_2 = l1 + l2
+    ([0.0, 0.0], 1.0, 1.8)
+    """
+    qv = check_vector(q, model.n, "q")
+    vals = motion_values(model, qv)
+    frames, axes, _ = run_program(model.main_program, vals)
+    return ChainKinematics(qv, vals, frames, axes)
 
-    def jacobian_derivative(self, q: Any) -> np.ndarray:
-        """∂J/∂q_j for j = 1..n, an (n, 6, n) array (the kinematic Hessian; J̇ = Σ_j ∂J/∂q_j q̇_j).
 
-        With ξ = [v; ω] the twist of a motion at the tool point, a motion a
-        moves the twist of motion b by ∂ξ_b/∂v_a = [ω_a × v_b; ω_a × ω_b]
-        when a is b or comes before it (the axis of b is carried along) and
-        by [ω_b × v_a; 0] when a comes after b (only the tool point moves);
-        then ∂J[:, k]/∂q_j = Σ_ab G_aj G_bk ∂ξ_b/∂v_a + Σ_b H_bkj ξ_b.
+def jacobian_from(model: Compiled, chain: ChainKinematics) -> np.ndarray:
+    """J = [J_v; J_ω] (6 × n) at o_n from one chain pass: column j = Σ_m G_mj ξ_m (module docstring).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.jacobian_derivative([0.0, 0.0])[1][:2].round(12) + 0.0   # ∂J_v/∂q2 = −l2 [c12, c12; s12, s12]
-        array([[-0.8, -0.8],
-               [ 0. ,  0. ]])
-        """
-        qv = self._q(q)
-        _, frames, axes = self._main_kinematics(qv)
-        return self._jacobian_derivative_from(qv, frames, axes)
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> model = compile_robot(load_robot("planar-2r-remote"))   # θ2 = q2 − q1: column 1 = ξ_1 − ξ_2
+    >>> jacobian_from(model, chain_kinematics(model, [0.0, 0.0]))[[1, 5]]   # rows y, ω_z: [[l1, l2], [0, 1]]
+    array([[1. , 0.8],
+           [0. , 1. ]])
+    """
+    M = model.main_variables
+    if M == 0:
+        return np.zeros((6, model.n))
+    frames = chain.frames
+    tw = twists_at(chain.axes, model.main_rotation, (frames[-13], frames[-9], frames[-5]))
+    columns = model.jacobian_terms
+    if columns is None:  # G depends on q
+        G = motion_derivatives(model, chain.q)[:M]
+        return (G.T @ np.array(tw)).T
+    cols = []
+    for terms in columns:
+        if len(terms) == 1:
+            m, k = terms[0]
+            cols.append(tw[m] if k == 1.0 else [k * x for x in tw[m]])
+        else:
+            col = [0.0] * 6
+            for m, k in terms:
+                t = tw[m]
+                col = [a + k * b for a, b in zip(col, t)]
+            cols.append(col)
+    return np.array(cols, dtype=float).T
 
-    def frames_and_jacobian(self, q: Any) -> tuple[np.ndarray, np.ndarray]:
-        """(frames(q), jacobian(q)) from one pass over the chain.
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> frames, J = NumericRobot.from_robot(load_robot("planar-2r")).frames_and_jacobian([0.3, -0.2])
-        >>> frames.shape, J.shape
-        ((2, 4, 4), (6, 2))
-        """
-        qv = self._q(q)
-        _, frames, axes = self._main_kinematics(qv)
-        return frames_to_array(frames), self._jacobian_from(qv, frames, axes)
+def jacobian_derivative_from(model: Compiled, chain: ChainKinematics) -> np.ndarray:
+    """∂J/∂q_j for j = 1..n, an (n, 6, n) array, from one chain pass (see :func:`jacobian_derivative`).
 
-    def batch_kinematics(self, Q: Any) -> BatchKinematics:
-        """Tool pose T0^n, Jacobian J and manipulability of N configurations at once, vectorised with numpy.
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> model = compile_robot(load_robot("planar-2r"))
+    >>> jacobian_derivative_from(model, chain_kinematics(model, [0.0, 0.0])).shape
+    (2, 6, 2)
+    """
+    M, n = model.main_variables, model.n
+    if M == 0:
+        return np.zeros((n, 6, n))
+    frames = chain.frames
+    tw = np.array(twists_at(chain.axes, model.main_rotation, (frames[-13], frames[-9], frames[-5])))
+    v, w = tw[:, :3], tw[:, 3:]
+    wv = cross(w[:, None, :], v[None, :, :])  # [a, b] = ω_a × v_b
+    ww = cross(w[:, None, :], w[None, :, :])  # [a, b] = ω_a × ω_b
+    upstream = model.upstream  # [a, b]: motion a is motion b or comes before it
+    P = np.empty((M, M, 6))  # P[a, b] = ∂ξ_b/∂v_a
+    P[..., :3] = np.where(upstream, wv, np.swapaxes(wv, 0, 1))
+    P[..., 3:] = np.where(upstream, ww, 0.0)
+    G = motion_derivatives(model, chain.q)[:M]
+    A = np.tensordot(G, P, axes=(0, 0))  # (j, b, x) = Σ_a G_aj P[a, b, x]
+    dJ = np.tensordot(A, G, axes=(1, 0))  # (j, x, k) = Σ_b A[j, b, x] G_bk
+    H = motion_second_derivatives(model, chain.q)
+    if H is not None:
+        dJ = dJ + np.einsum("bkj,bx->jxk", H[:M], tw)
+    return dJ
 
-        ``Q`` is (N, n).  The same motion program as :meth:`frames` and
-        :meth:`jacobian`, run on (N, 3) arrays; manipulability as in
-        :meth:`manipulability` (product of the singular values of the task
-        rows, via a determinant).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> out = robot.batch_kinematics([[0.0, 0.0], [0.0, math.pi / 2]])
-        >>> out.T.shape, out.jacobian.shape, out.manipulability.round(12)   # l1 l2 |sin q2|
-        ((2, 4, 4), (2, 6, 2), array([0. , 0.8]))
-        """
-        c = self._c
-        Q = np.asarray(Q, dtype=float)
-        if Q.ndim != 2 or Q.shape[1] != c.n:
-            raise ValueError(f"Q must be an (N, {c.n}) array of configurations, got shape {Q.shape}")
-        if not np.all(np.isfinite(Q)):
-            raise ValueError("Q must contain finite numbers only")
-        N = Q.shape[0]
-        M = len(c.variable_exprs)
-        cols = [Q[:, j] for j in range(c.n)]
-        with np.errstate(all="ignore"):  # domain errors become NaN, refused below
-            if c.affine:
-                offsets = np.array([float(v) for v in c.values(*([0.0] * c.n))]) if M else np.zeros(0)
-                vals = Q @ c.G.T + offsets
-            else:
-                vals = np.column_stack([np.broadcast_to(np.asarray(v, float), (N,)) for v in c.values_numpy(*cols)]) if M else np.zeros((N, 0))
-        if not np.all(np.isfinite(vals)):
-            raise ValueError("the DH table is not finite at some of the configurations")
-        X, Y, Z, P, axes = run_program_batch(c.program, vals, c.main_length)
-        T = np.zeros((N, 4, 4))
-        T[:, :3, 0] = X
-        T[:, :3, 1] = Y
-        T[:, :3, 2] = Z
-        T[:, :3, 3] = P
-        T[:, 3, 3] = 1.0
-        Mm = c.main_variables
-        twists = []
-        for (u, p), rot in zip(axes, self._main_rotation):
-            twists.append((cross(u, P - p), u) if rot else (u, None))
-        J = np.zeros((N, 6, c.n))
-        if self._jacobian_columns is not None:
-            for j, terms in enumerate(self._jacobian_columns):
-                for m, k in terms:
-                    lin, ang = twists[m]
-                    J[:, :3, j] += lin if k == 1.0 else k * lin
-                    if ang is not None:
-                        J[:, 3:, j] += ang if k == 1.0 else k * ang
-        elif Mm:
-            flat = [np.broadcast_to(np.asarray(g, float), (N,)) for g in c.G_numpy(*cols)]
-            G = np.stack(flat, axis=-1).reshape(N, M, c.n)[:, :Mm]
-            if not np.all(np.isfinite(G)):
-                raise ValueError("the derivatives of the DH table are not finite at some of the configurations")
-            for m, (lin, ang) in enumerate(twists):
-                J[:, :3, :] += lin[:, :, None] * G[:, m, None, :]
-                if ang is not None:
-                    J[:, 3:, :] += ang[:, :, None] * G[:, m, None, :]
-        return BatchKinematics(T, J, self._batch_manipulability(J))
+# -- the textbook quantities at q -------------------------------------------------------------------
+def frames(model: Compiled, q: Any) -> np.ndarray:
+    """T0^1 … T0^n, an (n, 4, 4) array: the products A_1 ⋯ A_i of the DH matrices (Spong ch. 3).
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> model = compile_robot(load_robot("planar-2r"))
+    >>> frames(model, [0.0, math.pi / 2])[:, :2, 3].round(12) + 0.0   # l1 = 1, l2 = 0.8
+    array([[1. , 0. ],
+           [1. , 0.8]])
+    """
+    return frames_to_array(chain_kinematics(model, q).frames)
+
+
+def end_pose(model: Compiled, q: Any) -> np.ndarray:
+    """T0^n = A_1 ⋯ A_n, the 4×4 pose of the last DH frame (Spong ch. 3).
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> end_pose(compile_robot(load_robot("planar-2r")), [0.0, 0.0])[:3, 3]
+    array([1.8, 0. , 0. ])
+    """
+    return frames_to_array(chain_kinematics(model, q).frames[-16:])[0]
+
+
+def jacobian(model: Compiled, q: Any) -> np.ndarray:
+    """The geometric Jacobian J(q), 6 × n, [v; ω] in the base frame at o_n (Spong ch. 4).
+
+    Column j = Σ_m ∂v_m/∂q_j ξ_m over the elementary motions (module
+    docstring), so a coupled drive such as θ2 = q2 − q1 is exact.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> model = compile_robot(load_robot("planar-2r"))
+    >>> jacobian(model, [0.0, 0.0])[[0, 1, 5]]   # rows x, y, ω_z: [[0, 0], [l1 + l2, l2], [1, 1]]
+    array([[0. , 0. ],
+           [1.8, 0.8],
+           [1. , 1. ]])
+    """
+    return jacobian_from(model, chain_kinematics(model, q))
+
+
+def jacobian_derivative(model: Compiled, q: Any) -> np.ndarray:
+    """∂J/∂q_j for j = 1..n, an (n, 6, n) array (the kinematic Hessian; J̇ = Σ_j ∂J/∂q_j q̇_j).
+
+    With ξ = [v; ω] the twist of a motion at the tool point, a motion a
+    moves the twist of motion b by ∂ξ_b/∂v_a = [ω_a × v_b; ω_a × ω_b]
+    when a is b or comes before it (the axis of b is carried along) and
+    by [ω_b × v_a; 0] when a comes after b (only the tool point moves);
+    then ∂J[:, k]/∂q_j = Σ_ab G_aj G_bk ∂ξ_b/∂v_a + Σ_b H_bkj ξ_b.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> model = compile_robot(load_robot("planar-2r"))
+    >>> jacobian_derivative(model, [0.0, 0.0])[1][:2].round(12) + 0.0   # ∂J_v/∂q2 = −l2 [c12, c12; s12, s12]
+    array([[-0.8, -0.8],
+           [ 0. ,  0. ]])
+    """
+    return jacobian_derivative_from(model, chain_kinematics(model, q))
+
+
+def frames_and_jacobian(model: Compiled, q: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(frames(q), jacobian(q)) from one pass over the chain.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> T0_i, J = frames_and_jacobian(compile_robot(load_robot("planar-2r")), [0.3, -0.2])
+    >>> T0_i.shape, J.shape
+    ((2, 4, 4), (6, 2))
+    """
+    chain = chain_kinematics(model, q)
+    return frames_to_array(chain.frames), jacobian_from(model, chain)

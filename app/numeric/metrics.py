@@ -31,7 +31,7 @@ Definitions (J_t = the task rows of J, k = min(rows, n))
   first-order estimate of the joint-space distance d = σ_k / |∇σ_k| with σ_k
   the smallest singular value of J_n and ∂σ_k/∂q_j = u_kᵀ (∂J_n/∂q_j) v_k
   (u_k, v_k its singular vectors, ∂J/∂q_j exactly, from
-  :meth:`~app.numeric.kinematics.KinematicsMixin.jacobian_derivative`;
+  :func:`~app.numeric.kinematics.jacobian_derivative`;
   prismatic joints are measured in units of L).  Where σ_k vanishes linearly,
   as for sin q2 of the planar 2R elbow or sin q5 of a spherical wrist, d is
   the angle to the singular configuration (1° away gives d = 1.0°).  A bare
@@ -44,9 +44,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
+
+from app.numeric.kinematics import (
+    ChainKinematics, chain_kinematics, check_vector, jacobian_derivative_from, jacobian_from, motion_values, run_program,
+)
+
+if TYPE_CHECKING:
+    from app.numeric.compile import Compiled
 
 RANK_TOLERANCE = 1e-9
 NEAR_SINGULAR_DISTANCE = math.radians(5.0)
@@ -120,21 +127,20 @@ def singularity_distance(sigma: float, u: np.ndarray, v: np.ndarray, dJ: np.ndar
     return sigma / gradient if gradient > 0.0 else math.inf
 
 
-def jacobian_metrics(
+def measures_of_jacobian(
     J: np.ndarray,
+    dJ: np.ndarray,
     task_rows: Sequence[int],
     prismatic: Sequence[bool],
     length: float,
-    jacobian_derivatives: Sequence[np.ndarray] | None = None,
-    revolute_only: bool = False,
 ) -> JacobianMetrics:
-    """Singular values, rank, manipulability, condition number and the near-singular flag (module docstring).
+    """Singular values, rank, manipulability, condition number and the near-singular flag of J (module docstring).
 
-    ``jacobian_derivatives`` are ∂J/∂q_j (6 × n each, prismatic q_j per unit
-    length L); without them only the rank decides ``near_singular``.
+    ``dJ`` stacks the ∂J/∂q_j, shape (n, 6, n), prismatic q_j per unit length L.
 
     >>> J = np.array([[0.0, 0.0], [1.8, 0.8], [0, 0], [0, 0], [0, 0], [1.0, 1.0]])   # planar 2R, q2 = 0
-    >>> m = jacobian_metrics(J, (0, 1), [False, False], 1.8)
+    >>> dJ = np.zeros((2, 6, 2)); dJ[:, 0] = [[-1.8, -0.8], [-0.8, -0.8]]
+    >>> m = measures_of_jacobian(J, dJ, (0, 1), [False, False], 1.8)
     >>> m.rank, m.near_singular, m.condition_number, round(m.manipulability, 12), m.singularity_distance
     (1, True, 1000000000000.0, 0.0, 0.0)
     """
@@ -155,10 +161,8 @@ def jacobian_metrics(
         condition = float(sv[0] / sv[-1])
     if rank < k or k == 0:
         distance = 0.0
-    elif jacobian_derivatives is None:
-        distance = math.inf
     else:
-        dJn = scaled_jacobian(np.asarray(jacobian_derivatives)[:, rows, :], rows, prismatic, length)
+        dJn = scaled_jacobian(dJ[:, rows, :], rows, prismatic, length)
         distance = singularity_distance(float(svn[k - 1]), U[:, k - 1], Vt[k - 1], dJn)
     near = bool(rank < k or k == 0 or distance < NEAR_SINGULAR_DISTANCE)
     warnings = []
@@ -168,6 +172,7 @@ def jacobian_metrics(
             f"(smallest singular value {float(sv[-1]):.3g})"
         )
     elif near:
+        revolute_only = not any(prismatic)
         how_far = f"{math.degrees(distance):.2g}°" if revolute_only else f"{distance:.2g} (radians; prismatic joints in units of {length:.3g} m)"
         warnings.append(
             f"near a singularity: about {how_far} from a singular configuration "
@@ -193,136 +198,93 @@ def batch_manipulability(J: np.ndarray, task_rows: Sequence[int]) -> np.ndarray:
     return np.sqrt(np.maximum(np.linalg.det(gram), 0.0))
 
 
-class MetricsMixin:
-    """Singularity measures of a :class:`~app.numeric.model.NumericRobot` (see :mod:`app.numeric.metrics`)."""
+def chain_length(model: Compiled, values: Sequence[float]) -> float:
+    """L = Σ |a_i| + |d_i| of the serial chain for motion values v (1 m if 0): constant plus variable translations.
 
-    _c: Any
-    rows_in_use: tuple[int, ...]
-    task_rows: tuple[int, ...]
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> chain_length(compile_robot(load_robot("cartesian-3p")), [0.5, -0.25, 0.25])
+    1.0
+    """
+    length = model.main_constant_length + sum(abs(values[m]) for m in model.main_variable_translations)
+    return length if length > 1e-9 else 1.0
 
-    def _detect_rows(self) -> None:
-        c = self._c
-        rng = np.random.default_rng(20261214)
-        peak = np.zeros(6)
-        found = False
-        for _ in range(_SAMPLES):
-            q = [float(rng.uniform(lo, hi)) for lo, hi in c.limits]
-            try:
-                vals, frames, axes = self._main_kinematics(q)
-                J = self._jacobian_from(q, frames, axes)
-            except ValueError:
-                continue
-            found = True
-            L = self._length_from(vals)
-            scale = np.array([1 / L] * 3 + [1.0] * 3)[:, None] * np.array([L if t == "P" else 1.0 for t in c.joint_types])[None, :]
-            peak = np.maximum(peak, np.abs(J * scale).max(axis=1) if c.n else 0.0)
-        rows = tuple(int(r) for r in np.nonzero(peak > _ROW_IN_USE_TOLERANCE)[0]) if found else tuple(range(6))
-        self.rows_in_use = rows
-        self.task_rows = choose_task_rows(rows, c.n)
 
-    def _length_from(self, vals: Sequence[float]) -> float:
-        c = self._c
-        length = c.main_constant_length + sum(abs(vals[m]) for m in c.main_variable_translations)
-        return length if length > 1e-9 else 1.0
+def characteristic_length(model: Compiled, q: Any) -> float:
+    """L(q) = Σ |a_i| + |d_i| of the serial chain at q (1 m if 0), the length scale of the metrics.
 
-    def characteristic_length(self, q: Any) -> float:
-        """L(q) = Σ |a_i| + |d_i| of the serial chain at q (1 m if 0), the length scale of the metrics.
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> characteristic_length(compile_robot(load_robot("planar-2r")), [0.1, 0.2])   # l1 + l2
+    1.8
+    """
+    return chain_length(model, motion_values(model, check_vector(q, model.n, "q")))
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> NumericRobot.from_robot(load_robot("planar-2r")).characteristic_length([0.1, 0.2])   # l1 + l2
-        1.8
-        """
-        return self._length_from(self._values(self._q(q)))
 
-    def metrics(self, q: Any) -> JacobianMetrics:
-        """All singularity measures at q at once (:func:`jacobian_metrics` of J(q) and L(q)), with joint-limit warnings.
+def detect_rows_in_use(model: Compiled) -> tuple[int, ...]:
+    """The rows of J that are not identically zero: max |J_n| over a few random q within the limits > 1e-9.
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> m = NumericRobot.from_robot(load_robot("planar-2r")).metrics([0.0, 4.0])
-        >>> m.rank, m.near_singular, m.warnings
-        (2, False, ['q2 = 4 is outside its limits [-3.142, 3.142]'])
-        """
-        qv = self._q(q)
-        vals, frames, axes = self._main_kinematics(qv)
-        J = self._jacobian_from(qv, frames, axes)
-        return self._metrics_from(qv, vals, J, frames, axes)
+    J_n is J made dimensionless as in :func:`scaled_jacobian` (all six rows).
+    The samples are fixed (seeded), so the answer is the same on every run;
+    if J cannot be evaluated at any sample, all six rows are in use.
 
-    def _metrics_from(self, q: list[float], vals: Sequence[float], J: np.ndarray, frames, axes) -> JacobianMetrics:
-        c = self._c
-        length = self._length_from(vals)
-        prismatic = [t == "P" for t in c.joint_types]
-        dJ = self._jacobian_derivative_from(q, frames, axes)
-        if any(prismatic):
-            dJ = dJ * np.array([length if p else 1.0 for p in prismatic])[:, None, None]  # per unit q_j / L
-        result = jacobian_metrics(J, self.task_rows, prismatic, length, jacobian_derivatives=dJ, revolute_only=not any(prismatic))
-        for name, value, (lo, hi) in zip(c.joint_names, q, c.limits):
-            if value < lo - 1e-12 or value > hi + 1e-12:
-                result.warnings.append(f"{name} = {value:.4g} is outside its limits [{lo:.4g}, {hi:.4g}]")
-        return result
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> detect_rows_in_use(compile_robot(load_robot("planar-2r")))   # x, y, ω_z
+    (0, 1, 5)
+    """
+    rng = np.random.default_rng(20261214)
+    peak = np.zeros(6)
+    found = False
+    for _ in range(_SAMPLES):
+        q = [float(rng.uniform(lo, hi)) for lo, hi in model.limits]
+        try:  # q as drawn, not validated: a sample where v(q) or J cannot be evaluated is skipped
+            vals = motion_values(model, q)
+            frames, axes, _ = run_program(model.main_program, vals)
+            chain = ChainKinematics(q, vals, frames, axes)
+            J = jacobian_from(model, chain)
+        except ValueError:
+            continue
+        found = True
+        L = chain_length(model, chain.values)
+        scale = np.array([1 / L] * 3 + [1.0] * 3)[:, None] * np.array([L if t == "P" else 1.0 for t in model.joint_types])[None, :]
+        peak = np.maximum(peak, np.abs(J * scale).max(axis=1) if model.n else 0.0)
+    return tuple(int(r) for r in np.nonzero(peak > _ROW_IN_USE_TOLERANCE)[0]) if found else tuple(range(6))
 
-    def singular_values(self, q: Any) -> np.ndarray:
-        """σ_1 ≥ … ≥ σ_k of the task rows of J(q) (the semi-axes of the manipulability ellipsoid, Spong ch. 4).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> NumericRobot.from_robot(load_robot("planar-2r")).singular_values([0.0, 0.0]).round(6)
-        array([1.969772, 0.      ])
-        """
-        return self.metrics(q).singular_values
+def metrics_from(model: Compiled, chain: ChainKinematics, J: np.ndarray) -> JacobianMetrics:
+    """:func:`measures_of_jacobian` of J = jacobian_from(model, chain) on the task rows, with joint-limit warnings.
 
-    def rank(self, q: Any) -> int:
-        """Numerical rank of the task rows of J(q): singular values of the dimensionless J_n above 1e-9.
+    ∂J/∂q_j comes from the same chain pass; prismatic columns are taken per unit L(q).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.rank([0.0, 0.0]), robot.rank([0.0, 1.0])
-        (1, 2)
-        """
-        return self.metrics(q).rank
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> from app.numeric.kinematics import chain_kinematics, jacobian_from
+    >>> model = compile_robot(load_robot("planar-2r"))
+    >>> chain = chain_kinematics(model, [0.0, 1.0])
+    >>> metrics_from(model, chain, jacobian_from(model, chain)).rank
+    2
+    """
+    length = chain_length(model, chain.values)
+    prismatic = [t == "P" for t in model.joint_types]
+    dJ = jacobian_derivative_from(model, chain)
+    if any(prismatic):
+        dJ = dJ * np.array([length if p else 1.0 for p in prismatic])[:, None, None]  # per unit q_j / L
+    result = measures_of_jacobian(J, dJ, model.task_rows, prismatic, length)
+    for name, value, (lo, hi) in zip(model.joint_names, chain.q, model.limits):
+        if value < lo - 1e-12 or value > hi + 1e-12:
+            result.warnings.append(f"{name} = {value:.4g} is outside its limits [{lo:.4g}, {hi:.4g}]")
+    return result
 
-    def manipulability(self, q: Any) -> float:
-        """Yoshikawa's manipulability μ = √det(J_t J_tᵀ) = σ_1 ⋯ σ_k of the task rows (Yoshikawa 1985; Spong ch. 4).
 
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> round(NumericRobot.from_robot(load_robot("planar-2r")).manipulability([0.0, math.pi / 2]), 12)   # l1 l2 |s2|
-        0.8
-        """
-        return self.metrics(q).manipulability
+def jacobian_metrics(model: Compiled, q: Any) -> JacobianMetrics:
+    """All singularity measures at q at once (module docstring): σ_i, rank, μ, κ, near-singular flag, warnings.
 
-    def condition_number(self, q: Any) -> float:
-        """κ = σ_1 / σ_k of the task rows, capped at 1e12 (so a singular J gives 1e12, not inf).
-
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> NumericRobot.from_robot(load_robot("planar-2r")).condition_number([0.0, 0.0])
-        1000000000000.0
-        """
-        return self.metrics(q).condition_number
-
-    def near_singular(self, q: Any) -> bool:
-        """True at a singular configuration or within about 5° of one (first-order estimate, module docstring).
-
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> robot = NumericRobot.from_robot(load_robot("planar-2r"))
-        >>> robot.near_singular([0.3, 0.05]), robot.near_singular([0.3, 1.0])
-        (True, False)
-        """
-        return self.metrics(q).near_singular
-
-    def warnings(self, q: Any) -> list[str]:
-        """Human-readable warnings at q: a singular or nearly singular J, joints outside their limits.
-
-        >>> from app.model import load_robot
-        >>> from app.numeric import NumericRobot
-        >>> NumericRobot.from_robot(load_robot("planar-2r")).warnings([0.0, 0.02])
-        ['near a singularity: about 1.1° from a singular configuration (smallest singular value 0.00812)']
-        """
-        return self.metrics(q).warnings
-
-    def _batch_manipulability(self, J: np.ndarray) -> np.ndarray:
-        return batch_manipulability(J, self.task_rows)
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> m = jacobian_metrics(compile_robot(load_robot("planar-2r")), [0.0, 4.0])
+    >>> m.rank, m.near_singular, m.warnings
+    (2, False, ['q2 = 4 is outside its limits [-3.142, 3.142]'])
+    """
+    chain = chain_kinematics(model, q)
+    return metrics_from(model, chain, jacobian_from(model, chain))

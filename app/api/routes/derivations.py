@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, Request
+from starlette.concurrency import run_in_threadpool
 
 from app.api.problems import ProblemError
 from app.api.robot_input import robot_from_request
@@ -15,14 +16,14 @@ ERRORS = problem_responses(400, 404, 413, 422, 503, 504)
 @router.post("/kinematics", response_model=KinematicsResponse, responses=ERRORS)
 async def kinematics(body: RobotRequest, request: Request) -> dict:
     """A_i, T0^n, the geometric Jacobian, det J with its factors and singular conditions, and every step."""
-    robot = robot_from_request(body.robot)
+    robot = await run_in_threadpool(robot_from_request, body.robot)  # parsing is CPU work: off the event loop
     return await request.app.state.derivations.derive("kinematics", robot)
 
 
 @router.post("/dynamics", response_model=DynamicsResponse, responses=ERRORS)
 async def dynamics(body: RobotRequest, request: Request) -> dict:
     """D(q), the nonzero Christoffel symbols, C, V, φ, τ and every step (needs the robot's links)."""
-    robot = robot_from_request(body.robot)
+    robot = await run_in_threadpool(robot_from_request, body.robot)  # parsing is CPU work: off the event loop
     if not robot.has_dynamics:
         raise ProblemError(422, "this robot has no links (masses and inertias), so it has no dynamics", [{"loc": ["links"], "msg": "links are required for dynamics"}])
     return await request.app.state.derivations.derive("dynamics", robot)
