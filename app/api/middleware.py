@@ -14,10 +14,6 @@ SECURE_HEADERS = [
 ]
 
 
-class _BodyTooLarge(Exception):
-    pass
-
-
 async def _send_problem(send, status: int, detail: str) -> None:
     body = json.dumps(problem_body(status, detail, [{"loc": ["body"], "msg": detail}])).encode()
     await send({"type": "http.response.start", "status": status, "headers": [
@@ -44,29 +40,30 @@ class BodyLimitMiddleware:
                     too_large = False
                 if too_large:
                     return await _send_problem(send, 413, detail)
-        received = 0
-        started = False
-
-        async def limited_receive():
-            nonlocal received
+        # Read the (small, capped) body first: a streamed body over the cap is a 413 before any parsing.
+        chunks, received = [], 0
+        while True:
             message = await receive()
-            if message["type"] == "http.request":
-                received += len(message.get("body", b""))
-                if received > self.max_bytes:
-                    raise _BodyTooLarge
-            return message
+            if message["type"] != "http.request":
+                return  # the client went away
+            chunk = message.get("body", b"")
+            received += len(chunk)
+            if received > self.max_bytes:
+                return await _send_problem(send, 413, detail)
+            chunks.append(chunk)
+            if not message.get("more_body", False):
+                break
+        body = b"".join(chunks)
+        replayed = False
 
-        async def tracking_send(message):
-            nonlocal started
-            if message["type"] == "http.response.start":
-                started = True
-            await send(message)
+        async def replay():
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
 
-        try:
-            await self.app(scope, limited_receive, tracking_send)
-        except _BodyTooLarge:
-            if not started:
-                await _send_problem(send, 413, detail)
+        await self.app(scope, replay, send)
 
 
 class SecureHeadersMiddleware:

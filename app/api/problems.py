@@ -98,7 +98,8 @@ def install_problem_handlers(app: FastAPI) -> None:
             detail = f"no such route: {request.url.path}"
         if error.status_code == 405:
             detail = f"{request.method} is not allowed on {request.url.path}"
-        return problem_response(error.status_code, detail, [{"loc": ["path"], "msg": detail}], getattr(error, "headers", None))
+        where = "body" if error.status_code in (400, 413, 415) else "path"
+        return problem_response(error.status_code, detail, [{"loc": [where], "msg": detail}], getattr(error, "headers", None))
 
     @app.exception_handler(Exception)
     async def _unexpected(request: Request, error: Exception) -> JSONResponse:

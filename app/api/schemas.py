@@ -4,7 +4,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field, Strict
+
+Number = Annotated[float, Strict()]  # JSON numbers only: no booleans, no numeric strings
 
 EXAMPLE_SPEC: dict[str, Any] = {
     "name": "Planar 2R",
@@ -29,10 +33,10 @@ class RobotRequest(BaseModel):
 class EvaluateRequest(BaseModel):
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"robot": "planar-2r", "q": [0.3, 1.2], "qd": [0.1, 0.0]}]})
     robot: str | dict[str, Any] = ROBOT_FIELD
-    q: list[float] = Field(max_length=8, description="joint values (rad for R, m for P), one per joint")
-    qd: list[float] | None = Field(default=None, max_length=8, description="joint velocities (default 0)")
-    qdd: list[float] | None = Field(default=None, max_length=8, description="joint accelerations (default 0)")
-    parameters: dict[str, float] | None = Field(default=None, max_length=200, description="override parameter values")
+    q: list[Number] = Field(max_length=8, description="joint values (rad for R, m for P), one per joint")
+    qd: list[Number] | None = Field(default=None, max_length=8, description="joint velocities (default 0)")
+    qdd: list[Number] | None = Field(default=None, max_length=8, description="joint accelerations (default 0)")
+    parameters: dict[str, Number] | None = Field(default=None, max_length=200, description="override parameter values")
 
 
 class Matrix(BaseModel):

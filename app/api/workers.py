@@ -39,13 +39,32 @@ def _init_worker(megabytes: int) -> None:
     import app.symbolic.derivation  # noqa: F401  (warm import: the first request should not pay for it)
 
 
-def run_derivation(kind: str, spec: dict[str, Any]) -> dict[str, Any]:
-    """In a worker: rebuild the robot from its canonical spec and derive."""
-    from app.model.spec import robot_from_spec
+def run_derivation(kind: str, robot: Robot) -> dict[str, Any]:
+    """In a worker: derive.  The validated Robot comes pickled from the parent (our own process, not a file);
+    anything that goes wrong comes back as a plain ValueError, which always unpickles."""
     from app.symbolic.derivation import derive_dynamics, derive_kinematics
 
-    robot = robot_from_spec(spec)
-    return derive_kinematics(robot) if kind == "kinematics" else derive_dynamics(robot)
+    try:
+        return derive_kinematics(robot) if kind == "kinematics" else derive_dynamics(robot)
+    except MemoryError:
+        raise
+    except Exception as error:  # noqa: BLE001 - reported to the client as a 422 with this message
+        raise ValueError(f"the {kind} derivation failed: {type(error).__name__}: {error}") from None
+
+
+def _has_shape(kind: str, value: dict[str, Any]) -> bool:
+    """A cached answer is served only if it still has the answer's shape (else: recompute)."""
+    from pydantic import ValidationError
+
+    from app.api.schemas import DynamicsResponse, KinematicsResponse
+
+    model = KinematicsResponse if kind == "kinematics" else DynamicsResponse
+    try:
+        model.model_validate(value)
+    except ValidationError:
+        log.warning("cached %s answer has the wrong shape; recomputing", kind)
+        return False
+    return True
 
 
 class DerivationService:
@@ -73,7 +92,7 @@ class DerivationService:
     async def derive(self, kind: str, robot: Robot, timeout: float | None = None) -> dict[str, Any]:
         key = cache_key(kind, spec_key(robot))
         cached = await asyncio.to_thread(self.cache.get, key)  # SQLite and JSON: off the event loop
-        if cached is not None:
+        if cached is not None and _has_shape(kind, cached):
             return cached
         task = self._inflight.get(key)
         if task is None:
@@ -94,7 +113,7 @@ class DerivationService:
         if self._pool is None:
             raise ProblemError(503, "the derivation workers are not running", headers={"Retry-After": "2"})
         for attempt in range(2):
-            task = self._pool.schedule(run_derivation, args=(kind, robot.spec), timeout=timeout)
+            task = self._pool.schedule(run_derivation, args=(kind, robot), timeout=timeout)
             try:
                 result = await asyncio.wrap_future(task)
             except FutureTimeout:

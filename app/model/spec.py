@@ -40,6 +40,7 @@ MAX_JOINTS = 8
 MAX_BODIES = 8
 MAX_CHAIN_ROWS = 8
 MAX_PARAMETERS = 200
+MAX_LIMIT = 1e4
 DEFAULT_GRAVITY = ["0", "0", "-g"]
 STANDARD_GRAVITY = 9.81
 TOP_LEVEL_KEYS = {"name", "description", "convention", "joints", "parameters", "links", "bodies", "gravity", "id"}
@@ -214,6 +215,9 @@ def _limits(raw: Any, joint_type: str, collector: _Collector, loc: tuple) -> tup
     if lower >= upper:
         collector.add(loc, f"the lower limit {lower} must be below the upper limit {upper}")
         return default
+    if max(abs(lower), abs(upper)) > MAX_LIMIT:
+        collector.add(loc, f"limits must lie within ±{MAX_LIMIT:g} (radians or metres)")
+        return default
     return (lower, upper)
 
 
@@ -333,6 +337,11 @@ def robot_from_spec(spec: Any) -> Robot:
     gravity = _vector(spec.get("gravity", DEFAULT_GRAVITY), collector, ("gravity",))
     if gravity is not None and any(g.free_symbols & variables for g in gravity):
         collector.add(("gravity",), "gravity must not depend on the joint variables")
+    for label, inertial_loc, inertial in _inertials_with_locations(links, bodies):
+        for part, value in (("mass", inertial.mass), ("com", sympy.Matrix(inertial.com)), ("inertia", inertial.inertia)):
+            if value.free_symbols & variables:
+                collector.add(inertial_loc + (part,), f"the {part} of {label} must not depend on the joint variables")
+    _check_reserved_names(spec, raw_joints, joints, bodies, links, gravity, collector)
     if collector.problems:
         raise SpecError(collector.problems)
 
@@ -344,6 +353,33 @@ def robot_from_spec(spec: Any) -> Robot:
         parameters["g"] = STANDARD_GRAVITY
     object.__setattr__(robot, "spec", canonical_spec(spec, robot))
     return robot
+
+
+def _inertials_with_locations(links, bodies):
+    for i, link in enumerate(links or ()):
+        yield f"link {i + 1}", ("links", i), link
+    for b, body in enumerate(bodies):
+        yield f"body {body.name!r}", ("bodies", b), body.inertial
+
+
+def _check_reserved_names(spec, raw_joints, joints, bodies, links, gravity, collector: _Collector) -> None:
+    """Names ending in _dot/_ddot denote joint velocities and accelerations (CONTRACT.md): not parameters."""
+    cells: list[tuple[tuple, sympy.Expr]] = []
+    for joint in joints:
+        for key in ROW_KEYS:
+            cells.append((("joints", joint.index - 1, key), getattr(joint.row, key)))
+    for label, loc, inertial in _inertials_with_locations(links, bodies):
+        cells += [(loc + ("mass",), inertial.mass), (loc + ("com",), sympy.Matrix(inertial.com)), (loc + ("inertia",), inertial.inertia)]
+    for b, body in enumerate(bodies):
+        for r, row in enumerate(body.chain):
+            cells += [(("bodies", b, "chain", r, key), getattr(row, key)) for key in ROW_KEYS]
+    cells += [(("gravity",), sympy.Matrix(gravity))] if gravity is not None else []
+    for loc, value in cells:
+        for name in sorted(s.name for s in value.free_symbols if s.name.endswith(TIME_DERIVATIVE_SUFFIXES)):
+            collector.add(loc, f"{name!r} ends in _dot/_ddot, which names a joint velocity or acceleration; rename the symbol")
+    for name in (spec.get("parameters") or {}) if isinstance(spec.get("parameters"), dict) else ():
+        if isinstance(name, str) and name.endswith(TIME_DERIVATIVE_SUFFIXES):
+            collector.add(("parameters", name), f"{name!r} ends in _dot/_ddot, which names a joint velocity or acceleration")
 
 
 def _parameters(raw: Any, variables: set, collector: _Collector) -> dict[str, float]:

@@ -149,7 +149,12 @@ class Notation:
 
 
 def expression_text(expr: sympy.Expr) -> str:
-    """The expression in the cell language, parseable by :func:`app.model.expressions.parse_expression`."""
+    """The expression in the cell language, parseable by :func:`app.model.expressions.parse_expression`.
+
+    ``sign`` (the derivative of Abs) is not in the language: it is written x/Abs(x).
+    """
+    if expr.has(sympy.sign):
+        expr = expr.replace(sympy.sign, lambda x: x / sympy.Abs(x))
     return sympy.sstr(expr, order=None)
 
 

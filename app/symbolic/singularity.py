@@ -113,6 +113,8 @@ def jacobian_singularity(robot: Robot, kinematics: ChainKinematics | None = None
 def _solutions(factor: sympy.Expr, variable: sympy.Symbol, limits: tuple[float, float]) -> list[sympy.Expr]:
     if factor in (sympy.sin(variable), sympy.cos(variable)):
         solutions = [sympy.Integer(0)] if factor == sympy.sin(variable) else [sympy.pi / 2]
+    elif factor.free_symbols != {variable} or sympy.count_ops(factor) > 30:
+        return []  # sympy.solve can take minutes on quartics with symbolic coefficients: state the condition only
     else:
         solutions = None
     try:
@@ -156,7 +158,15 @@ def _numeric_parameters(robot: Robot) -> dict[sympy.Symbol, float]:
 def _point_on_zero_set(robot: Robot, factor: sympy.Expr, variables: list[sympy.Symbol], parameters: dict, widen: bool) -> dict | None:
     """A configuration with factor = 0, found by bisection along one joint variable."""
     rng = random.Random(11)
-    f = sympy.lambdify(robot.joint_variables, factor.subs(parameters), modules="math")
+    raw = sympy.lambdify(robot.joint_variables, factor.subs(parameters), modules="math")
+
+    def f(*q: float) -> float:
+        try:
+            value = complex(raw(*q))
+        except (ValueError, ZeroDivisionError, OverflowError, TypeError):
+            return math.nan  # outside the domain of acos/sqrt...: no sign change here
+        return value.real if value.imag == 0 else math.nan
+
     for attempt in range(40):
         q = {joint.variable: rng.uniform(*joint.limits) for joint in robot.joints}
         variable = variables[attempt % len(variables)]
@@ -170,6 +180,8 @@ def _point_on_zero_set(robot: Robot, factor: sympy.Expr, variables: list[sympy.S
             q[variable] = value
             values.append(f(*[q[v] for v in robot.joint_variables]))
         for a, b, fa, fb in zip(grid[:-1], grid[1:], values[:-1], values[1:]):
+            if math.isnan(fa) or math.isnan(fb):
+                continue
             if fa == 0:
                 q[variable] = a
                 return q
@@ -178,6 +190,8 @@ def _point_on_zero_set(robot: Robot, factor: sympy.Expr, variables: list[sympy.S
                     middle = 0.5 * (a + b)
                     q[variable] = middle
                     fm = f(*[q[v] for v in robot.joint_variables])
+                    if math.isnan(fm):
+                        break
                     if fa * fm <= 0:
                         b = middle
                     else:
@@ -219,7 +233,10 @@ def _geometry_function(robot: Robot, kinematics: ChainKinematics, parameters: di
     function = sympy.lambdify(robot.joint_variables, entries, modules="math")
 
     def evaluate(config: dict) -> tuple[list, np.ndarray]:
-        values = np.array(function(*[config[q] for q in robot.joint_variables]), dtype=float).reshape(-1, 3)
+        try:
+            values = np.array(function(*[config[q] for q in robot.joint_variables]), dtype=float).reshape(-1, 3)
+        except (ValueError, ZeroDivisionError, OverflowError, TypeError):
+            values = np.full((2 * robot.dof + 1, 3), np.nan)
         axes = [(joint.index, joint.type, values[2 * k], values[2 * k + 1]) for k, joint in enumerate(robot.joints)]
         return axes, values[-1]
 

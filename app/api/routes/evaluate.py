@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from fastapi import APIRouter
 from fastapi.responses import JSONResponse
 
@@ -18,9 +20,35 @@ def evaluate(body: EvaluateRequest) -> JSONResponse:
     """Frames T0^i, T, J, singular values, rank, manipulability, condition number, the near-singular flag and
     warnings; and D, C, gravity, τ when the robot has links.  Never waits for a symbolic derivation."""
     robot = robot_from_request(body.robot)
+    problems = _value_problems(robot, body)
+    if problems:
+        detail = problems[0]["msg"] if len(problems) == 1 else f"{len(problems)} problems in the values"
+        raise ProblemError(422, detail, problems)
     try:
         result = evaluate_numbers(robot, body.q, body.qd, body.qdd, body.parameters)
     except ValueError as error:
         raise ProblemError(422, str(error), [{"loc": ["body"], "msg": str(error)}]) from None
     # already plain floats of the documented shape: skip re-validating hundreds of numbers per request
     return JSONResponse(result)
+
+
+def _value_problems(robot, body: EvaluateRequest) -> list[dict]:
+    """Each wrong vector length, non-finite value or unusable parameter, with its location in the body."""
+    problems = []
+    for name in ("q", "qd", "qdd"):
+        vector = getattr(body, name)
+        if vector is None:
+            continue
+        if len(vector) != robot.dof:
+            problems.append({"loc": [name], "msg": f"{name} must have {robot.dof} values (one per joint), got {len(vector)}"})
+        problems += [{"loc": [name, i], "msg": f"{name}[{i}] must be a finite number"} for i, v in enumerate(vector) if not math.isfinite(v)]
+    variables = {q.name for q in robot.joint_variables}
+    known = {s.name for s in robot.parameter_symbols()} | set(robot.parameters)
+    for key, value in (body.parameters or {}).items():
+        if key in variables:
+            problems.append({"loc": ["parameters", key], "msg": f"{key} is a joint variable; give its value in q"})
+        elif key not in known:
+            problems.append({"loc": ["parameters", key], "msg": f"the robot has no parameter {key!r}"})
+        elif not math.isfinite(value):
+            problems.append({"loc": ["parameters", key], "msg": f"parameter {key} must be a finite number"})
+    return problems
