@@ -4,6 +4,7 @@
     dhlab robots
     dhlab derive ROBOT [--dynamics] [--format text|latex|json]
     dhlab evaluate ROBOT --q 0.1,0.2 [--qd …] [--qdd …] [--format text|json]
+    dhlab check ROBOT TARGET ANSWER [--format text|json]
 
 Every error is one line on stderr and exit status 2.
 """
@@ -40,6 +41,21 @@ def _join_negative_vectors(argv: list[str]) -> list[str]:
         result.append(argv[i])
         i += 1
     return result
+
+
+def _answers_may_start_with_minus(argv: list[str]) -> list[str]:
+    """`dhlab check planar-2r 'c[1,1,2]' '-m2*l1*lc2*s2'`: an answer is an expression, not an option."""
+    if not argv or argv[0] != "check" or "--" in argv:
+        return argv
+    options, positionals, rest = [], [], iter(argv[1:])
+    for token in rest:
+        if token in ("-h", "--help") or token.startswith("--format="):
+            options.append(token)
+        elif token == "--format":
+            options += [token, next(rest, "")]
+        else:
+            positionals.append(token)
+    return ["check", *options, "--", *positionals]
 
 
 def parse_vector(text: str | None, name: str) -> list[float] | None:
@@ -89,6 +105,11 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--qd", help="joint velocities, comma-separated (default 0)")
     evaluate.add_argument("--qdd", help="joint accelerations, comma-separated (default 0)")
     evaluate.add_argument("--format", choices=["text", "json"], default="text")
+    check = commands.add_parser("check", help="check an answer against dhlab's derivation")
+    check.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
+    check.add_argument("target", help="A3[2,4], T[1,1], T0_3[1,1], J[1,2], det, D[1,2], c[1,2,1], V, phi[1], tau[2]")
+    check.add_argument("answer", help="your answer, e.g. 'a2*c1*c2 + a3*c1*c23'")
+    check.add_argument("--format", choices=["text", "json"], default="text")
     return parser
 
 
@@ -189,6 +210,27 @@ def command_evaluate(robot_source: str, q: list[float], qd, qdd, output_format: 
     return "\n".join(out)
 
 
+def command_check(robot_source: str, target: str, answer: str, output_format: str) -> str:
+    from app.symbolic.checker import CheckError, check_answer
+
+    robot = load_robot(robot_source)
+    try:
+        result = check_answer(robot, target, answer)
+    except CheckError as error:
+        raise UsageError(str(error)) from None
+    if output_format == "json":
+        return json.dumps(result, indent=2)
+    q = robot.joint_variables
+    if result["correct"]:
+        return f"correct: {target} = {_expression_text(result['expected'], q)}"
+    lines = [f"not correct: {result['hint']}", f"  expected: {_expression_text(result['expected'], q)}", f"  yours:    {_expression_text(result['answer'], q)}"]
+    example = result["counterexample"]
+    if example:
+        at = ", ".join(f"{k} = {v:.4g}" for k, v in example["q"].items())
+        lines.append(f"  at {at}: expected {example['expected']:.6g}, yours {example['answer']:.6g}")
+    return "\n".join(lines)
+
+
 def command_serve(host: str, port: int) -> None:
     import uvicorn
 
@@ -199,7 +241,7 @@ def command_serve(host: str, port: int) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    argv = _join_negative_vectors(list(sys.argv[1:] if argv is None else argv))
+    argv = _answers_may_start_with_minus(_join_negative_vectors(list(sys.argv[1:] if argv is None else argv)))
     parser = _parser()
     try:
         args = parser.parse_args(argv)
@@ -210,6 +252,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             output = command_robots()
         elif args.command == "derive":
             output = command_derive(args.robot, args.dynamics, args.format)
+        elif args.command == "check":
+            output = command_check(args.robot, args.target, args.answer, args.format)
         else:
             q = parse_vector(args.q, "q")
             output = command_evaluate(args.robot, q, parse_vector(args.qd, "qd"), parse_vector(args.qdd, "qdd"), args.format)

@@ -19,7 +19,7 @@ from app import __version__
 from app.api.cache import DerivationCache
 from app.api.middleware import BodyLimitMiddleware, SecureHeadersMiddleware
 from app.api.problems import install_problem_handlers
-from app.api.routes import derivations, evaluate, health, robots
+from app.api.routes import check, derivations, evaluate, health, robots
 from app.api.settings import Settings
 from app.api.workers import DerivationService
 from app.model.spec import builtin_robot_ids, load_robot
@@ -71,7 +71,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
     )
     app.state.settings = settings
     install_problem_handlers(app)
-    for module in (health, robots, derivations, evaluate):
+    for module in (health, robots, derivations, evaluate, check):
         app.include_router(module.router)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["content-type"])

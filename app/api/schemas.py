@@ -39,6 +39,20 @@ class EvaluateRequest(BaseModel):
     parameters: dict[str, Number] | None = Field(default=None, max_length=200, description="override parameter values")
 
 
+class CheckRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"robot": "planar-2r", "target": "T[1,4]", "answer": "l1*c1 + l2*c12"}]})
+    robot: str | dict[str, Any] = ROBOT_FIELD
+    target: str = Field(max_length=40, description="A3[2,4], T[1,1], T0_3[1,1], J[1,2], det, D[1,2], c[1,2,1], V, phi[1] or tau[2]")
+    answer: str = Field(max_length=200, description="the expression language plus textbook shorthand (c1, s23, c234, q1_dot)")
+
+
+class Counterexample(BaseModel):
+    q: dict[str, float]
+    parameters: dict[str, float]
+    expected: float
+    answer: float
+
+
 class Matrix(BaseModel):
     rows: int
     cols: int
@@ -108,6 +122,15 @@ class EvaluateResponse(BaseModel):
     C: list[list[float]] | None = None
     gravity: list[float] | None = None
     tau: list[float] | None = None
+
+
+class CheckResponse(BaseModel):
+    correct: bool
+    expected: "Expression"
+    answer: "Expression"
+    difference: "Expression"
+    counterexample: Counterexample | None
+    hint: str
 
 
 class RobotSummary(BaseModel):

@@ -67,6 +67,20 @@ def _has_shape(kind: str, value: dict[str, Any]) -> bool:
     return True
 
 
+def run_check(robot: Robot, target: str, answer: str) -> dict[str, Any]:
+    """In a worker: check one answer (CheckError is a ValueError: a 422 with its message)."""
+    from app.symbolic.checker import CheckError, check_answer
+
+    try:
+        return check_answer(robot, target, answer)
+    except CheckError as error:
+        raise ValueError(str(error)) from None
+    except MemoryError:
+        raise
+    except Exception as error:  # noqa: BLE001
+        raise ValueError(f"the answer could not be checked: {type(error).__name__}: {error}") from None
+
+
 class DerivationService:
     def __init__(self, settings: Settings, cache: DerivationCache):
         self.settings = settings
@@ -109,11 +123,17 @@ class DerivationService:
         await asyncio.to_thread(self.cache.put, key, result)
         return result
 
-    async def _run(self, kind: str, robot: Robot, timeout: float) -> dict[str, Any]:
+    async def check(self, robot: Robot, target: str, answer: str) -> dict[str, Any]:
+        """Check an answer in a worker (not cached: answers vary; the worker's own sympy cache helps repeats)."""
+        if len(self._inflight) >= self.settings.queue_size:
+            raise ProblemError(503, "too many derivations are waiting; try again shortly", headers={"Retry-After": "2"})
+        return await self._run("check", robot, self.settings.derive_timeout, run_check, (robot, target, answer))
+
+    async def _run(self, kind: str, robot: Robot, timeout: float, function=run_derivation, args=None) -> dict[str, Any]:
         if self._pool is None:
             raise ProblemError(503, "the derivation workers are not running", headers={"Retry-After": "2"})
         for attempt in range(2):
-            task = self._pool.schedule(run_derivation, args=(kind, robot), timeout=timeout)
+            task = self._pool.schedule(function, args=args or (kind, robot), timeout=timeout)
             try:
                 result = await asyncio.wrap_future(task)
             except FutureTimeout:
@@ -130,7 +150,8 @@ class DerivationService:
             except MemoryError:
                 raise ProblemError(422, f"the {kind} derivation needs more memory than its limit") from None
             except ValueError as error:
-                raise ProblemError(422, str(error)) from None
+                where = "answer" if kind == "check" and "answer" in str(error) else ("target" if kind == "check" else "robot")
+                raise ProblemError(422, str(error), [{"loc": [where], "msg": str(error)}]) from None
             self.computed += 1
             return result
         raise ProblemError(503, "the derivation worker stopped unexpectedly; try again", headers={"Retry-After": "1"})
