@@ -76,6 +76,14 @@ def _to_trig_polynomials(exprs: list[sympy.Expr], reduce: bool = True) -> _TrigP
     for generator in (options.gens if options is not None else []):
         if generator in trig_symbols or generator.is_Symbol:
             stand_ins[generator] = generator
+        elif isinstance(generator, (sympy.cos, sympy.sin)) and not generator.free_symbols:
+            # cos/sin of a constant offset (θ = q1 + 0.3): a pair of its own, reduced by Pythagoras too
+            constant = generator.args[0]
+            if constant not in cosines:
+                cosines[constant] = sympy.Symbol(f"_c_k{len(cosines)}", real=True)
+                sines[constant] = sympy.Symbol(f"_s_k{len(sines)}", real=True)
+                trig_symbols += [cosines[constant], sines[constant]]
+            stand_ins[generator] = (cosines if isinstance(generator, sympy.cos) else sines)[constant]
         else:
             stand_ins[generator] = sympy.Symbol(f"_g{len(opaque)}", real=True)
             opaque[stand_ins[generator]] = generator
@@ -100,7 +108,7 @@ def _to_trig_polynomials(exprs: list[sympy.Expr], reduce: bool = True) -> _TrigP
                     exponents[position[stand_ins[generator]]] = power
             terms[tuple(exponents)] = R.domain.convert(coefficient)
         polys.append(R(terms))
-    back = {cosines[a]: sympy.cos(a) for a in angles} | {sines[a]: sympy.sin(a) for a in angles} | opaque
+    back = {cosines[a]: sympy.cos(a) for a in cosines} | {sines[a]: sympy.sin(a) for a in sines} | opaque
     trig = _TrigPolynomial(ring=R, polys=polys, cosines=cosines, sines=sines, back=back)
     if reduce:
         trig.polys = [_reduce_pythagoras(trig, p, reduce_sines=True) for p in polys]

@@ -1,8 +1,8 @@
 """Minimal reproductions of core bugs found while writing tests/symbolic.
 
-Each test states the correct behaviour and is marked ``xfail(strict=True)``:
-it fails today; when the core is fixed it XPASSes, which fails the run, and the
-marker must be removed (the test then guards against a regression).
+Fixed bugs stay here as regression tests. A bug still open is marked
+``xfail(strict=True)``: when the core is fixed the test XPASSes, which fails the
+run, and the marker must be removed.
 """
 
 from __future__ import annotations
@@ -32,13 +32,10 @@ def _two_link(theta1: str = "q1", alpha1: str = "0", com2=("0", "0", "0")) -> di
     }
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="core bug: TrigRing refuses cos/sin of a constant that is not a multiple of pi/2 "
-                          "('not a polynomial in cos/sin of the angles and the parameters')")
 @pytest.mark.parametrize("theta1,alpha1", [("q1 + 0.3", "0"), ("q1 + pi/6", "0"), ("q1", "0.3"), ("q1 - 2", "pi/4")])
 def test_dynamics_with_a_constant_angle_that_is_not_a_multiple_of_half_pi(theta1, alpha1):
     """A DH offset θ = q1 + 0.3 or a twist α = 0.3 is an ordinary robot (most real arms have one).
-    Today inertia_matrix / derive_dynamics raise ValueError (the API would answer 500 or 422)."""
+    Was: inertia_matrix / derive_dynamics raised ValueError ('not a polynomial in cos/sin ...')."""
     spec = _two_link(theta1, alpha1)
     robot = robot_from_spec(spec)
     D = numeric(sympy.Matrix(inertia_matrix(robot)), robot.joint_variables)
@@ -46,11 +43,9 @@ def test_dynamics_with_a_constant_angle_that_is_not_a_multiple_of_half_pi(theta1
     assert np.allclose(D(*q), SpecReference(spec).inertia(q), atol=1e-7)
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="core bug: TrigRing works over QQ[params], so a rational function of the parameters "
-                          "in a link cell (com = 'm/k') is refused")
 def test_dynamics_with_a_parameter_in_a_denominator():
-    """E.g. the balanced five-bar, lc4 written as m3*lc3*l2/(m4*l1); minimal: com x = m/k."""
+    """E.g. the balanced five-bar, lc4 written as m3*lc3*l2/(m4*l1); minimal: com x = m/k.
+    Was: ValueError, the polynomial ring was QQ[params]."""
     spec = _two_link(com2=("m/k", "0", "0"))
     robot = robot_from_spec(spec)
     result = derive_dynamics(robot)
@@ -59,22 +54,19 @@ def test_dynamics_with_a_parameter_in_a_denominator():
     assert sympy.simplify(d22 - (1 + m / k) ** 2) == 0
 
 
-@pytest.mark.xfail(strict=True, reason="core bug: the 'Factored' step drops multiplicities: Stanford det = q3^2 s2 s5 is shown "
-                                       "as s2 · q3 · s5")
 def test_factored_determinant_step_keeps_multiplicities():
+    """Was: Stanford det = q3² s2 s5 shown in the 'Factored' step as s2 · q3 · s5."""
     result = derive_kinematics(load_robot("stanford"))
     assert parse_expression(result["singularity"]["expression"]["expr"]) == real("q3") ** 2 * sympy.sin(real("q2")) * sympy.sin(real("q5"))
     factored = next(s["latex"] for s in result["steps"] if s["title"] == "Factored")
     assert "q_{3}^{2}" in factored, factored
 
 
-@pytest.mark.xfail(strict=True, raises=ExpressionError,
-                   reason="core bug: parse_expression's nesting-depth cap counts a flat chain of + (or *) as depth")
 @pytest.mark.parametrize("op", ["+", "*"])
 def test_parser_accepts_a_flat_sum_of_many_terms(op):
-    """'x+x+...+x' (45 terms, 89 characters, no parentheses) is refused as 'nested more than 40 levels deep'.
-    The same cap makes the Stanford arm's derived C and tau entries unparseable by parse_expression, which
-    the contract promises (entries are in the expression language so that any client can parse them back)."""
+    """Was: 'x+x+...+x' (45 terms, 89 characters, no parentheses) refused as 'nested more than 40 levels
+    deep', which also made the Stanford arm's derived C and tau entries unparseable by parse_expression
+    (the contract promises that any client can parse entries back)."""
     text = op.join(["x"] * 45)
     x = real("x")
     assert parse_expression(text) == (45 * x if op == "+" else x**45)
@@ -87,3 +79,20 @@ def test_parser_depth_cap_still_refuses_real_nesting():
     with pytest.raises(ExpressionError):
         parse_expression("sin(" * 45 + "x" + ")" * 45)
     assert math.isclose(float(parse_expression("+".join(["1"] * 20))), 20.0)
+
+
+@pytest.mark.parametrize("theta1,alpha1", [("q1 + 0.3", "0"), ("q1", "0.3")])
+def test_constant_angles_are_reduced_by_pythagoras(theta1, alpha1):
+    """Two unit links, unit point masses at the frame origins: with θ1 = q1 + 0.3, D is the planar 2R's
+    [[3 + 2c2, 1 + c2], [1 + c2, 1]] exactly; with α1 = 0.3, d22 = 1 (o2 is 1 from the z1 axis)."""
+    D = inertia_matrix(robot_from_spec(_two_link(theta1, alpha1)))
+    c2 = sympy.cos(real("q2"))
+    if alpha1 == "0":
+        assert D == sympy.Matrix([[3 + 2 * c2, 1 + c2], [1 + c2, 1]])
+    else:
+        assert D[1, 1] == 1
+    # reduced by Pythagoras like the joint angles: sin of a constant appears at most to the first power
+    constants = [f for f in sympy.Matrix(D).atoms(sympy.sin) if not f.free_symbols]
+    squares = [p for p in sympy.Matrix(D).atoms(sympy.Pow) if p.base in constants and p.exp >= 2]
+    assert not squares, f"unreduced {squares} in {D}"
+    assert sum(sympy.count_ops(entry) for entry in D) < 40, D

@@ -26,12 +26,6 @@ from .support import BUILTIN, SpecReference, real
 
 DYNAMICS = ["planar-2r", "planar-2r-remote", "five-bar-parallelogram", "planar-3r", "cartesian-3p", "scara",
             pytest.param("stanford", marks=pytest.mark.slow)]
-PARSER_DEPTH_BUG = pytest.mark.xfail(
-    strict=True, raises=ExpressionError,
-    reason="core bug: parse_expression counts a flat chain of + or * as nesting depth (41 terms > 40 levels), "
-           "so the Stanford arm's C and tau entries (up to 149 terms) cannot be parsed back; see test_known_core_bugs.py",
-)
-DYNAMICS_REPARSE = DYNAMICS[:-1] + [pytest.param("stanford", marks=[pytest.mark.slow, PARSER_DEPTH_BUG])]
 KINEMATICS_KEYS = {"joint_variables", "A", "T", "jacobian", "singularity", "steps"}
 DYNAMICS_KEYS = {"D", "christoffel", "C", "V", "phi", "tau", "steps"}
 DECIMAL = re.compile(r"\d\.\d")
@@ -213,7 +207,7 @@ def test_planar_2r_singularity_and_steps(kinematics_of):
 # ---------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("robot_id", DYNAMICS_REPARSE)
+@pytest.mark.parametrize("robot_id", DYNAMICS)
 def test_dynamics_shape_and_reparse(robot_id, builtin, dynamics_of):
     robot = builtin(robot_id)
     result = dynamics_of(robot_id)

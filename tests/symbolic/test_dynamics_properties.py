@@ -5,7 +5,7 @@ gravity along and off base z) is derived once by the core (D, c_ijk, C, V, φ,
 τ); the results, lambdified, are compared with Pinocchio (crba, rnea,
 computeCoriolisMatrix, generalized gravity), the first-principles reference
 and Robotics Toolbox where oracles.md says it is right. Twists and offsets are
-multiples of π/2 (see test_known_core_bugs.py for arbitrary angles), except
+multiples of π/2 (see test_core_regressions.py for arbitrary angles), except
 the ``symbols`` cases, which carry arbitrary angles as symbols.
 """
 

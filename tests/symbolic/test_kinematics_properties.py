@@ -8,7 +8,7 @@ hypothesis. Each random robot's symbolic derivation is computed once (cached).
 Robots come in three flavours (support.spec_from_numeric): ``exact`` (twists
 and offsets snapped to multiples of π/2 and written ``pi/2``: the textbook
 case, fast), ``float`` (arbitrary angles as decimals; the core is slow there,
-see test_known_core_bugs.py, so at most 3 joints) and ``symbols`` (arbitrary
+see test_core_regressions.py, so at most 3 joints) and ``symbols`` (arbitrary
 angles as symbols whose values are substituted at evaluation).
 """
 

@@ -390,6 +390,30 @@ def test_problem7_five_bar_gravity_terms_separate(five_bar_dynamics):
     assert not sympy.sympify(phi[1]).free_symbols & {q1}
 
 
+def test_problem7_five_bar_balanced_in_the_spec():
+    """lc4 written as m3*lc3*l2/(m4*l1) in link 4's com: the core itself finds D diagonal and constant,
+    no Christoffel symbol, and τ1, τ2 each in its own joint only."""
+    import copy
+
+    from app.model import robot_from_spec
+    from app.model.spec import builtin_spec
+    from app.symbolic.derivation import derive_dynamics
+
+    spec = copy.deepcopy(builtin_spec("five-bar-parallelogram"))
+    assert spec["links"][1]["com"][0] == "-l4 - lc4"
+    spec["links"][1]["com"][0] = "-l4 - m3*lc3*l2/(m4*l1)"
+    result = derive_dynamics(robot_from_spec(spec))
+    D = [[shorthand(e) for e in row] for row in result["D"]["entries"]]
+    assert D[0][1] == 0 and D[1][0] == 0
+    assert not (D[0][0].free_symbols | D[1][1].free_symbols) & set(Q2)
+    D_book = _five_bar_book().xreplace({lc4: m3 * lc3 * l2 / (m4 * l1)})
+    assert same(D[0][0], D_book[0, 0]) and same(D[1][1], D_book[1, 1])
+    assert result["christoffel"] == []
+    tau1, tau2 = (shorthand(t["expr"]) for t in result["tau"])
+    assert {s.name for s in tau1.free_symbols} & {"q2", "q2_dot", "q2_ddot", "q1_dot"} == set()
+    assert {s.name for s in tau2.free_symbols} & {"q1", "q1_dot", "q1_ddot", "q2_dot"} == set()
+
+
 def test_problem7_five_bar_numeric_balance(builtin):
     """With every parameter a number and lc4 = 0.2 (m3 lc3 l2 = m4 lc4 l1), the core itself finds D
     diagonal and constant and no Christoffel symbol (exact rational arithmetic)."""
@@ -529,3 +553,11 @@ def test_problem8_derivation_shows_shorthand(dynamics_of):
     titles = [s["title"] for s in result["steps"]]
     for i, j, k in nonzero:
         assert f"c_{i}{j}{k}" in titles
+
+
+def test_problem10_derivation_in_the_order_a_student_writes_it(dynamics_of):
+    titles = [s["title"] for s in dynamics_of("planar-2r")["steps"]]
+    order = ["Jacobians of link 1", "Kinetic energy", "Inertia matrix", "Christoffel symbols", "Coriolis",
+             "Potential energy", "Gravity", "Euler", "Joint torques"]
+    positions = [next(i for i, t in enumerate(titles) if t.startswith(word)) for word in order]
+    assert positions == sorted(positions), titles
