@@ -10,7 +10,7 @@ positive parameter values (an identity must hold for every value).
 >>> check_answer(robot, "T[1,4]", "l1*c1 + l2*c12")["correct"]
 True
 >>> check_answer(robot, "T[1,4]", "l1*c1 - l2*c12")["hint"]
-'a term has the wrong sign or is missing: the difference is -2*l2*c12'
+'the term l2*c12 has the wrong sign'
 """
 
 from __future__ import annotations
@@ -183,6 +183,8 @@ def _hint(robot: Robot, expected: sympy.Expr, answer: sympy.Expr, difference: sy
     only_expected, only_answer = expected_terms - answer_terms, answer_terms - expected_terms
     if len(only_expected) == 1 and len(only_answer) == 1:
         right, wrong = only_expected.pop(), only_answer.pop()
+        if wrong == -right:
+            return f"the term {text(right)} has the wrong sign"
         right_factors, wrong_factors = set(sympy.Mul.make_args(right)), set(sympy.Mul.make_args(wrong))
         missing, extra = right_factors - wrong_factors, wrong_factors - right_factors
         if missing and extra and len(missing) + len(extra) <= 4:
