@@ -12,7 +12,10 @@ import contextlib
 import logging
 from typing import Any
 
+from pathlib import Path
+
 from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import FileResponse
 from fastapi_offline import FastAPIOffline
 
 from app import __version__
@@ -25,6 +28,7 @@ from app.api.workers import DerivationService
 from app.model.spec import builtin_robot_ids, load_robot
 
 log = logging.getLogger("dhlab")
+STATIC = Path(__file__).resolve().parents[1] / "static"
 WARM_TIMEOUT = 600.0
 
 
@@ -73,6 +77,10 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
     install_problem_handlers(app)
     for module in (health, robots, derivations, evaluate, check):
         app.include_router(module.router)
+    @app.get("/", include_in_schema=False)
+    def index() -> FileResponse:
+        return FileResponse(STATIC / "index.html", media_type="text/html")
+
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["content-type"])
     app.add_middleware(SecureHeadersMiddleware)
