@@ -40,12 +40,13 @@ class CheckError(ValueError):
 class _Shorthand(Mapping):
     """Textbook names in an answer: c1 = cos q1, s23 = sin(q2 + q3), c234 = cos(q2 + q3 + q4)."""
 
-    def __init__(self, joint_variables: list[sympy.Symbol]):
+    def __init__(self, joint_variables: list[sympy.Symbol], robot_names: set[str]):
         self.variables = joint_variables
+        self.robot_names = robot_names  # a robot symbol named c1 stays that symbol
 
     def __getitem__(self, name: str) -> sympy.Expr:
         match = re.fullmatch(r"([cs])(\d+)", name)
-        if not match or len(self.variables) >= 10:
+        if not match or len(self.variables) >= 10 or name in self.robot_names:
             raise KeyError(name)
         digits = [int(d) for d in match.group(2)]
         if any(d < 1 or d > len(self.variables) for d in digits) or len(set(digits)) != len(digits):
@@ -69,7 +70,7 @@ class _Shorthand(Mapping):
 
 def parse_answer(robot: Robot, answer: str) -> sympy.Expr:
     """The student's answer in the expression language plus textbook shorthand (c1, s23, q1_dot)."""
-    return parse_expression(answer, names=_Shorthand(robot.joint_variables))
+    return parse_expression(answer, names=_Shorthand(robot.joint_variables, {s.name for s in robot.symbols()}))
 
 
 def expected_value(robot: Robot, target: str) -> sympy.Expr:
@@ -134,7 +135,7 @@ def _samples(robot: Robot, symbols: set[sympy.Symbol], count: int, use_robot_val
     points = []
     for _ in range(count):
         point = {}
-        for s in symbols:
+        for s in sorted(symbols, key=lambda symbol: symbol.name):  # same points in every process
             if s in joints:
                 point[s] = rng.uniform(*joints[s])
             elif use_robot_values and s.name in robot.parameters:
@@ -147,7 +148,7 @@ def _samples(robot: Robot, symbols: set[sympy.Symbol], count: int, use_robot_val
 
 def _value(expr: sympy.Expr, point: dict) -> float | None:
     try:
-        value = complex(sympy.sympify(expr).xreplace(point).evalf())
+        value = complex(sympy.sympify(sympy.sympify(expr).xreplace(point)).evalf())
     except (TypeError, ValueError, ZeroDivisionError):
         return None
     return value.real if abs(value.imag) < 1e-12 else None
@@ -159,13 +160,28 @@ def _differs(a: float | None, b: float | None) -> bool:
     return abs(a - b) > TOLERANCE * (1 + abs(a) + abs(b))
 
 
+def _constant_ratio(robot: Robot, expected: sympy.Expr, answer: sympy.Expr) -> sympy.Expr | None:
+    """answer / expected when it is the same number at every sample point (cheap: no simplify of big ratios)."""
+    ratios = []
+    for point in _samples(robot, expected.free_symbols | answer.free_symbols, 6, use_robot_values=False):
+        e, a = _value(expected, point), _value(answer, point)
+        if e is None or a is None or abs(e) < 1e-9:
+            continue
+        ratios.append(a / e)
+    if len(ratios) < 3 or max(ratios) - min(ratios) > 1e-9 * (1 + abs(ratios[0])) or abs(ratios[0] - 1) < 1e-9:
+        return None
+    return sympy.nsimplify(ratios[0], rational=True, tolerance=1e-9)
+
+
 def _hint(robot: Robot, expected: sympy.Expr, answer: sympy.Expr, difference: sympy.Expr) -> str:
     q = robot.joint_variables
     text = lambda e: textbook_text(e, q)  # noqa: E731
+    if expected == 0:
+        return f"the right value is 0; yours is {text(answer)}"
     if canonical_polynomial(expected + answer) == 0:
         return "the sign is flipped: your answer is the negative of the right one"
-    ratio = sympy.simplify(answer / expected) if expected != 0 else None
-    if ratio is not None and not ratio.free_symbols & set(q) and ratio != 1:
+    ratio = _constant_ratio(robot, expected, answer)
+    if ratio is not None:
         return f"off by a factor of {text(ratio)}"
     swapped = answer.xreplace({**{sympy.cos(a.args[0]): sympy.sin(a.args[0]) for a in answer.atoms(sympy.cos)},
                                 **{sympy.sin(a.args[0]): sympy.cos(a.args[0]) for a in answer.atoms(sympy.sin)}})
@@ -187,7 +203,7 @@ def _hint(robot: Robot, expected: sympy.Expr, answer: sympy.Expr, difference: sy
             return f"the term {text(right)} has the wrong sign"
         right_factors, wrong_factors = set(sympy.Mul.make_args(right)), set(sympy.Mul.make_args(wrong))
         missing, extra = right_factors - wrong_factors, wrong_factors - right_factors
-        if missing and extra and len(missing) + len(extra) <= 4:
+        if missing and extra and right_factors & wrong_factors and len(missing) + len(extra) <= 4:
             return (f"one term is wrong: you wrote {text(sympy.Mul(*extra))} where the right term {text(right)} "
                     f"has {text(sympy.Mul(*missing))}")
         return f"one term is wrong: {text(wrong)} should be {text(right)}"

@@ -87,8 +87,8 @@ def _to_trig_polynomials(exprs: list[sympy.Expr], reduce: bool = True) -> _TrigP
         else:
             stand_ins[generator] = sympy.Symbol(f"_g{len(opaque)}", real=True)
             opaque[stand_ins[generator]] = generator
-    if any(e.free_symbols & set(angles) for e in opaque.values()):
-        return None  # a joint angle inside an opaque generator: not a trig polynomial
+    if any(e.free_symbols & (set(angles) | set(trig_symbols)) for e in opaque.values()):
+        return None  # a joint angle inside an opaque generator (atan2(s1, c1)): not a trig polynomial
     others = sorted((g for g in stand_ins.values() if g not in trig_symbols), key=lambda s: s.name)
     generators = trig_symbols + others or [sympy.Symbol("_unused")]
     R, *_ = ring(generators, sympy.QQ)
