@@ -87,6 +87,7 @@ class DerivationService:
         self.cache = cache
         self._pool: ProcessPool | None = None
         self._inflight: dict[str, asyncio.Task] = {}
+        self._checks = 0  # answer checks waiting or running (they share the pool and its queue limit)
         self.computed = 0  # derivations actually run (for tests and benchmarks)
 
     def start(self) -> None:
@@ -110,7 +111,7 @@ class DerivationService:
             return cached
         task = self._inflight.get(key)
         if task is None:
-            if len(self._inflight) >= self.settings.queue_size:
+            if len(self._inflight) + self._checks >= self.settings.queue_size:
                 raise ProblemError(503, "too many derivations are waiting; try again shortly", headers={"Retry-After": "2"})
             # the computation is its own task: a client that goes away does not cancel it for the others
             task = asyncio.ensure_future(self._compute(kind, robot, key, timeout or self.settings.derive_timeout))
@@ -125,9 +126,13 @@ class DerivationService:
 
     async def check(self, robot: Robot, target: str, answer: str) -> dict[str, Any]:
         """Check an answer in a worker (not cached: answers vary; the worker's own sympy cache helps repeats)."""
-        if len(self._inflight) >= self.settings.queue_size:
+        if len(self._inflight) + self._checks >= self.settings.queue_size:
             raise ProblemError(503, "too many derivations are waiting; try again shortly", headers={"Retry-After": "2"})
-        return await self._run("check", robot, self.settings.derive_timeout, run_check, (robot, target, answer))
+        self._checks += 1
+        try:
+            return await self._run("check", robot, self.settings.derive_timeout, run_check, (robot, target, answer))
+        finally:
+            self._checks -= 1
 
     async def _run(self, kind: str, robot: Robot, timeout: float, function=run_derivation, args=None) -> dict[str, Any]:
         if self._pool is None:
