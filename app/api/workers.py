@@ -111,8 +111,7 @@ class DerivationService:
             return cached
         task = self._inflight.get(key)
         if task is None:
-            if len(self._inflight) + self._checks >= self.settings.queue_size:
-                raise ProblemError(503, "too many derivations are waiting; try again shortly", headers={"Retry-After": "2"})
+            self._admit()
             # the computation is its own task: a client that goes away does not cancel it for the others
             task = asyncio.ensure_future(self._compute(kind, robot, key, timeout or self.settings.derive_timeout))
             self._inflight[key] = task
@@ -124,10 +123,14 @@ class DerivationService:
         await asyncio.to_thread(self.cache.put, key, result)
         return result
 
-    async def check(self, robot: Robot, target: str, answer: str) -> dict[str, Any]:
-        """Check an answer in a worker (not cached: answers vary; the worker's own sympy cache helps repeats)."""
+    def _admit(self) -> None:
+        """Back-pressure shared by derivations and checks: 503 with Retry-After once the queue is full."""
         if len(self._inflight) + self._checks >= self.settings.queue_size:
             raise ProblemError(503, "too many derivations are waiting; try again shortly", headers={"Retry-After": "2"})
+
+    async def check(self, robot: Robot, target: str, answer: str) -> dict[str, Any]:
+        """Check an answer in a worker (not cached: answers vary; the worker's own sympy cache helps repeats)."""
+        self._admit()
         self._checks += 1
         try:
             return await self._run("check", robot, self.settings.derive_timeout, run_check, (robot, target, answer))
