@@ -237,7 +237,8 @@ def command_serve(host: str, port: int) -> None:
     from app.main import create_app
 
     print(f"dhlab: serving on http://{host}:{port}/ (Ctrl+C to stop)", flush=True)
-    uvicorn.run(create_app(), host=host, port=port, log_level="warning")
+    app = create_app()
+    uvicorn.run(app, host=host, port=port, log_level="warning", ws_max_size=app.state.settings.max_body_bytes)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -16,16 +16,18 @@ from pathlib import Path
 
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
 from fastapi_offline import FastAPIOffline
 
 from app import __version__
 from app.api.cache import DerivationCache
 from app.api.middleware import BodyLimitMiddleware, SecureHeadersMiddleware
 from app.api.problems import install_problem_handlers
-from app.api.routes import check, derivations, evaluate, health, robots
+from app.api.routes import check, derivations, evaluate, health, robots, session, viewer
 from app.api.settings import Settings
 from app.api.workers import DerivationService
 from app.model.spec import builtin_robot_ids, load_robot
+from app.viewer.hub import ViewerHub
 
 log = logging.getLogger("dhlab")
 STATIC = Path(__file__).resolve().parents[1] / "static"
@@ -57,6 +59,9 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
         service = DerivationService(settings, cache)
         service.start()
         app.state.derivations = service
+        hub = ViewerHub()
+        hub.start()
+        app.state.viewer = hub
         warming = asyncio.create_task(warm_builtin_cache(service)) if settings.warm_builtins else None
         try:
             yield
@@ -65,6 +70,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
                 warming.cancel()
                 with contextlib.suppress(asyncio.CancelledError, Exception):
                     await warming
+            hub.stop()
             service.stop()
 
     app = FastAPIOffline(
@@ -75,11 +81,19 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
     )
     app.state.settings = settings
     install_problem_handlers(app)
-    for module in (health, robots, derivations, evaluate, check):
+    for module in (health, robots, derivations, evaluate, check, session, viewer):
         app.include_router(module.router)
+
     @app.get("/", include_in_schema=False)
     def index() -> FileResponse:
-        return FileResponse(STATIC / "index.html", media_type="text/html")
+        return FileResponse(STATIC / "index.html", media_type="text/html", headers={"cache-control": "no-cache"})
+
+    @app.get("/favicon.ico", include_in_schema=False)
+    def favicon() -> FileResponse:
+        return FileResponse(STATIC / "favicon.svg", media_type="image/svg+xml")
+
+    app.mount("/static", StaticFiles(directory=STATIC), name="static")
+    app.mount("/viser", StaticFiles(directory=viewer.VISER_CLIENT, html=True), name="viser")
 
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["content-type"])

@@ -20,7 +20,7 @@ def evaluate(body: EvaluateRequest) -> JSONResponse:
     """Frames T0^i, T, J, singular values, rank, manipulability, condition number, the near-singular flag and
     warnings; and D, C, gravity, τ when the robot has links.  Never waits for a symbolic derivation."""
     robot = robot_from_request(body.robot)
-    problems = _value_problems(robot, body)
+    problems = value_problems(robot, body)
     if problems:
         detail = problems[0]["msg"] if len(problems) == 1 else f"{len(problems)} problems in the values"
         raise ProblemError(422, detail, problems)
@@ -32,7 +32,7 @@ def evaluate(body: EvaluateRequest) -> JSONResponse:
     return JSONResponse(result)
 
 
-def _value_problems(robot, body: EvaluateRequest) -> list[dict]:
+def value_problems(robot, body: EvaluateRequest) -> list[dict]:
     """Each wrong vector length, non-finite value or unusable parameter, with its location in the body."""
     problems = []
     for name in ("q", "qd", "qdd"):

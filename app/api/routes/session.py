@@ -1,0 +1,164 @@
+"""The page's session websocket (``/ws/session``) and a read-only view of a session's 3D scene.
+
+A thin layer over :class:`app.viewer.session.PageSession`: it parses and
+validates each JSON message (the same rules and located RFC 9457 problems as
+the REST API, answered as ``{"type": "problem", ...}`` messages), runs it,
+and sends the reply.  Every send goes through one queue drained by one task,
+so replies and the pushes viser's thread makes (gizmo drags) never
+interleave.  The README documents the protocol.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+from typing import Any
+
+from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
+from fastapi.concurrency import run_in_threadpool
+from pydantic import ValidationError
+
+from app.api.problems import ProblemError, problem_body
+from app.api.robot_input import robot_from_request
+from app.api.routes.evaluate import value_problems
+from app.api.schemas import EvaluateRequest
+from app.viewer.session import PageSession
+
+router = APIRouter(tags=["page"])
+log = logging.getLogger("dhlab.session")
+VIEWER_PATH = "/viser/"
+
+
+@router.websocket("/ws/session")
+async def session_socket(websocket: WebSocket) -> None:
+    await websocket.accept()
+    hub = websocket.app.state.viewer
+    limit = websocket.app.state.settings.max_body_bytes
+    loop = asyncio.get_running_loop()
+    outbox: asyncio.Queue[dict[str, Any] | None] = asyncio.Queue()
+
+    def push(message: dict[str, Any]) -> None:  # callable from any thread
+        loop.call_soon_threadsafe(outbox.put_nowait, message)
+
+    session = hub.open_session(push)
+    sender = asyncio.create_task(_drain(websocket, outbox))
+    derivation: asyncio.Task | None = None
+    await outbox.put({"type": "hello", "sid": session.sid, "viewer_path": VIEWER_PATH, "viewer_socket": f"/viser-ws/{session.sid}"})
+    try:
+        while True:
+            text = await websocket.receive_text()
+            reply = None
+            try:
+                message = _parse(text, limit)
+                kind = message.get("type")
+                if kind == "robot":
+                    reply, robot = await _set_robot(session, message)
+                    if derivation is not None:
+                        derivation.cancel()
+                    derivation = asyncio.create_task(_name_singular_sets(websocket, session, robot, push))
+                elif kind == "state":
+                    reply = _set_state(session, message)
+                elif kind == "view":
+                    session.set_view(bool(message.get("frames", True)), bool(message.get("ellipsoid", True)))
+                else:
+                    raise ProblemError(422, "unknown message type; expected robot, state or view", [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}])
+            except ProblemError as problem:
+                reply = {"type": "problem", "request": _request_id(text), "problem": problem_body(problem.status, problem.detail, problem.errors)}
+            if reply is not None:
+                await outbox.put(reply)
+    except WebSocketDisconnect:
+        pass
+    finally:
+        if derivation is not None:
+            derivation.cancel()
+        hub.close_session(session)
+        await outbox.put(None)
+        with contextlib.suppress(Exception):
+            await sender
+
+
+@router.get("/api/sessions/{sid}/scene", tags=["page"], summary="What a page session's 3D view shows")
+def scene_state(sid: str, request: Request) -> dict[str, Any]:
+    """The frame poses the session's viser client holds (and was sent), its robot and q.
+
+    For tests and debugging; the session id is a random secret known to its page."""
+    session = request.app.state.viewer.sessions.get(sid)
+    if session is None:
+        raise ProblemError(404, "no page session with this id", [{"loc": ["sid"], "msg": "unknown or closed session"}])
+    return session.scene_state()
+
+
+async def _drain(websocket: WebSocket, outbox: asyncio.Queue) -> None:
+    while (message := await outbox.get()) is not None:
+        try:
+            await websocket.send_text(json.dumps(message, allow_nan=False))
+        except Exception:  # the page has gone; the receive loop ends the session
+            return
+
+
+def _parse(text: str, limit: int) -> dict[str, Any]:
+    if len(text) > limit:
+        raise ProblemError(413, f"a message may have at most {limit} bytes", [{"loc": ["body"], "msg": "message too large"}])
+    try:
+        message = json.loads(text, parse_constant=_no_constant)
+    except ValueError:
+        raise ProblemError(400, "the message is not valid JSON", [{"loc": ["body"], "msg": "malformed JSON"}]) from None
+    if not isinstance(message, dict):
+        raise ProblemError(422, "a message is a JSON object with a type", [{"loc": ["body"], "msg": "expected an object"}])
+    return message
+
+
+def _no_constant(name: str) -> None:
+    raise ValueError(f"{name} is not JSON")
+
+
+def _request_id(text: str) -> Any:
+    with contextlib.suppress(Exception):
+        message = json.loads(text)
+        return message.get("request", message.get("seq"))
+    return None
+
+
+async def _set_robot(session: PageSession, message: dict[str, Any]):
+    spec = message.get("robot")
+    if not isinstance(spec, (str, dict)):
+        raise ProblemError(422, "robot must be a spec object or a built-in robot id", [{"loc": ["robot"], "msg": "expected an object or a string"}])
+    # parsing and compiling a new robot takes up to a few hundred ms: keep the event loop free for other tabs
+    robot = await run_in_threadpool(robot_from_request, spec)
+    info = await run_in_threadpool(session.set_robot, robot)
+    return {"type": "robot", "request": message.get("request"), "robot": info}, robot
+
+
+def _set_state(session: PageSession, message: dict[str, Any]) -> dict[str, Any]:
+    if session.robot is None:
+        raise ProblemError(409, "send a robot before a state", [{"loc": ["type"], "msg": "no robot yet"}])
+    fields = {name: message[name] for name in ("q", "qd", "qdd") if message.get(name) is not None}
+    try:
+        body = EvaluateRequest(robot="session", **fields)
+    except ValidationError as error:
+        errors = [{"loc": list(item["loc"]), "msg": item["msg"]} for item in error.errors()]
+        raise ProblemError(422, "the state does not match the schema", errors) from None
+    problems = value_problems(session.robot, body)
+    if problems:
+        raise ProblemError(422, problems[0]["msg"] if len(problems) == 1 else f"{len(problems)} problems in the state", problems)
+    try:
+        numbers = session.set_state(body.q, body.qd, body.qdd)
+    except ValueError as error:
+        raise ProblemError(422, str(error), [{"loc": ["q"], "msg": str(error)}]) from None
+    return {"type": "numbers", "seq": message.get("seq"), **numbers}
+
+
+async def _name_singular_sets(websocket: WebSocket, session: PageSession, robot, push) -> None:
+    """Fetch (usually from the cache) the robot's kinematics derivation and name its singular sets in the banner."""
+    try:
+        answer = await websocket.app.state.derivations.derive("kinematics", robot)
+        numbers = await run_in_threadpool(session.set_singularity, robot, answer["singularity"])
+    except asyncio.CancelledError:
+        raise
+    except Exception as error:  # 504, 503 or an unusable derivation: the banner keeps the numeric estimate
+        log.info("singular sets of %s not named: %s", robot.name, getattr(error, "detail", error))
+        return
+    if numbers is not None:
+        push({"type": "numbers", "seq": None, **numbers})

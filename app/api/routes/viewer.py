@@ -1,0 +1,67 @@
+"""The 3D view on the app's own port: viser's client page at ``/viser/`` and its websocket relayed at ``/viser-ws/{sid}``.
+
+viser listens on 127.0.0.1 only (:mod:`app.viewer.hub`); this relay copies
+frames both ways between the browser and viser, passing the subprotocol the
+client asks for (``viser-v<version>``; viser refuses others) and the page
+session's id upstream, so a projector, a container or a reverse proxy needs
+one address.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+from pathlib import Path
+
+import viser
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from websockets.asyncio.client import connect
+from websockets.exceptions import ConnectionClosed
+
+router = APIRouter()
+VISER_CLIENT = Path(viser.__file__).resolve().parent / "client" / "build"
+UNKNOWN_SESSION = 4404  # websocket close code: no page session with this id
+
+
+@router.websocket("/viser-ws/{sid}")
+async def relay(websocket: WebSocket, sid: str) -> None:
+    hub = websocket.app.state.viewer
+    if sid not in hub.sessions:
+        await websocket.close(code=UNKNOWN_SESSION, reason="unknown page session")
+        return
+    requested = websocket.scope.get("subprotocols") or None
+    try:
+        upstream = await connect(f"ws://127.0.0.1:{hub.port}/?sid={sid}", subprotocols=requested, max_size=None,
+                                 compression=None, open_timeout=10)
+    except (OSError, asyncio.TimeoutError, ConnectionClosed):
+        await websocket.close(code=1011, reason="the 3D viewer is not available")
+        return
+    await websocket.accept(subprotocol=upstream.subprotocol)
+
+    async def browser_to_viser() -> None:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            data = message.get("bytes")
+            await upstream.send(data if data is not None else message.get("text", ""))
+
+    async def viser_to_browser() -> None:
+        async for data in upstream:
+            if isinstance(data, bytes):
+                await websocket.send_bytes(data)
+            else:
+                await websocket.send_text(data)
+
+    tasks = [asyncio.create_task(browser_to_viser()), asyncio.create_task(viser_to_browser())]
+    try:
+        await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+    finally:
+        for task in tasks:
+            task.cancel()
+        for task in tasks:
+            with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, ConnectionClosed, RuntimeError):
+                await task
+        await upstream.close()
+        with contextlib.suppress(RuntimeError):
+            await websocket.close()

@@ -1,0 +1,89 @@
+"""The viser server behind the app, and which browser tab each of its clients belongs to.
+
+viser (1.1.1) runs its own websocket server in its own thread; it is bound to
+127.0.0.1 on a free port and never exposed: the browser reaches it through
+the app's relay (``/viser-ws/{sid}``, :mod:`app.api.routes.viewer`), so the
+page, the API and the 3D view share one public port.  The relay opens the
+upstream connection as ``/?sid=<sid>``; :func:`session_id_of` reads that
+back when viser announces the client, and the hub hands the client to the
+page session with that id, whose scene is then the client's own
+(``client.scene``): two tabs never see each other's arm.
+"""
+
+from __future__ import annotations
+
+import logging
+import secrets
+from typing import Any
+from urllib.parse import parse_qs, urlsplit
+
+import viser
+
+from app.viewer.session import PageSession, Push
+
+log = logging.getLogger("dhlab.viewer")
+
+
+def session_id_of(server: viser.ViserServer, client: viser.ClientHandle) -> str | None:
+    """The ``sid`` query parameter of the websocket request that opened ``client``.
+
+    viser 1.1.1 has no public API for a client's request; this is the one
+    place that reads its private connection table (tested in
+    tests/viewer/test_hub.py, so an upgrade that changes it fails loudly).
+    """
+    connection = server._websock_server._live_connections.get(client.client_id)
+    if connection is None:
+        return None
+    values = parse_qs(urlsplit(connection.request.path).query).get("sid")
+    return values[0] if values else None
+
+
+class ViewerHub:
+    """The viser server and the registry of page sessions (one per open tab)."""
+
+    def __init__(self) -> None:
+        self.server: viser.ViserServer | None = None
+        self.sessions: dict[str, PageSession] = {}
+
+    def start(self) -> None:
+        self.server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+        # the share button would tunnel the scene to an outside server: never offer it
+        self.server.gui.configure_theme(show_share_button=False, show_logo=False)
+        self.server.gui.main_panel.minimize()  # the page has the controls; viser's panel shrinks to a status bar
+        self.server.on_client_connect(self._connected)
+        self.server.on_client_disconnect(self._disconnected)
+
+    def stop(self) -> None:
+        if self.server is not None:
+            self.server.stop()
+            self.server = None
+
+    @property
+    def port(self) -> int:
+        if self.server is None:
+            raise RuntimeError("the viewer is not running")
+        return self.server.get_port()
+
+    def open_session(self, push: Push) -> PageSession:
+        session = PageSession(secrets.token_hex(16), push)
+        self.sessions[session.sid] = session
+        return session
+
+    def close_session(self, session: PageSession) -> None:
+        self.sessions.pop(session.sid, None)
+        client = session.client
+        session.client = session.scene = None
+        if client is not None:
+            client.scene.reset()
+
+    def _connected(self, client: viser.ClientHandle) -> None:
+        sid = session_id_of(self.server, client)
+        session = self.sessions.get(sid or "")
+        if session is None:
+            log.info("viser client %s has no page session (%r)", client.client_id, sid)
+            return
+        session.attach(client)
+
+    def _disconnected(self, client: viser.ClientHandle) -> None:
+        for session in list(self.sessions.values()):
+            session.detach(client)  # only the session holding this client lets go

@@ -1,0 +1,218 @@
+"""One arm in one viser scene: links, joint axes, DH frames, the manipulability ellipsoid, the tool gizmo.
+
+What is drawn (all in the base frame, z up):
+
+* the links: every translation of the DH chain and of the extra bodies
+  (:mod:`app.numeric.skeleton`), so a row's d and a show as the two legs of an L;
+* each joint's axis where it acts: a cylinder along the axis of a revolute
+  joint, a prism along the direction of a prismatic one (its length the current
+  extension);
+* the DH frames o_k x_k y_k z_k as labelled triads (toggle), the base and the
+  end-effector frames always;
+* the linear-velocity manipulability ellipsoid {v = J_v q̇ : ‖q̇‖ ≤ 1} at the
+  tool: its axes are the left singular vectors of J_v and its radii the
+  singular values (drawn at :data:`ELLIPSOID_SECONDS` s of motion);
+* colours that turn from blue to warning-red as the arm nears a singular set.
+
+:meth:`ArmScene.poses` reads back what viser holds for each frame, which is
+what it sends to the browser.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from app.numeric.kinematics import ChainKinematics, chain_kinematics, frames_to_array, jacobian_from
+from app.numeric.model import NumericRobot
+from app.numeric.skeleton import Skeleton
+
+ELLIPSOID_SECONDS = 0.25  # the ellipsoid shows the tool velocities reachable in this time at unit joint speed
+SAFE = np.array([59, 111, 216])  # link colour far from a singularity
+WARNING = np.array([220, 38, 38])  # link colour at a singularity
+AXIS_COLOR = (90, 98, 112)
+PRISM_COLOR = (214, 137, 16)
+ELLIPSOID_COLOR = (16, 163, 127)
+
+
+def quaternion_wxyz(R: np.ndarray) -> np.ndarray:
+    """The unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method, w ≥ 0).
+
+    >>> quaternion_wxyz(np.diag([1.0, -1.0, -1.0])).round(6).tolist()   # half turn about x
+    [0.0, 1.0, 0.0, 0.0]
+    """
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    if trace > 0.0:
+        s = 2.0 * np.sqrt(1.0 + trace)
+        w, x, y, z = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        w, x, y, z = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        w, x, y, z = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s
+    else:
+        s = 2.0 * np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        w, x, y, z = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s
+    quaternion = np.array([w, x, y, z])
+    quaternion /= np.linalg.norm(quaternion)
+    return quaternion if quaternion[0] >= 0.0 else -quaternion
+
+
+def rotation_taking_z_to(u: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose third column is the unit vector u (for cylinders and prisms along u).
+
+    >>> rotation_taking_z_to(np.array([1.0, 0.0, 0.0]))[:, 2].tolist()
+    [1.0, 0.0, 0.0]
+    """
+    u = u / np.linalg.norm(u)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, u)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(u, x), u])
+
+
+def warning_color(severity: float) -> tuple[int, int, int]:
+    """Blue at severity 0 (far from any singular set) to red at 1 (on one).
+
+    >>> warning_color(0.0), warning_color(1.0)
+    ((59, 111, 216), (220, 38, 38))
+    """
+    s = min(1.0, max(0.0, float(severity)))
+    return tuple(int(round(c)) for c in (1.0 - s) * SAFE + s * WARNING)
+
+
+class ArmScene:
+    """The drawing of one NumericRobot in one viser ``SceneApi`` (a client's own scene)."""
+
+    def __init__(self, scene: Any, arm: NumericRobot, q: Any, on_drag=None):
+        self.scene = scene
+        self.arm = arm
+        self.skeleton = Skeleton(arm.compiled)
+        self.show_frames = True
+        self.show_ellipsoid = True
+        self._on_drag = on_drag
+        self._dragging = False
+        self._build(np.asarray(q, dtype=float))
+
+    # -- construction -------------------------------------------------------------------------
+    def _build(self, q: np.ndarray) -> None:
+        scene = self.scene
+        scene.reset()
+        scene.set_up_direction("+z")
+        frames = self.arm.frames(q)
+        length = max(self.arm.characteristic_length(q), 0.1)
+        self.length = length
+        triad = 0.12 * length
+        scene.add_grid("/floor", width=4 * length, height=4 * length, cell_size=length / 10, section_size=length / 2,
+                       position=(0.0, 0.0, self._floor_height(q)))
+        scene.add_frame("/base", axes_length=1.6 * triad, axes_radius=triad / 14)
+        scene.add_label("/base/label", "0", position=(0.0, 0.0, -triad * 0.4))
+        self.frames = []
+        for k in range(1, self.arm.n + 1):
+            last = k == self.arm.n
+            handle = scene.add_frame(f"/frames/{k}", axes_length=(1.6 if last else 1.0) * triad, axes_radius=triad / (14 if last else 20),
+                                     origin_radius=triad / 8)
+            scene.add_label(f"/frames/{k}/label", str(k), position=(triad * 0.15, triad * 0.15, triad * 0.15))
+            self.frames.append(handle)
+        segments = self.skeleton.segments(q)
+        self.links = scene.add_line_segments("/links", points=segments, colors=SAFE.astype(np.uint8), thickness=0.02 * length,
+                                             thickness_units="world")
+        radius = 0.035 * length
+        self.axes = []
+        for m, rotation in enumerate(self.arm.compiled.main_rotation):
+            if rotation:
+                handle = scene.add_cylinder(f"/axes/{m + 1}", radius=radius, height=4 * radius, color=AXIS_COLOR)
+            else:
+                handle = scene.add_box(f"/axes/{m + 1}", dimensions=(1.4 * radius, 1.4 * radius, 1.0), color=PRISM_COLOR)
+            self.axes.append(handle)
+        self.ellipsoid = scene.add_icosphere("/ellipsoid", radius=1.0, color=ELLIPSOID_COLOR, opacity=0.35, subdivisions=3,
+                                             cast_shadow=False, receive_shadow=False)
+        self.gizmo = scene.add_transform_controls("/tool_gizmo", scale=0.45 * length, depth_test=False,
+                                                  position=frames[-1][:3, 3], wxyz=quaternion_wxyz(frames[-1][:3, :3]))
+        self.gizmo.on_update(self._gizmo_moved)
+        self.update(q, severity=0.0)
+
+    def _floor_height(self, q: np.ndarray) -> float:
+        """Just below the lowest point of the arm at its first pose, and never above the base."""
+        points = self.skeleton.points(q)
+        return float(min(0.0, points[:, 2].min())) - 0.002
+
+    # -- updates ------------------------------------------------------------------------------
+    def update(self, q: Any, severity: float, move_gizmo: bool = True) -> None:
+        """Redraw at q; ``severity`` in [0, 1] sets the warning colour."""
+        q = np.asarray(q, dtype=float)
+        chain = chain_kinematics(self.arm.compiled, q)
+        frames = frames_to_array(chain.frames)
+        J = jacobian_from(self.arm.compiled, chain)
+        for handle, T in zip(self.frames, frames):
+            handle.position = T[:3, 3]
+            handle.wxyz = quaternion_wxyz(T[:3, :3])
+            handle.visible = self.show_frames or handle is self.frames[-1]
+        self.links.points = self.skeleton.segments(q)
+        self.links.colors = np.array(warning_color(severity), dtype=np.uint8)
+        self._update_axes(chain)
+        self._update_ellipsoid(frames[-1], J)
+        if move_gizmo and not self._dragging:
+            self.gizmo.position = frames[-1][:3, 3]
+            self.gizmo.wxyz = quaternion_wxyz(frames[-1][:3, :3])
+
+    def _update_axes(self, chain: ChainKinematics) -> None:
+        for handle, rotation, axis, value in zip(self.axes, self.arm.compiled.main_rotation, chain.axes, chain.values):
+            u, p = np.array(axis[:3]), np.array(axis[3:])
+            handle.wxyz = quaternion_wxyz(rotation_taking_z_to(u))
+            if rotation:
+                handle.position = p
+            else:  # the prism spans the current extension along its axis
+                extent = max(abs(value), 0.02 * self.length)
+                handle.position = p + 0.5 * value * u
+                handle.scale = (1.0, 1.0, extent)
+
+    def _update_ellipsoid(self, T_tool: np.ndarray, J: np.ndarray) -> None:
+        U, sigma, _ = np.linalg.svd(J[:3], full_matrices=True)
+        radii = np.zeros(3)
+        radii[: sigma.size] = sigma[:3]
+        if np.linalg.det(U) < 0:
+            U[:, 2] = -U[:, 2]
+        self.ellipsoid.position = T_tool[:3, 3]
+        self.ellipsoid.wxyz = quaternion_wxyz(U)
+        self.ellipsoid.scale = tuple(float(r) for r in np.maximum(ELLIPSOID_SECONDS * radii, 1e-3 * self.length))
+        self.ellipsoid.visible = self.show_ellipsoid
+
+    def set_view(self, frames: bool, ellipsoid: bool) -> None:
+        self.show_frames, self.show_ellipsoid = frames, ellipsoid
+        for handle in self.frames[:-1]:
+            handle.visible = frames
+        self.ellipsoid.visible = ellipsoid
+
+    # -- the tool gizmo -------------------------------------------------------------------------
+    def _gizmo_moved(self, event: Any) -> None:
+        self._dragging = event.phase != "end"
+        if self._on_drag is None:
+            return
+        T = np.eye(4)
+        T[:3, :3] = rotation_from_wxyz(np.asarray(self.gizmo.wxyz, dtype=float))
+        T[:3, 3] = np.asarray(self.gizmo.position, dtype=float)
+        self._on_drag(T, event.phase)
+
+    # -- what the client was sent ---------------------------------------------------------------
+    def poses(self) -> dict[str, dict[str, list[float]]]:
+        """Position and orientation (wxyz) of each DH frame as viser holds them for this client."""
+        return {f"frame {k}": {"position": [float(v) for v in h.position], "wxyz": [float(v) for v in h.wxyz]}
+                for k, h in enumerate(self.frames, start=1)}
+
+
+def rotation_from_wxyz(wxyz: np.ndarray) -> np.ndarray:
+    """The rotation matrix of a unit quaternion (w, x, y, z).
+
+    >>> R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> bool(np.allclose(rotation_from_wxyz(quaternion_wxyz(R)), R))
+    True
+    """
+    w, x, y, z = wxyz / np.linalg.norm(wxyz)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])

@@ -1,0 +1,196 @@
+"""One browser tab's page session: its robot, its configuration, its 3D scene and its singularity banner.
+
+The page talks to its session over one websocket (``/ws/session``,
+:mod:`app.api.routes.session`); the protocol is documented in the README
+("The page's session websocket").  Each message from the page is answered
+by :meth:`PageSession.handle` with the reply to send back:
+
+* ``{"type": "robot", "request", "robot": spec or built-in id}`` → ``robot``
+  (joint names, types, limits, whether it has dynamics) or ``problem``
+  (RFC 9457 body, located in the spec);
+* ``{"type": "state", "seq", "q", "qd", "qdd"}`` → ``numbers``: the
+  /api/evaluate answer (the same function), the named singular set the arm is
+  near (:mod:`app.numeric.singular_sets`) and a severity in [0, 1]; the 3D
+  scene is redrawn at q;
+* ``{"type": "view", "frames", "ellipsoid"}`` → nothing; toggles the scene.
+
+Dragging the tool gizmo in the 3D view runs damped least squares
+(:mod:`app.numeric.ik`) and pushes an ``ik`` message with the new q.
+
+The viser client of the tab attaches with :meth:`attach` when its websocket
+arrives (:mod:`app.viewer.hub`).  viser calls back from its own thread, so
+the state is guarded by one lock, and pushes to the page go through
+``push``, which the route makes thread-safe.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any, Callable
+
+import numpy as np
+
+from app.model.robot import Robot
+from app.numeric.evaluate import compiled_robot, evaluate
+from app.numeric.ik import solve_toward
+from app.numeric.metrics import NEAR_SINGULAR_DISTANCE
+from app.numeric.singular_sets import WARNING_DISTANCE, SingularSets
+from app.viewer.scene import ArmScene
+
+Push = Callable[[dict[str, Any]], None]
+
+
+class PageSession:
+    def __init__(self, sid: str, push: Push):
+        self.sid = sid
+        self.push = push
+        self.robot: Robot | None = None
+        self.arm = None
+        self.q = np.zeros(0)
+        self.qd: list[float] | None = None
+        self.qdd: list[float] | None = None
+        self.singular_sets: SingularSets | None = None
+        self.client: Any = None
+        self.scene: ArmScene | None = None
+        self.show_frames = True
+        self.show_ellipsoid = True
+        self._lock = threading.RLock()
+
+    # -- the page's messages ----------------------------------------------------------------------
+    def set_robot(self, robot: Robot) -> dict[str, Any]:
+        """Make ``robot`` (validated) the session's robot at its home configuration; the ``robot`` reply."""
+        arm = compiled_robot(robot)
+        with self._lock:
+            self.robot, self.arm = robot, arm
+            self.q = np.array([home_value(limits) for limits in arm.limits])
+            self.qd = self.qdd = None
+            self.singular_sets = None
+            self._rebuild_scene()
+        return {
+            "name": robot.name,
+            "dof": robot.dof,
+            "convention": robot.convention,
+            "joints": [{"name": name, "type": kind, "limits": list(limits)}
+                       for name, kind, limits in zip(arm.joint_names, arm.joint_types, arm.limits)],
+            "has_dynamics": arm.has_dynamics,
+            "parameters": dict(arm.parameters),
+        }
+
+    def set_state(self, q: Any, qd: Any = None, qdd: Any = None) -> dict[str, Any]:
+        """Move to (q, q̇, q̈): the numbers message body (without type and seq); ValueError for bad vectors."""
+        with self._lock:
+            if self.robot is None:
+                raise ValueError("send a robot before a state")
+            numbers = evaluate(self.robot, q, qd, qdd)  # validates the vectors, same answer as /api/evaluate
+            self.q, self.qd, self.qdd = np.asarray(q, dtype=float), qd, qdd
+            return self._numbers_message(numbers)
+
+    def set_view(self, frames: bool, ellipsoid: bool) -> None:
+        with self._lock:
+            self.show_frames, self.show_ellipsoid = bool(frames), bool(ellipsoid)
+            if self.scene is not None:
+                self.scene.set_view(self.show_frames, self.show_ellipsoid)
+
+    def set_singularity(self, robot: Robot, singularity: dict[str, Any]) -> dict[str, Any] | None:
+        """Use the derivation's named singular sets (if ``robot`` is still current); a fresh numbers body."""
+        sets = SingularSets.from_derivation(robot, singularity)
+        with self._lock:
+            if robot is not self.robot:
+                return None
+            self.singular_sets = sets
+            return self._numbers_message(evaluate(self.robot, self.q, self.qd, self.qdd))
+
+    # -- the numbers, the banner and the scene -----------------------------------------------------
+    def _numbers_message(self, numbers: dict[str, Any]) -> dict[str, Any]:
+        singularity, severity = self._singularity(numbers)
+        if self.scene is not None:
+            self.scene.update(self.q, severity)
+        return {"numbers": numbers, "singularity": singularity, "severity": severity}
+
+    def _singularity(self, numbers: dict[str, Any]) -> tuple[dict[str, Any] | None, float]:
+        """The named singular set nearby (from the derivation) or, until it is known, the numeric estimate."""
+        if self.singular_sets is not None and self.singular_sets.sets:
+            near = self.singular_sets.nearest(list(self.q))
+            return near, (near["severity"] if near else 0.0)
+        distance = self.arm.metrics(self.q).singularity_distance
+        severity = max(0.0, 1.0 - distance / WARNING_DISTANCE) if math.isfinite(distance) else 0.0
+        if not numbers["near_singular"] or distance > NEAR_SINGULAR_DISTANCE and numbers["rank"] >= len(numbers["singular_values"]):
+            return None, severity
+        return {
+            "title": "near a singular configuration",
+            "description": "; ".join(numbers["warnings"]) or "the Jacobian is close to losing rank",
+            "condition_latex": "",
+            "factor_latex": "\\sigma_{min}",
+            "factor_value": numbers["singular_values"][-1] if numbers["singular_values"] else 0.0,
+            "distance": math.degrees(distance),
+            "distance_unit": "°",
+            "severity": severity,
+        }, severity
+
+    def _rebuild_scene(self) -> None:
+        if self.client is None or self.arm is None:
+            self.scene = None
+            return
+        self.scene = ArmScene(self.client.scene, self.arm, self.q, on_drag=self._dragged)
+        self.scene.set_view(self.show_frames, self.show_ellipsoid)
+        point_camera(self.client, self.scene.length)
+
+    # -- the 3D client ------------------------------------------------------------------------------
+    def attach(self, client: Any) -> None:
+        with self._lock:
+            self.client = client
+            self._rebuild_scene()
+        self.push({"type": "viewer", "connected": True})
+
+    def detach(self, client: Any) -> None:
+        with self._lock:
+            if self.client is None or self.client.client_id != client.client_id:
+                return
+            self.client = self.scene = None
+        self.push({"type": "viewer", "connected": False})
+
+    def scene_state(self) -> dict[str, Any]:
+        """What the tab's 3D client holds now: its frame poses (for tests and debugging)."""
+        with self._lock:
+            return {
+                "connected": self.client is not None,
+                "robot": self.robot.name if self.robot else None,
+                "q": [float(v) for v in self.q],
+                "frames": self.scene.poses() if self.scene is not None else {},
+            }
+
+    def _dragged(self, T_target: np.ndarray, phase: str) -> None:
+        """The student dragged the tool gizmo: damped least squares toward it, then tell the page."""
+        with self._lock:
+            if self.arm is None or self.scene is None:
+                return
+            step = solve_toward(self.arm, self.q, T_target)
+            self.q = step.q
+            numbers = evaluate(self.robot, self.q, self.qd, self.qdd)
+            message = self._numbers_message(numbers)  # at the end of a drag this also snaps the gizmo back to the tool
+        self.push({"type": "ik", "q": [float(v) for v in step.q], **message, "ik": {
+            "plain_speed": finite(step.plain_speed), "damped_speed": finite(step.damped_speed),
+            "stalled": step.stalled, "residual": step.residual, "phase": phase}})
+
+
+def home_value(limits: tuple[float, float]) -> float:
+    """0 when the range allows it, else the middle of the range.
+
+    >>> home_value((-3.14, 3.14)), home_value((0.2, 1.0))
+    (0.0, 0.6)
+    """
+    lower, upper = limits
+    return 0.0 if lower <= 0.0 <= upper else 0.5 * (lower + upper)
+
+
+def finite(value: float, cap: float = 1e12) -> float:
+    """JSON has no infinity: the plain inverse's speed at an exact singularity is reported as the cap."""
+    return value if math.isfinite(value) and value < cap else cap
+
+
+def point_camera(client: Any, length: float) -> None:
+    """Look at the arm from the front-right, a little above, at a distance that fits it."""
+    client.camera.up_direction = (0.0, 0.0, 1.0)
+    client.camera.position = (1.0 * length, -1.25 * length, 0.8 * length)
+    client.camera.look_at = (0.0, 0.0, 0.15 * length)
