@@ -8,7 +8,7 @@ damped least-squares inverse (Nakamura; Wampler)
 
 bounds them by 1/(2λ) and pays with tracking error instead: the tool
 moves less than asked in the directions the arm is about to lose.  The
-functions below compute one step of it on the rows of J the robot uses,
+functions below compute one step of it on the task rows of J,
 and report both joint-speed demands so that the page can show the student
 the price of the plain inverse.
 
@@ -40,7 +40,7 @@ if TYPE_CHECKING:
 
 DAMPING = 0.05  # λ of the dimensionless Jacobian: joint speeds stay below 1/(2λ) = 10 per unit of task speed
 MAX_STEP = 0.25  # rad (or L for prismatic joints) per step: large gizmo jumps are followed in several steps
-STALL_RATIO = 0.5  # the damped step achieves less than half the requested tool motion
+STALL_RATIO = 0.5  # damped speed below half the plain one: the damping, not the arm, limits the motion
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ class IKStep:
     plain_speed: float  # ‖J⁺ ê‖: joint speed per unit task speed along the requested direction ê (dimensionless)
     damped_speed: float  # ‖J_λ⁺ ê‖ for the damped inverse
     residual: float  # remaining task-space error after the step (dimensionless)
-    stalled: bool  # the damped step moved the tool less than half of what was asked
+    stalled: bool  # damped_speed < STALL_RATIO · plain_speed: some σ of the requested direction is below λ
 
 
 def pose_error(T_current: np.ndarray, T_target: np.ndarray) -> np.ndarray:
@@ -103,9 +103,18 @@ def damped_inverse(J: np.ndarray, damping: float) -> np.ndarray:
 
 
 def ik_step(arm: NumericRobot, q: Any, T_target: np.ndarray, damping: float = DAMPING, max_step: float = MAX_STEP) -> IKStep:
-    """One damped least-squares step from q toward T_target on the rows of J the robot uses."""
+    """One damped least-squares step from q toward T_target on the robot's task rows.
+
+    The task rows are those of the singularity metrics (x, y for a planar 2R,
+    all six for a 6-axis arm): a 2-joint arm follows the tool's position and
+    ignores an orientation it could not reach anyway.  ``stalled`` says that
+    along the requested direction the damped inverse gives less than half the
+    joint speed of the plain one, which for the damped gain σ/(σ² + λ²)
+    against 1/σ means a singular value below λ: the arm is near a
+    singularity and the motion stalls there by design.
+    """
     q = np.asarray(q, dtype=float)
-    rows = list(arm.rows_in_use)
+    rows = list(arm.task_rows)
     frames, J = arm.frames_and_jacobian(q)
     length = arm.characteristic_length(q)
     prismatic = [kind == "P" for kind in arm.joint_types]
@@ -125,8 +134,7 @@ def ik_step(arm: NumericRobot, q: Any, T_target: np.ndarray, damping: float = DA
     dq = dq_n * np.where(prismatic, length, 1.0)
     lower, upper = np.array(arm.limits).T
     new_q = np.clip(q + dq, lower, upper)
-    requested = min(size, max_step)
-    stalled = size > 1e-9 and float(achieved @ direction) < STALL_RATIO * requested
+    stalled = size > 1e-12 and damped_speed < STALL_RATIO * plain_speed
     return IKStep(new_q, plain_speed, damped_speed, float(np.linalg.norm(error - achieved)), bool(stalled))
 
 
@@ -144,6 +152,6 @@ def solve_toward(arm: NumericRobot, q: Any, T_target: np.ndarray, iterations: in
     return IKStep(step.q, first.plain_speed, first.damped_speed, step.residual, first.stalled)
 
 
-def rows_error(arm: NumericRobot, q: Sequence[float], T_target: np.ndarray) -> float:
-    """‖pose error‖ on the rows in use (for tests and the page)."""
-    return float(np.linalg.norm(pose_error(arm.end_pose(q), T_target)[list(arm.rows_in_use)]))
+def task_error(arm: NumericRobot, q: Sequence[float], T_target: np.ndarray) -> float:
+    """‖pose error‖ on the task rows (metres and radians mixed: for tests and the page)."""
+    return float(np.linalg.norm(pose_error(arm.end_pose(q), T_target)[list(arm.task_rows)]))

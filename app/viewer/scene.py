@@ -202,6 +202,10 @@ class ArmScene:
         return {f"frame {k}": {"position": [float(v) for v in h.position], "wxyz": [float(v) for v in h.wxyz]}
                 for k, h in enumerate(self.frames, start=1)}
 
+    def gizmo_pose(self) -> dict[str, Any]:
+        return {"position": [float(v) for v in self.gizmo.position], "wxyz": [float(v) for v in self.gizmo.wxyz],
+                "scale": float(self.gizmo.scale)}
+
 
 def rotation_from_wxyz(wxyz: np.ndarray) -> np.ndarray:
     """The rotation matrix of a unit quaternion (w, x, y, z).

@@ -158,6 +158,8 @@ class PageSession:
                 "robot": self.robot.name if self.robot else None,
                 "q": [float(v) for v in self.q],
                 "frames": self.scene.poses() if self.scene is not None else {},
+                "gizmo": self.scene.gizmo_pose() if self.scene is not None else None,
+                "camera": camera_state(self.client) if self.client is not None else None,
             }
 
     def _dragged(self, T_target: np.ndarray, phase: str) -> None:
@@ -187,6 +189,13 @@ def home_value(limits: tuple[float, float]) -> float:
 def finite(value: float, cap: float = 1e12) -> float:
     """JSON has no infinity: the plain inverse's speed at an exact singularity is reported as the cap."""
     return value if math.isfinite(value) and value < cap else cap
+
+
+def camera_state(client: Any) -> dict[str, Any]:
+    """The camera as the browser last reported it (OpenCV convention: +z forward, +y down; fov vertical, rad)."""
+    camera = client.camera
+    return {"position": [float(v) for v in camera.position], "wxyz": [float(v) for v in camera.wxyz], "fov": float(camera.fov),
+            "image_width": int(camera.image_width), "image_height": int(camera.image_height)}
 
 
 def point_camera(client: Any, length: float) -> None:
