@@ -288,3 +288,35 @@ def jacobian_metrics(model: Compiled, q: Any) -> JacobianMetrics:
     """
     chain = chain_kinematics(model, q)
     return metrics_from(model, chain, jacobian_from(model, chain))
+
+
+def home_configuration(model: Compiled) -> list[float]:
+    """A configuration to show a robot in first: well inside its limits and away from its singularities.
+
+    q = 0 is singular for most textbook arms (the planar 2R is stretched, the
+    6R's wrist axes are aligned), a poor first picture and a red banner on
+    arrival.  Candidates put each joint a fraction of the way from the middle
+    of its range toward an end (revolute joints at most ±0.9 rad), the same
+    fraction for all or alternating in sign (θ1 = θ2 is singular for the
+    five-bar); the one with the largest smallest dimensionless singular value
+    wins.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> q = home_configuration(compile_robot(load_robot("planar-2r")))
+    >>> jacobian_metrics(compile_robot(load_robot("planar-2r")), q).near_singular
+    False
+    """
+    best, best_sigma = None, -1.0
+    candidates = [(fraction, sign) for fraction in (0.3, 0.45, 0.6) for sign in (1.0, -1.0)]
+    for fraction, alternation in candidates:
+        q = []
+        for j, (kind, (lower, upper)) in enumerate(zip(model.joint_types, model.limits)):
+            middle, half = 0.5 * (lower + upper), 0.5 * (upper - lower)
+            reach = min(half, 1.5) if kind == "R" else half  # ±0.9 rad at most for a revolute joint
+            q.append(round(middle + fraction * reach * alternation ** j, 2))
+        sigma = jacobian_metrics(model, q).scaled_singular_values
+        smallest = float(sigma.min()) if sigma.size else 0.0
+        if smallest > best_sigma + 1e-9:
+            best, best_sigma = q, smallest
+    return best

@@ -34,7 +34,7 @@ import numpy as np
 from app.model.robot import Robot
 from app.numeric.evaluate import compiled_robot, evaluate
 from app.numeric.ik import solve_toward
-from app.numeric.metrics import NEAR_SINGULAR_DISTANCE
+from app.numeric.metrics import NEAR_SINGULAR_DISTANCE, home_configuration
 from app.numeric.singular_sets import WARNING_DISTANCE, SingularSets
 from app.viewer.scene import ArmScene
 
@@ -63,7 +63,7 @@ class PageSession:
         arm = compiled_robot(robot)
         with self._lock:
             self.robot, self.arm = robot, arm
-            self.q = np.array([home_value(limits) for limits in arm.limits])
+            self.q = np.array(home_configuration(arm.compiled))
             self.qd = self.qdd = None
             self.singular_sets = None
             self._rebuild_scene()
@@ -75,6 +75,7 @@ class PageSession:
                        for name, kind, limits in zip(arm.joint_names, arm.joint_types, arm.limits)],
             "has_dynamics": arm.has_dynamics,
             "parameters": dict(arm.parameters),
+            "home": [float(v) for v in self.q],
         }
 
     def set_state(self, q: Any, qd: Any = None, qdd: Any = None) -> dict[str, Any]:
@@ -117,9 +118,11 @@ class PageSession:
         severity = max(0.0, 1.0 - distance / WARNING_DISTANCE) if math.isfinite(distance) else 0.0
         if not numbers["near_singular"] or distance > NEAR_SINGULAR_DISTANCE and numbers["rank"] >= len(numbers["singular_values"]):
             return None, severity
+        warning = next((w for w in numbers["warnings"] if "singular" in w), "near a singularity: the Jacobian is close to losing rank")
+        title, _, description = warning.partition(": ")
         return {
-            "title": "near a singular configuration",
-            "description": "; ".join(numbers["warnings"]) or "the Jacobian is close to losing rank",
+            "title": title,
+            "description": description,
             "condition_latex": "",
             "factor_latex": "\\sigma_{min}",
             "factor_value": numbers["singular_values"][-1] if numbers["singular_values"] else 0.0,
@@ -174,16 +177,6 @@ class PageSession:
         self.push({"type": "ik", "q": [float(v) for v in step.q], **message, "ik": {
             "plain_speed": finite(step.plain_speed), "damped_speed": finite(step.damped_speed),
             "stalled": step.stalled, "residual": step.residual, "phase": phase}})
-
-
-def home_value(limits: tuple[float, float]) -> float:
-    """0 when the range allows it, else the middle of the range.
-
-    >>> home_value((-3.14, 3.14)), home_value((0.2, 1.0))
-    (0.0, 0.6)
-    """
-    lower, upper = limits
-    return 0.0 if lower <= 0.0 <= upper else 0.5 * (lower + upper)
 
 
 def finite(value: float, cap: float = 1e12) -> float:

@@ -1,0 +1,43 @@
+"""Browser tests: one live ``dhlab serve`` for the module's tests, Debian's Chromium, one fresh context per test."""
+
+from __future__ import annotations
+
+import pytest
+
+from .support import SCREENSHOTS, launch_chromium, live_server, local_only
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory):
+    with live_server(tmp_path_factory.mktemp("page") / "cache") as url:
+        yield url
+
+
+@pytest.fixture(scope="session")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as playwright:
+        chromium = launch_chromium(playwright)
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture
+def context(browser):
+    context = browser.new_context(viewport={"width": 1440, "height": 900})
+    local_only(context)
+    yield context
+    context.close()
+
+
+@pytest.fixture
+def page(context, server):
+    """A tab on the page with its console errors collected in ``page.errors`` (checked by the tests)."""
+    page = context.new_page()
+    page.errors = []
+    page.on("pageerror", lambda error: page.errors.append(str(error)))
+    page.on("console", lambda message: page.errors.append(message.text) if message.type == "error" else None)
+    page.base_url = server
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    yield page
