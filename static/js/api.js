@@ -1,0 +1,66 @@
+// REST calls. Failures become ProblemError carrying the server's RFC 9457 problem document.
+
+import {sleep} from "./dom.js";
+
+const MAX_BUSY_RETRIES = 2;
+
+export class ProblemError extends Error {
+  constructor(problem) {
+    super(problem.detail || problem.title || `HTTP ${problem.status}`);
+    this.problem = problem;
+    this.status = problem.status;
+  }
+}
+
+export async function getJSON(path, {signal} = {}) {
+  const response = await fetchOrProblem(path, {signal});
+  if (!response.ok) throw new ProblemError(await readProblem(response));
+  return response.json();
+}
+
+/**
+ * POST JSON. A 503 (derivation queue full) is retried after its Retry-After, at most twice;
+ * onRetry(seconds, attempt) lets the caller say so.
+ */
+export async function postJSON(path, body, {signal, onRetry} = {}) {
+  for (let attempt = 1; ; attempt += 1) {
+    const response = await fetchOrProblem(path, {
+      method: "POST",
+      headers: {"content-type": "application/json"},
+      body: JSON.stringify(body),
+      signal,
+    });
+    if (response.ok) return response.json();
+    if (response.status === 503 && attempt <= MAX_BUSY_RETRIES) {
+      const seconds = retryAfterSeconds(response);
+      onRetry?.(seconds, attempt);
+      await sleep(seconds * 1000, signal);
+      continue;
+    }
+    throw new ProblemError(await readProblem(response));
+  }
+}
+
+async function fetchOrProblem(path, options) {
+  try {
+    return await fetch(path, options);
+  } catch (error) {
+    if (error.name === "AbortError") throw error;
+    throw new ProblemError({status: 0, title: "Network error", detail: "the server cannot be reached"});
+  }
+}
+
+async function readProblem(response) {
+  const text = await response.text();
+  try {
+    const problem = JSON.parse(text);
+    return {status: response.status, title: response.statusText, ...problem};
+  } catch {
+    return {status: response.status, title: response.statusText || `HTTP ${response.status}`, detail: text.slice(0, 300)};
+  }
+}
+
+function retryAfterSeconds(response) {
+  const seconds = Number(response.headers.get("Retry-After"));
+  return Number.isFinite(seconds) && seconds > 0 ? Math.min(seconds, 30) : 2;
+}

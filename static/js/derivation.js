@@ -1,0 +1,253 @@
+// The derivation panel: POST /api/kinematics (and /api/dynamics) for the accepted robot, every step
+// as a collapsible section rendered with KaTeX in idle time, a progress indicator, and clear errors.
+
+import {postJSON} from "./api.js";
+import {copyText, debounce, flashLabel, h} from "./dom.js";
+import {canonicalJSON} from "./state.js";
+import {renderDisplay} from "./math.js";
+
+const DEBOUNCE_MS = 600;
+const CACHE_SIZE = 12;
+const OPEN_ALL_UP_TO = 16;  // longer sections (a 6R's ~150 dynamics steps) open only their ends:
+const OPEN_LAST = 4;        // the setup (first step) and the results (last steps)
+const RENDER_BUDGET_MS = 12;
+
+export function createDerivationPanel(root, progressElement) {
+  const progress = createProgress(progressElement);
+  const renderer = createStepRenderer();
+  const cache = new Map();  // "kind:robot" → answer
+  let current = null;       // {key, controller}
+  let currentStep = null;
+
+  const schedule = debounce(derive, DEBOUNCE_MS);
+
+  /** Derive for a robot the server accepted; answers for an older robot are discarded. */
+  function request(robot, hasDynamics) {
+    const key = canonicalJSON(robot);
+    if (current?.key === key && current.hasDynamics === hasDynamics) return;
+    current?.controller.abort();
+    current = {key, hasDynamics, controller: new AbortController()};
+    schedule(robot, current);
+  }
+
+  async function derive(robot, job) {
+    const kinds = job.hasDynamics ? ["kinematics", "dynamics"] : ["kinematics"];
+    const sections = kinds.map((kind) => createSection(kind));
+    root.replaceChildren(...sections.map((section) => section.element));
+    currentStep = null;
+    const pending = kinds.filter((kind) => !cache.has(`${kind}:${job.key}`));
+    if (pending.length) progress.start(pending);
+    else progress.stop();  // an earlier robot's derivation may still be showing its progress
+    await Promise.all(kinds.map((kind, i) => deriveOne(kind, robot, job, sections[i])));
+    if (job === current) progress.stop();
+  }
+
+  async function deriveOne(kind, robot, job, section) {
+    const cacheKey = `${kind}:${job.key}`;
+    try {
+      const answer = cache.get(cacheKey) ?? await postJSON(`/api/${kind}`, {robot}, {
+        signal: job.controller.signal,
+        onRetry: (seconds, attempt) => job === current && progress.note(`server busy, retry ${attempt} in ${seconds} s`),
+      });
+      remember(cacheKey, answer);
+      if (job === current) section.showSteps(answer.steps);
+    } catch (error) {
+      if (error.name === "AbortError" || job !== current) return;
+      section.showError(error, () => {
+        current = null;
+        request(robot, job.hasDynamics);
+      });
+    } finally {
+      if (job === current) progress.done(kind);
+    }
+  }
+
+  function remember(key, answer) {
+    cache.delete(key);
+    cache.set(key, answer);
+    if (cache.size > CACHE_SIZE) cache.delete(cache.keys().next().value);
+  }
+
+  function createSection(kind) {
+    const title = kind === "kinematics" ? "Kinematics" : "Dynamics";
+    const body = h("div", {class: "derivation-body"}, h("p", {class: "placeholder"}, `Deriving the ${kind}…`));
+    const toggleAll = (open) => body.querySelectorAll("details.step").forEach((step) => { step.open = open; });
+    const element = h("section", {class: "derivation-section", dataset: {kind}},
+      h("div", {class: "section-head"},
+        h("h3", {}, title),
+        h("span", {class: "section-actions"},
+          h("button", {type: "button", class: "link-button", onclick: () => toggleAll(true)}, "expand all"),
+          h("button", {type: "button", class: "link-button", onclick: () => toggleAll(false)}, "collapse all"))),
+      body);
+    return {
+      element,
+      showSteps(steps) {
+        const openAll = steps.length <= OPEN_ALL_UP_TO;
+        const items = steps.map((step, index) =>
+          stepElement(step, index, openAll || index === 0 || index >= steps.length - OPEN_LAST));
+        body.replaceChildren(...items);
+        renderer.enqueue(items);
+      },
+      showError(error, retry) {
+        body.replaceChildren(errorElement(error, kind, retry));
+      },
+    };
+  }
+
+  function stepElement(step, index, open) {
+    const math = h("div", {class: "step-math"});
+    const copy = h("button", {type: "button", class: "copy-latex", title: "Copy this step's LaTeX", "aria-label": `Copy the LaTeX of ${step.title}`}, "Copy LaTeX");
+    copy.addEventListener("click", async (event) => {
+      event.preventDefault();  // a click in the summary would also toggle the section
+      flashLabel(copy, await copyText(step.latex) ? "Copied" : "Copy failed");
+    });
+    const details = h("details", {class: "step", open},
+      h("summary", {class: "step-title"}, h("span", {class: "step-number"}, String(index + 1)),
+        h("span", {class: "step-name"}, prettyTitle(step.title)), copy),
+      math);
+    details._latex = step.latex;
+    details.addEventListener("toggle", () => {
+      if (details.open) {
+        renderer.renderNow(details);
+        select(details);
+      }
+    });
+    details.addEventListener("click", () => select(details));
+    return details;
+  }
+
+  /** The step projector mode shows: the last opened or clicked, else the first. */
+  function selectedStep() {
+    if (!currentStep?.isConnected) {
+      const first = root.querySelector("details.step");
+      if (first) select(first);
+    }
+    return currentStep;
+  }
+
+  function select(step) {
+    currentStep?.classList.remove("current");
+    currentStep = step;
+    step.classList.add("current");
+  }
+
+  return {
+    request,
+    currentStep: selectedStep,
+    /** Move the current step by `offset` (projector ← →), opening and rendering it. */
+    moveStep(offset) {
+      const steps = [...root.querySelectorAll("details.step")];
+      if (!steps.length) return;
+      const index = Math.min(steps.length - 1, Math.max(0, steps.indexOf(selectedStep()) + offset));
+      steps[index].open = true;
+      renderer.renderNow(steps[index]);
+      select(steps[index]);
+      steps[index].scrollIntoView({block: "nearest"});
+    },
+  };
+}
+
+/** KaTeX for many steps would block the page for a second: render open steps first, in idle slices. */
+function createStepRenderer() {
+  let queue = [];
+  let scheduled = false;
+  const idle = window.requestIdleCallback ?? ((callback) => setTimeout(() => callback({timeRemaining: () => RENDER_BUDGET_MS}), 16));
+
+  function renderNow(step) {
+    if (step._rendered) return;
+    step._rendered = true;
+    renderDisplay(step._latex, step.querySelector(".step-math"));
+  }
+
+  function work(deadline) {
+    scheduled = false;
+    const started = performance.now();
+    while (queue.length && (deadline.timeRemaining() > 1 || performance.now() - started < 2)) {
+      const step = queue.shift();
+      if (step.isConnected) renderNow(step);
+    }
+    queue = queue.filter((step) => step.isConnected);
+    if (queue.length) schedule();
+  }
+
+  function schedule() {
+    if (scheduled) return;
+    scheduled = true;
+    idle(work, {timeout: 200});
+  }
+
+  return {
+    renderNow,
+    enqueue(steps) {
+      queue = [...queue, ...steps.filter((s) => s.open), ...steps.filter((s) => !s.open)];
+      schedule();
+    },
+  };
+}
+
+function createProgress(element) {
+  const text = element.querySelector(".derive-progress-text");
+  let started = 0;
+  let timer = null;
+  let kinds = [];
+  let note = "";
+
+  function update() {
+    const seconds = ((performance.now() - started) / 1000).toFixed(1);
+    text.textContent = `deriving ${kinds.join(" + ")} · ${seconds} s${note ? ` · ${note}` : ""}`;
+  }
+
+  return {
+    start(pendingKinds) {
+      kinds = [...pendingKinds];
+      note = "";
+      started = performance.now();
+      element.hidden = false;
+      clearInterval(timer);
+      timer = setInterval(update, 100);
+      update();
+    },
+    note(message) {
+      note = message;
+      update();
+    },
+    done(kind) {
+      kinds = kinds.filter((k) => k !== kind);
+      if (!kinds.length) this.stop();
+    },
+    stop() {
+      clearInterval(timer);
+      element.hidden = true;
+    },
+  };
+}
+
+function errorElement(error, kind, retry) {
+  const problem = error.problem ?? {status: 0, detail: String(error.message ?? error)};
+  const headline = {
+    504: "The derivation took longer than the server's limit.",
+    503: "The server is busy with other derivations and asked to try again later.",
+    422: `The server cannot derive the ${kind} of this robot.`,
+    0: "The server cannot be reached.",
+  }[problem.status] ?? `The ${kind} derivation failed (${problem.status} ${problem.title ?? ""}).`;
+  const details = (problem.errors ?? []).map((e) => h("li", {}, `${(e.loc ?? []).join(".")}: ${e.msg}`));
+  return h("div", {class: "derivation-error", role: "alert"},
+    h("p", {class: "derivation-error-title"}, headline),
+    problem.detail ? h("p", {}, problem.detail) : "",
+    details.length ? h("ul", {}, details) : "",
+    h("button", {type: "button", class: "button button-small", onclick: retry}, "Try again"));
+}
+
+/** "T_0^2" → T₀² as sub/superscript elements; other text as is. */
+function prettyTitle(title) {
+  const fragment = document.createDocumentFragment();
+  const pattern = /\b([A-Za-z]+)_([A-Za-z0-9]+)(?:\^([A-Za-z0-9]+))?/g;
+  let last = 0;
+  for (const match of title.matchAll(pattern)) {
+    fragment.append(title.slice(last, match.index), match[1], h("sub", {}, match[2]));
+    if (match[3]) fragment.append(h("sup", {}, match[3]));
+    last = match.index + match[0].length;
+  }
+  fragment.append(title.slice(last));
+  return fragment;
+}

@@ -1,0 +1,322 @@
+// Wiring: page state ↔ editor, sliders, session websocket, REST derivations, numbers, banner, projector.
+
+import {getJSON} from "./api.js";
+import {createBanner, createIkInfo} from "./banner.js";
+import {createDerivationPanel} from "./derivation.js";
+import {createEditor} from "./dh-editor.js";
+import {copyText, debounce, flashLabel, isTypingTarget} from "./dom.js";
+import {createNumbersPanel} from "./numbers.js";
+import {createPicker} from "./picker.js";
+import {createProjector} from "./projector.js";
+import {createSession} from "./session.js";
+import {createSliders} from "./sliders.js";
+import {
+  DEFAULT_ROBOT, canonicalJSON, createHistory, createPersister, createState, readHash, readStored, robotPayload,
+} from "./state.js";
+import {createViewer} from "./viewer.js";
+
+const ROBOT_DEBOUNCE_MS = 150;
+const NOTICE_MS = 6000;
+const $ = (selector) => document.querySelector(selector);
+
+const state = createState();
+const pristine = new Map();  // built-in id → its spec as served, to tell an edited draft from the original
+let loaded = false;          // the initial robot is in state (hello may arrive before)
+let sid = null;              // the session that said hello on the open socket (null while disconnected)
+let counter = 0;             // numbers robot requests and state seqs alike: a problem's "request" echoes either
+let sentRobot = null;        // {request, payload} of the latest robot message
+const unansweredRobots = new Set();  // request numbers of robot messages awaiting a reply
+let accepted = null;         // the server's description of the robot this session accepted last
+let firstCurrentSeq = 0;     // numbers for states sent before the current robot are stale
+let lastNumbers = null;      // the latest numbers (or ik) message
+let stateFrame = 0;
+
+const persister = createPersister(state);
+const history = createHistory((size) => { $("#undo").disabled = size === 0; });
+const picker = createPicker($("#robot-picker"), $("#robot-description"), {onPick: pickRobot});
+const editor = createEditor($("#dh-editor"), {getSpec: () => state.spec, edit: editSpec});
+const sliders = createSliders($("#sliders"), {onChange: setJointValue});
+const derivation = createDerivationPanel($("#derivation"), $("#derive-progress"));
+const numbers = createNumbersPanel($("#numbers"));
+const banner = createBanner($("#banner"));
+const ikInfo = createIkInfo($("#ik-info"));
+const projector = createProjector($("#projector"), derivation);
+const viewer = createViewer(
+  {iframe: $("#viewer"), placeholder: $("#viewer-placeholder"), frames: $("#show-frames"), ellipsoid: $("#show-ellipsoid")},
+  {state, send: (message) => session.send(message), onToggle: () => persister.schedule()},
+);
+const session = createSession({onMessage: handleMessage, onStatus: showConnection});
+const sendRobotSoon = debounce(sendRobot, ROBOT_DEBOUNCE_MS);
+
+// ---- loading ----
+
+async function start() {
+  loadRobotList();
+  await adopt(readHash(location.hash) ?? readStored() ?? {base: DEFAULT_ROBOT});
+}
+
+async function loadRobotList() {
+  try {
+    picker.setRobots(await getJSON("/api/robots"));
+    picker.show(state);
+  } catch (error) {
+    picker.showFailure(`The list of built-in robots could not be loaded: ${error.message}`);
+  }
+}
+
+/** Take over a state from the URL or localStorage; an unknown built-in falls back to the default robot. */
+async function adopt(source) {
+  state.base = source.base ?? null;
+  state.spec = source.spec ?? null;
+  state.q = source.q ?? [];
+  state.qd = source.qd ?? [];
+  state.qdd = source.qdd ?? [];
+  if (source.view) {
+    state.view = source.view;
+    viewer.syncToggles();
+    viewer.sendView();
+  }
+  if (state.base) {
+    try {
+      const spec = await builtinSpec(state.base);
+      state.spec ??= structuredClone(spec);
+    } catch (error) {
+      showNotice(`${error.message}; showing ${DEFAULT_ROBOT} instead`);
+      if (!state.spec) return adopt({base: DEFAULT_ROBOT});
+      state.base = null;
+    }
+  }
+  loaded = true;
+  draftReplaced();
+  sendRobot();
+}
+
+async function builtinSpec(id) {
+  if (!pristine.has(id)) pristine.set(id, await getJSON(`/api/robots/${encodeURIComponent(id)}`));
+  return pristine.get(id);
+}
+
+// ---- editing ----
+
+function editSpec(field, apply) {
+  history.record(state, field);
+  apply(state.spec);
+  draftChanged();
+  sendRobotSoon();
+}
+
+async function pickRobot(id) {
+  // at once, before the spec arrives: no states for the old robot meanwhile; the new one starts at its home
+  accepted = null;
+  sliders.clear("Loading the robot…");
+  try {
+    const spec = await builtinSpec(id);
+    history.record(state);
+    Object.assign(state, {base: id, spec: structuredClone(spec), q: [], qd: [], qdd: []});
+  } catch (error) {
+    showNotice(error.message);
+    picker.show(state);
+    sendRobot();  // the server re-accepts the current robot, which brings its sliders back
+    return;
+  }
+  draftReplaced();
+  sendRobot();
+}
+
+function undo() {
+  const snapshot = history.pop();
+  if (!snapshot) return;
+  Object.assign(state, snapshot);
+  draftReplaced();
+  sendRobotSoon();
+}
+
+/** After the whole draft was replaced (load, pick, undo): rebuild the editor. */
+function draftReplaced() {
+  editor.render();
+  draftChanged();
+}
+
+function draftChanged() {
+  const original = pristine.get(state.base);
+  state.modified = !original || canonicalJSON(original) !== canonicalJSON(state.spec);
+  picker.show(state);
+  persister.schedule();
+}
+
+// ---- session ----
+
+function handleMessage(message) {
+  switch (message.type) {
+    case "hello": return onHello(message);
+    case "robot": return onRobot(message);
+    case "problem": return onProblem(message);
+    case "numbers": return onNumbers(message);
+    case "ik": return onIk(message);
+    case "viewer": return viewer.viewerStatus(message.connected);
+    default: return console.warn("dhlab: unknown session message", message.type);
+  }
+}
+
+/** A new session (first connect or reconnect): it knows nothing yet, so send robot, view and (on reply) state. */
+function onHello(message) {
+  sid = message.sid;
+  accepted = null;  // the new session has no robot until it accepts ours again
+  unansweredRobots.clear();
+  viewer.connect(message);
+  viewer.sendView();
+  sendRobot();
+}
+
+function sendRobot() {
+  sendRobotSoon.cancel();
+  if (!loaded || sid === null) return;  // sent again after the next hello
+  counter += 1;
+  sentRobot = {request: counter, payload: structuredClone(robotPayload(state))};
+  unansweredRobots.add(counter);
+  session.send({type: "robot", request: counter, robot: sentRobot.payload});
+}
+
+function onRobot(message) {
+  unansweredRobots.delete(message.request);
+  if (message.request !== sentRobot?.request) return;  // a reply to an edit since superseded
+  editor.showErrors([]);
+  accepted = message.robot;
+  fitJointValues(accepted);
+  sliders.setJoints(accepted.joints, accepted.has_dynamics, state);
+  firstCurrentSeq = counter + 1;
+  sendState();
+  derivation.request(sentRobot.payload, accepted.has_dynamics);
+}
+
+function onProblem({request, problem}) {
+  if (unansweredRobots.delete(request)) {
+    if (request === sentRobot.request) {
+      editor.showErrors(problem.errors?.length ? problem.errors : [{loc: [], msg: problem.detail ?? problem.title}]);
+    }
+    return;  // else a reply to an edit since superseded
+  }
+  // a bad state or view message; one about a state of an earlier robot no longer matters
+  if (request === null || request === undefined || request >= firstCurrentSeq) showNotice(problemText(problem));
+}
+
+/**
+ * A reply to a state for the current robot is shown. A push (seq null: the server has just named the
+ * robot's singular sets) was evaluated at whatever q the server held then, possibly before our latest
+ * state arrived, so ask again: the reply carries the named sets at our q.
+ */
+function onNumbers(message) {
+  if (message.seq === null || message.seq === undefined) sendState();
+  else if (message.seq >= firstCurrentSeq) showNumbers(message);
+}
+
+function onIk(message) {
+  state.q = message.q.slice();
+  sliders.setValues(state);
+  showNumbers(message);
+  ikInfo.show(message.ik);
+  persister.schedule();
+}
+
+function showNumbers(message) {
+  lastNumbers = message;
+  numbers.render(message.numbers);
+  banner.render(message.singularity, message.severity);
+  if (accepted) document.body.dataset.ready = "1";
+}
+
+/** Joint values follow the accepted robot: one per joint, inside its limits; new joints start at its home. */
+function fitJointValues({joints, home}) {
+  state.q = joints.map(({limits: [low, high]}, i) => {
+    const value = state.q[i] ?? home?.[i] ?? homeValue(low, high);
+    return Math.min(high, Math.max(low, value));
+  });
+  state.qd = joints.map((_, i) => state.qd[i] ?? 0);
+  state.qdd = joints.map((_, i) => state.qdd[i] ?? 0);
+  persister.schedule();
+}
+
+/** Without the server's home: 0 when the range allows it, else the middle of the range. */
+function homeValue(low, high) {
+  return low <= 0 && 0 <= high ? 0 : (low + high) / 2;
+}
+
+function setJointValue(kind, index, value) {
+  state[kind][index] = value;
+  persister.schedule();
+  // one message per frame at most: input events can fire faster than the display refreshes
+  if (!stateFrame) stateFrame = requestAnimationFrame(() => { stateFrame = 0; sendState(); });
+}
+
+function sendState() {
+  if (!accepted) return;
+  counter += 1;
+  session.send({type: "state", seq: counter, q: state.q, qd: state.qd, qdd: state.qdd});
+}
+
+// ---- notices ----
+
+function showConnection(status) {
+  const element = $("#connection");
+  element.dataset.status = status;
+  element.textContent = {open: "live", connecting: "connecting…", reconnecting: "reconnecting…"}[status];
+  if (status === "open") return;
+  sid = null;
+  viewer.disconnected();
+}
+
+let noticeTimer = null;
+function showNotice(text) {
+  const element = $("#session-notice");
+  element.textContent = text;
+  element.hidden = false;
+  clearTimeout(noticeTimer);
+  noticeTimer = setTimeout(() => { element.hidden = true; }, NOTICE_MS);
+}
+
+function problemText(problem) {
+  const located = (problem.errors ?? []).map((error) => `${(error.loc ?? []).join(".")}: ${error.msg}`);
+  return located.length ? located.join("; ") : problem.detail ?? problem.title;
+}
+
+// ---- page-wide controls ----
+
+function onKey(event) {
+  if (event.key === "Escape" && projector.active()) {
+    projector.leave();
+    return;
+  }
+  if (isTypingTarget(event.target) || event.altKey) return;
+  if ((event.ctrlKey || event.metaKey) && !event.shiftKey && event.key.toLowerCase() === "z") {
+    event.preventDefault();
+    undo();
+  } else if (!event.ctrlKey && !event.metaKey && event.key.toLowerCase() === "p") {
+    event.preventDefault();
+    projector.toggle();
+  } else if (projector.handleKey(event.key)) {
+    event.preventDefault();
+  }
+}
+
+async function copyLink(event) {
+  persister.flush();
+  flashLabel(event.currentTarget, await copyText(location.href) ? "Link copied" : "Copy failed");
+}
+
+document.addEventListener("keydown", onKey);
+$("#undo").addEventListener("click", undo);
+$("#copy-link").addEventListener("click", copyLink);
+window.addEventListener("hashchange", () => {
+  const source = readHash(location.hash);
+  if (source) adopt(source);
+});
+
+// for tests and the curious: the live session, the state and the latest numbers
+window.dhlab = {
+  get sid() { return sid; },
+  state,
+  get lastNumbers() { return lastNumbers; },
+  send: (message) => session.send(message),
+};
+
+start();

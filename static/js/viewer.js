@@ -1,0 +1,51 @@
+// The 3D view: a viser client in an iframe, pointed at this session's viser websocket, and the
+// view toggles (DH frames, manipulability ellipsoid) sent to the server as `view` messages.
+
+import {wsScheme} from "./session.js";
+
+const RELOAD_DELAY_MS = 1000;
+
+export function createViewer({iframe, placeholder, frames, ellipsoid}, {state, send, onToggle}) {
+  let source = null;
+  let reloadTimer = null;
+
+  function syncToggles() {
+    frames.checked = state.view.frames;
+    ellipsoid.checked = state.view.ellipsoid;
+  }
+
+  syncToggles();
+  for (const box of [frames, ellipsoid]) {
+    box.addEventListener("change", () => {
+      state.view = {frames: frames.checked, ellipsoid: ellipsoid.checked};
+      sendView();
+      onToggle();
+    });
+  }
+
+  function sendView() {
+    send({type: "view", frames: state.view.frames, ellipsoid: state.view.ellipsoid});
+  }
+
+  return {
+    sendView,
+    syncToggles,
+    /** Point the iframe at the viser client for the session the server just opened. */
+    connect(hello) {
+      const socket = wsScheme() + location.host + hello.viewer_socket;
+      source = `${hello.viewer_path}?websocket=${encodeURIComponent(socket)}`;
+      if (iframe.getAttribute("src") !== source) iframe.src = source;
+      placeholder.hidden = true;
+    },
+    /** An unfocused viser iframe does not reconnect by itself, so reload it when its client detaches. */
+    viewerStatus(connected) {
+      clearTimeout(reloadTimer);
+      if (connected || !source) return;
+      reloadTimer = setTimeout(() => { iframe.src = source; }, RELOAD_DELAY_MS);
+    },
+    disconnected() {
+      placeholder.textContent = "3D view: waiting for the session to reconnect…";
+      placeholder.hidden = false;
+    },
+  };
+}
