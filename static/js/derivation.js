@@ -11,6 +11,8 @@ const CACHE_SIZE = 12;
 const OPEN_ALL_UP_TO = 16;  // longer sections (a 6R's ~150 dynamics steps) open only their ends:
 const OPEN_LAST = 4;        // the setup (first step) and the results (last steps)
 const RENDER_BUDGET_MS = 12;
+const LARGE_LATEX = 8000;   // KaTeX needs ~0.1–0.4 s for these (a 6R's C and τ): only when opened
+const QUIET_MS = 400;       // background rendering waits while the user drags a slider or types
 
 export function createDerivationPanel(root, progressElement) {
   const progress = createProgress(progressElement);
@@ -18,6 +20,7 @@ export function createDerivationPanel(root, progressElement) {
   const cache = new Map();  // "kind:robot" → answer
   let current = null;       // {key, controller}
   let currentStep = null;
+  let userSelected = false;  // until the user opens or clicks a step, the first one is current
 
   const schedule = debounce(derive, DEBOUNCE_MS);
 
@@ -35,6 +38,7 @@ export function createDerivationPanel(root, progressElement) {
     const sections = kinds.map((kind) => createSection(kind));
     root.replaceChildren(...sections.map((section) => section.element));
     currentStep = null;
+    userSelected = false;
     const pending = kinds.filter((kind) => !cache.has(`${kind}:${job.key}`));
     if (pending.length) progress.start(pending);
     else progress.stop();  // an earlier robot's derivation may still be showing its progress
@@ -83,10 +87,13 @@ export function createDerivationPanel(root, progressElement) {
       element,
       showSteps(steps) {
         const openAll = steps.length <= OPEN_ALL_UP_TO;
-        const items = steps.map((step, index) =>
-          stepElement(step, index, openAll || index === 0 || index >= steps.length - OPEN_LAST));
+        const items = steps.map((step, index) => {
+          const atEnds = openAll || index === 0 || index >= steps.length - OPEN_LAST;
+          return stepElement(step, index, atEnds && step.latex.length <= LARGE_LATEX);
+        });
         body.replaceChildren(...items);
-        renderer.enqueue(items);
+        renderer.enqueue(items.filter((item) => item._latex.length <= LARGE_LATEX));
+        if (!userSelected) select(root.querySelector("details.step"));
       },
       showError(error, retry) {
         body.replaceChildren(errorElement(error, kind, retry));
@@ -101,19 +108,25 @@ export function createDerivationPanel(root, progressElement) {
       event.preventDefault();  // a click in the summary would also toggle the section
       flashLabel(copy, await copyText(step.latex) ? "Copied" : "Copy failed");
     });
+    const large = step.latex.length > LARGE_LATEX;
     const details = h("details", {class: "step", open},
       h("summary", {class: "step-title"}, h("span", {class: "step-number"}, String(index + 1)),
-        h("span", {class: "step-name"}, prettyTitle(step.title)), copy),
+        h("span", {class: "step-name"}, prettyTitle(step.title), large ? h("span", {class: "step-size"}, " (long)") : ""), copy),
       math);
     details._latex = step.latex;
     details.addEventListener("toggle", () => {
       if (details.open) {
         renderer.renderNow(details);
-        select(details);
+        chooseStep(details);
       }
     });
-    details.addEventListener("click", () => select(details));
+    details.addEventListener("click", () => chooseStep(details));
     return details;
+  }
+
+  function chooseStep(step) {
+    userSelected = true;
+    select(step);
   }
 
   /** The step projector mode shows: the last opened or clicked, else the first. */
@@ -126,6 +139,7 @@ export function createDerivationPanel(root, progressElement) {
   }
 
   function select(step) {
+    if (!step) return;
     currentStep?.classList.remove("current");
     currentStep = step;
     step.classList.add("current");
@@ -141,26 +155,41 @@ export function createDerivationPanel(root, progressElement) {
       const index = Math.min(steps.length - 1, Math.max(0, steps.indexOf(selectedStep()) + offset));
       steps[index].open = true;
       renderer.renderNow(steps[index]);
-      select(steps[index]);
+      chooseStep(steps[index]);
       steps[index].scrollIntoView({block: "nearest"});
     },
   };
 }
 
-/** KaTeX for many steps would block the page for a second: render open steps first, in idle slices. */
+/**
+ * KaTeX for many steps would block the page for a second: render open steps first, in idle slices,
+ * and pause while the user is dragging or typing (one formula cannot be split).
+ */
 function createStepRenderer() {
   let queue = [];
   let scheduled = false;
+  let lastInput = 0;
   const idle = window.requestIdleCallback ?? ((callback) => setTimeout(() => callback({timeRemaining: () => RENDER_BUDGET_MS}), 16));
+  document.addEventListener("input", () => { lastInput = performance.now(); }, {capture: true, passive: true});
 
   function renderNow(step) {
     if (step._rendered) return;
     step._rendered = true;
-    renderDisplay(step._latex, step.querySelector(".step-math"));
+    const target = step.querySelector(".step-math");
+    if (step._latex.length <= LARGE_LATEX) {
+      renderDisplay(step._latex, target);
+      return;
+    }
+    target.textContent = "Rendering…";  // paint the feedback before the long render
+    setTimeout(() => renderDisplay(step._latex, target), 30);
   }
 
   function work(deadline) {
     scheduled = false;
+    if (performance.now() - lastInput < QUIET_MS) {
+      setTimeout(schedule, QUIET_MS);
+      return;
+    }
     const started = performance.now();
     while (queue.length && (deadline.timeRemaining() > 1 || performance.now() - started < 2)) {
       const step = queue.shift();

@@ -13,9 +13,12 @@ const INLINE_JSON_WIDTH = 72;
 export function createEditor(root, {getSpec, edit}) {
   let serverErrors = [];
 
-  /** Apply one edit through the owner (undo, send, persist); structural edits rebuild the table. */
+  /**
+   * Apply one edit through the owner (undo, send, persist). Typing in one `field` groups into one undo
+   * step; structural edits (rows, types, conventions) are each their own step and rebuild the table.
+   */
   function change(field, apply, {structural = false} = {}) {
-    edit(field, apply);
+    edit(structural ? null : field, apply);
     if (structural) render();
   }
 
@@ -61,9 +64,11 @@ export function createEditor(root, {getSpec, edit}) {
     const modified = spec.convention === "modified";
     const previous = (symbol) => h("span", {}, symbol, h("sub", {}, "i−1"));
     const headers = ["i", "type", "q", modified ? previous("a") : "a", modified ? previous("α") : "α", "d", "θ"];
-    return h("table", {class: "dh-table"},
+    const body = (joint, index) => h("tbody", {class: "joint", dataset: {joint: index, loc: JSON.stringify(["joints", index]), label: `joint ${index + 1}`}},
+      jointRows(joint, index, spec.joints.length));
+    return h("table", {class: "dh-table", dataset: {loc: '["joints"]'}},
       h("thead", {}, h("tr", {}, headers.map((header) => h("th", {scope: "col"}, header)))),
-      spec.joints.map((joint, index) => h("tbody", {class: "joint", dataset: {joint: index}}, jointRows(joint, index, spec.joints.length))));
+      spec.joints.map(body));
   }
 
   /** Two lines per joint: the DH cells, then its limits and row buttons (keeps the column narrow). */

@@ -16,11 +16,14 @@ import {
 import {createViewer} from "./viewer.js";
 
 const ROBOT_DEBOUNCE_MS = 150;
+const STATE_INTERVAL_MS = 16;  // about one state message per display frame; the server coalesces too
 const NOTICE_MS = 6000;
 const $ = (selector) => document.querySelector(selector);
 
 const state = createState();
 const pristine = new Map();  // built-in id → its spec as served, to tell an edited draft from the original
+let initial = null;          // the state to load at start (URL, localStorage or the default robot)
+let adopting = null;         // the load in progress, if any
 let loaded = false;          // the initial robot is in state (hello may arrive before)
 let sid = null;              // the session that said hello on the open socket (null while disconnected)
 let counter = 0;             // numbers robot requests and state seqs alike: a problem's "request" echoes either
@@ -29,7 +32,8 @@ const unansweredRobots = new Set();  // request numbers of robot messages awaiti
 let accepted = null;         // the server's description of the robot this session accepted last
 let firstCurrentSeq = 0;     // numbers for states sent before the current robot are stale
 let lastNumbers = null;      // the latest numbers (or ik) message
-let stateFrame = 0;
+let stateTimer = null;
+let lastStateSent = -Infinity;
 
 const persister = createPersister(state);
 const history = createHistory((size) => { $("#undo").disabled = size === 0; });
@@ -50,9 +54,16 @@ const sendRobotSoon = debounce(sendRobot, ROBOT_DEBOUNCE_MS);
 
 // ---- loading ----
 
-async function start() {
+function start() {
   loadRobotList();
-  await adopt(readHash(location.hash) ?? readStored() ?? {base: DEFAULT_ROBOT});
+  initial = readHash(location.hash) ?? readStored() ?? {base: DEFAULT_ROBOT};
+  load(initial);
+}
+
+/** One load at a time; a failed first load (server down) is retried on the next hello. */
+function load(source) {
+  adopting ??= adopt(source).finally(() => { adopting = null; });
+  return adopting;
 }
 
 async function loadRobotList() {
@@ -81,9 +92,15 @@ async function adopt(source) {
       const spec = await builtinSpec(state.base);
       state.spec ??= structuredClone(spec);
     } catch (error) {
-      showNotice(`${error.message}; showing ${DEFAULT_ROBOT} instead`);
-      if (!state.spec) return adopt({base: DEFAULT_ROBOT});
-      state.base = null;
+      if (!state.spec && error.status === 404 && state.base !== DEFAULT_ROBOT) {
+        showNotice(`${error.message}; showing ${DEFAULT_ROBOT} instead`);
+        return adopt({base: DEFAULT_ROBOT});
+      }
+      if (!state.spec) {
+        showNotice(`The robot could not be loaded: ${error.message}`);
+        return;
+      }
+      state.base = null;  // keep the linked spec; it is simply no longer compared with the built-in
     }
   }
   loaded = true;
@@ -165,7 +182,8 @@ function onHello(message) {
   unansweredRobots.clear();
   viewer.connect(message);
   viewer.sendView();
-  sendRobot();
+  if (loaded) sendRobot();
+  else if (!adopting) load(initial);
 }
 
 function sendRobot() {
@@ -211,6 +229,7 @@ function onNumbers(message) {
 }
 
 function onIk(message) {
+  firstCurrentSeq = counter + 1;  // replies to states sent before the drag are stale now
   state.q = message.q.slice();
   sliders.setValues(state);
   showNumbers(message);
@@ -222,7 +241,9 @@ function showNumbers(message) {
   lastNumbers = message;
   numbers.render(message.numbers);
   banner.render(message.singularity, message.severity);
-  if (accepted) document.body.dataset.ready = "1";
+  if (!accepted) return;
+  document.body.dataset.ready = "1";
+  viewer.release();
 }
 
 /** Joint values follow the accepted robot: one per joint, inside its limits; new joints start at its home. */
@@ -244,12 +265,23 @@ function homeValue(low, high) {
 function setJointValue(kind, index, value) {
   state[kind][index] = value;
   persister.schedule();
-  // one message per frame at most: input events can fire faster than the display refreshes
-  if (!stateFrame) stateFrame = requestAnimationFrame(() => { stateFrame = 0; sendState(); });
+  scheduleState();
+}
+
+/**
+ * The first move is sent at once, later ones at most every STATE_INTERVAL_MS with the last value.
+ * A timer, not requestAnimationFrame: frames slow down while the 3D view renders in software.
+ */
+function scheduleState() {
+  if (stateTimer !== null) return;
+  const wait = lastStateSent + STATE_INTERVAL_MS - performance.now();
+  if (wait <= 0) sendState();
+  else stateTimer = setTimeout(() => { stateTimer = null; sendState(); }, wait);
 }
 
 function sendState() {
   if (!accepted) return;
+  lastStateSent = performance.now();
   counter += 1;
   session.send({type: "state", seq: counter, q: state.q, qd: state.qd, qdd: state.qdd});
 }
@@ -292,15 +324,16 @@ function onKey(event) {
     undo();
   } else if (!event.ctrlKey && !event.metaKey && event.key.toLowerCase() === "p") {
     event.preventDefault();
-    projector.toggle();
+    if (!event.repeat) projector.toggle();
   } else if (projector.handleKey(event.key)) {
     event.preventDefault();
   }
 }
 
 async function copyLink(event) {
+  const button = event.currentTarget;  // gone from the event once it has been dispatched
   persister.flush();
-  flashLabel(event.currentTarget, await copyText(location.href) ? "Link copied" : "Copy failed");
+  flashLabel(button, await copyText(location.href) ? "Link copied" : "Copy failed");
 }
 
 document.addEventListener("keydown", onKey);
@@ -308,7 +341,7 @@ $("#undo").addEventListener("click", undo);
 $("#copy-link").addEventListener("click", copyLink);
 window.addEventListener("hashchange", () => {
   const source = readHash(location.hash);
-  if (source) adopt(source);
+  if (source) load(source);
 });
 
 // for tests and the curious: the live session, the state and the latest numbers

@@ -7,7 +7,7 @@ const RATE_KINDS = [["qd", "q̇", "rad/s"], ["qdd", "q̈", "rad/s²"]];
 
 export function createSliders(root, {onChange}) {
   let signature = null;
-  let controls = [];  // per joint: {slider, box, degrees, qd, qdd, joint, decimals}
+  let controls = [];  // per joint: {joint, decimals, slider, box, degrees, typed, qd, qdd, element}
 
   /** Rebuild only when the joints themselves change, so an edit elsewhere never interrupts a drag. */
   function setJoints(joints, hasDynamics, values) {
@@ -34,20 +34,24 @@ export function createSliders(root, {onChange}) {
     const control = {joint, decimals, slider, box, degrees};
 
     slider.addEventListener("input", () => {
-      const value = Number(slider.valueAsNumber.toFixed(decimals + 2));
+      const value = Number(slider.valueAsNumber.toFixed(decimals));  // exactly on the step grid
       box.value = value.toFixed(decimals);
       showDegrees(control, value);
       onChange("q", index, value);
     });
+    // a typed value is kept exactly (π/6 is not on the slider's grid), only clamped to the limits
     box.addEventListener("input", () => {
       const typed = parseNumber(box.value);
       if (typed === null) return;
-      const value = clamp(typed, low, high);
-      slider.value = value;
-      showDegrees(control, value);
-      onChange("q", index, value);
+      control.typed = clamp(typed, low, high);
+      slider.value = control.typed;
+      showDegrees(control, control.typed);
+      onChange("q", index, control.typed);
     });
-    box.addEventListener("change", () => setJointValue(control, Number(slider.value)));
+    box.addEventListener("change", () => {
+      if (control.typed !== undefined) box.value = String(control.typed);
+      control.typed = undefined;
+    });
 
     const rows = [h("div", {class: "slider-row"},
       h("label", {class: "joint-name", for: `q-${index}`}, variableLabel(joint.name)),

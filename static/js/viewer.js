@@ -8,6 +8,7 @@ const RELOAD_DELAY_MS = 1000;
 export function createViewer({iframe, placeholder, frames, ellipsoid}, {state, send, onToggle}) {
   let source = null;
   let reloadTimer = null;
+  let released = false;  // the iframe loads once the page's own first numbers are up (see release)
 
   function syncToggles() {
     frames.checked = state.view.frames;
@@ -23,6 +24,11 @@ export function createViewer({iframe, placeholder, frames, ellipsoid}, {state, s
     });
   }
 
+  function load() {
+    if (iframe.getAttribute("src") !== source) iframe.src = source;
+    placeholder.hidden = true;
+  }
+
   function sendView() {
     send({type: "view", frames: state.view.frames, ellipsoid: state.view.ellipsoid});
   }
@@ -34,8 +40,17 @@ export function createViewer({iframe, placeholder, frames, ellipsoid}, {state, s
     connect(hello) {
       const socket = wsScheme() + location.host + hello.viewer_socket;
       source = `${hello.viewer_path}?websocket=${encodeURIComponent(socket)}`;
-      if (iframe.getAttribute("src") !== source) iframe.src = source;
-      placeholder.hidden = true;
+      placeholder.textContent = "Loading the 3D view…";
+      if (released) load();
+    },
+    /**
+     * Let the iframe load. viser's client is a large script running on this page's main thread (same
+     * origin), so it waits until sliders and numbers are usable.
+     */
+    release() {
+      if (released) return;
+      released = true;
+      if (source) load();
     },
     /** An unfocused viser iframe does not reconnect by itself, so reload it when its client detaches. */
     viewerStatus(connected) {
