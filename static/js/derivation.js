@@ -79,7 +79,7 @@ export function createDerivationPanel(root, progressElement) {
     const element = h("section", {class: "derivation-section", dataset: {kind}},
       h("div", {class: "section-head"},
         h("h3", {}, title),
-        h("span", {class: "section-actions"},
+        h("span", {class: "section-actions", hidden: true},
           h("button", {type: "button", class: "link-button", onclick: () => toggleAll(true)}, "expand all"),
           h("button", {type: "button", class: "link-button", onclick: () => toggleAll(false)}, "collapse all"))),
       body);
@@ -92,6 +92,7 @@ export function createDerivationPanel(root, progressElement) {
           return stepElement(step, index, atEnds && step.latex.length <= LARGE_LATEX);
         });
         body.replaceChildren(...items);
+        element.querySelector(".section-actions").hidden = false;
         renderer.enqueue(items.filter((item) => item._latex.length <= LARGE_LATEX));
         if (!userSelected) select(root.querySelector("details.step"));
       },

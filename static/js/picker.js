@@ -27,9 +27,12 @@ export function createPicker(select, description, {onPick}) {
       const known = robots.some((robot) => robot.id === state.base);
       select.value = known ? state.base : CUSTOM;
       const text = state.spec?.description ?? robots.find((robot) => robot.id === state.base)?.description ?? "";
+      const revert = known && state.modified
+        ? h("button", {type: "button", class: "link-button", onclick: () => onPick(state.base)}, "revert to the built-in")
+        : "";
       description.replaceChildren(
         state.modified || !known ? h("span", {class: "badge"}, known ? "modified" : "custom") : "",
-        " ", text,
+        " ", revert, " ", text,
       );
     },
   };

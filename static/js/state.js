@@ -87,7 +87,9 @@ export function hashOf(state) {
 export function readStored() {
   try {
     const stored = JSON.parse(localStorage.getItem(STORAGE_KEY));
-    return stored && (stored.base || stored.spec) ? stored : null;
+    if (!stored || !(stored.base || stored.spec)) return null;
+    // an unmodified built-in is reloaded from the server, in case it was updated since
+    return stored.modified || !stored.base ? stored : {...stored, spec: null};
   } catch {
     return null;
   }
