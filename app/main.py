@@ -24,10 +24,12 @@ from app.api.cache import DerivationCache
 from app.api.middleware import BodyLimitMiddleware, SecureHeadersMiddleware
 from app.api.problems import install_problem_handlers
 from app.api.routes import check, derivations, evaluate, health, robots, session, viewer
+from app.api.routes import rooms as classroom_rooms
 from app.api.settings import Settings
 from app.api.workers import DerivationService
 from app.model.spec import builtin_robot_ids, load_robot
 from app.viewer.hub import ViewerHub
+from app.classroom.rooms import RoomRegistry
 
 log = logging.getLogger("dhlab")
 STATIC = Path(__file__).resolve().parents[1] / "static"
@@ -62,6 +64,8 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
         hub = ViewerHub()
         hub.start()
         app.state.viewer = hub
+        app.state.rooms = RoomRegistry()
+        await app.state.rooms.start()
         warming = asyncio.create_task(warm_builtin_cache(service)) if settings.warm_builtins else None
         try:
             yield
@@ -70,6 +74,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
                 warming.cancel()
                 with contextlib.suppress(asyncio.CancelledError, Exception):
                     await warming
+            await app.state.rooms.stop()
             hub.stop()
             service.stop()
 
@@ -81,7 +86,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
     )
     app.state.settings = settings
     install_problem_handlers(app)
-    for module in (health, robots, derivations, evaluate, check, session, viewer):
+    for module in (health, robots, derivations, evaluate, check, session, viewer, classroom_rooms):
         app.include_router(module.router)
 
     @app.get("/", include_in_schema=False)

@@ -1,0 +1,570 @@
+"""Classroom rooms: an instructor drives, every student's page follows (pure asyncio, no web framework).
+
+A :class:`RoomRegistry` creates rooms (a short code to type or scan, a
+128-bit instructor token) and opens this process's view of a room,
+:class:`Room`, which joins members, checks who may drive, merges the
+driver's states and fans every message out to its members.  Everything other
+processes would need lives in the :class:`~app.classroom.bus.RoomBus` (the
+room's record and channel), so replicas can share rooms.
+
+Each member has an :class:`Outbox` drained by its own socket's sender: a slow
+or stalled member never slows the room or the others.  The outbox is bounded:
+``members`` and ``control`` messages replace any pending one of their kind; a
+state arriving at a full outbox replaces every pending state (the latest
+state wins, the member sees a gap in ``seq``).  Each message is encoded as
+JSON once and the same text goes to every member.
+
+Lifetime: a room ends :data:`MAX_LIFETIME_S` after creation, or
+:data:`IDLE_TIMEOUT_S` after its last instructor socket closed (or after
+creation if no instructor ever joined), whichever comes first; the
+instructor may end it at once.  Times come from an injectable :class:`Clock`.
+The README ("Classroom rooms") documents the protocol.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import hashlib
+import hmac
+import json
+import logging
+import secrets
+import unicodedata
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, AsyncIterator
+
+from app.classroom.bus import Envelope, InMemoryBus, RoomBus
+
+log = logging.getLogger("dhlab.classroom")
+
+ALPHABET = "23456789ABCDEFGHJKLMNPQRSTUVWXYZ"  # no 0/O, 1/I: read off a projector without doubt
+CODE_LENGTH = 6  # 32^6 ≈ 10^9 codes, shown as K7Q-2MX
+MAX_LIFETIME_S = 3 * 3600.0
+IDLE_TIMEOUT_S = 20 * 60.0
+SWEEP_INTERVAL_S = 30.0
+OUTBOX_LIMIT = 32  # about a second of states at 30 Hz before a slow member's pending states are conflated
+MAX_MEMBERS = 500
+MAX_ROOMS = 200  # per process
+MEMBERS_DELAY_S = 0.05  # a burst of joins gives the instructor one members list
+NAME_MAX = 40
+STATE_KEYS = ("robot", "q", "step", "camera", "view")
+ALWAYS_CONFLATED = frozenset({"members", "control"})
+MEMBER = "member:"
+STATE = "state."
+ENDED_DETAIL = {
+    "expired": f"the room reached its lifetime of {MAX_LIFETIME_S / 3600:g} h",
+    "idle": f"no instructor for {IDLE_TIMEOUT_S / 60:g} min",
+    "closed": "the instructor ended the room",
+    "restart": "the server stopped; rooms live in its memory",
+}
+
+
+class RoomError(Exception):
+    """A request a room refuses: an HTTP status, a detail and where (``loc``) in the message."""
+
+    def __init__(self, status: int, detail: str, loc: list[str | int] | None = None):
+        super().__init__(detail)
+        self.status = status
+        self.detail = detail
+        self.loc = loc or ["type"]
+
+    @property
+    def close_code(self) -> int:
+        """The websocket close code for a refusal that ends the connection: 4000 + the HTTP status."""
+        return 4000 + self.status
+
+
+class Clock:
+    """Epoch seconds that never go backwards: the wall clock at start-up plus monotonic time since."""
+
+    def __init__(self) -> None:
+        import time
+
+        self._monotonic = time.monotonic
+        self._offset = time.time() - time.monotonic()
+
+    def now(self) -> float:
+        return self._monotonic() + self._offset
+
+    def epoch_ms(self) -> float:
+        return round(self.now() * 1000.0, 1)
+
+
+class ManualClock(Clock):
+    """A clock that moves only when told (tests of lifetimes)."""
+
+    def __init__(self, start: float = 1_700_000_000.0) -> None:
+        self.t = start
+
+    def now(self) -> float:
+        return self.t
+
+    def advance(self, seconds: float) -> None:
+        self.t += seconds
+
+
+def normalize_code(text: Any) -> str | None:
+    """``k7q2mx``, ``K7Q 2MX`` → ``K7Q-2MX``; None for anything that cannot be a room code.
+
+    >>> normalize_code("k7q-2mx"), normalize_code("K7Q2M0")
+    ('K7Q-2MX', None)
+    """
+    if not isinstance(text, str) or len(text) > 16:
+        return None
+    raw = "".join(ch for ch in text.upper() if ch not in "- ")
+    if len(raw) != CODE_LENGTH or any(ch not in ALPHABET for ch in raw):
+        return None
+    return f"{raw[:3]}-{raw[3:]}"
+
+
+def new_code() -> str:
+    return normalize_code("".join(secrets.choice(ALPHABET) for _ in range(CODE_LENGTH)))
+
+
+def token_digest(token: str) -> str:
+    return hashlib.sha256(token.encode("utf-8", "surrogatepass")).hexdigest()
+
+
+def encode(message: dict[str, Any]) -> str:
+    return json.dumps(message, separators=(",", ":"), allow_nan=False)
+
+
+def clean_name(name: Any) -> str | None:
+    """A student's display name: printable, single-spaced, at most :data:`NAME_MAX` characters."""
+    if not isinstance(name, str):
+        return None
+    printable = "".join(ch if unicodedata.category(ch)[0] != "C" else " " for ch in name)
+    cleaned = " ".join(printable.split())[:NAME_MAX].strip()
+    return cleaned or None
+
+
+class Outbox:
+    """One member's pending messages: bounded, conflating (see the module docstring), drained by one task."""
+
+    def __init__(self, limit: int = OUTBOX_LIMIT):
+        self.limit = limit
+        self._items: deque[Envelope] = deque()
+        self._ready = asyncio.Event()
+        self.closed = False
+        self.last_seq = 0
+        self.conflated = 0  # states replaced before they were sent
+        self.dropped = 0  # problem replies dropped at a full outbox
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def put(self, envelope: Envelope) -> None:
+        if self.closed:
+            return
+        kind = envelope.kind
+        if kind == "state" and envelope.seq is not None:
+            if envelope.seq <= self.last_seq:
+                return  # already queued (a late joiner's first state and the same broadcast)
+            self.last_seq = envelope.seq
+        full = len(self._items) >= self.limit
+        if kind in ALWAYS_CONFLATED or (kind == "state" and full):
+            self._remove(kind)
+        elif full and kind == "problem":
+            self.dropped += 1
+            return
+        self._items.append(envelope)
+        self._ready.set()
+
+    def _remove(self, kind: str) -> None:
+        kept = deque(e for e in self._items if e.kind != kind)
+        if kind == "state":
+            self.conflated += len(self._items) - len(kept)
+        self._items = kept
+
+    def close(self) -> None:
+        self.closed = True
+        self._ready.set()
+
+    async def get(self) -> Envelope | None:
+        """The next message, or None once the outbox is closed and empty."""
+        while not self._items:
+            if self.closed:
+                return None
+            self._ready.clear()
+            await self._ready.wait()
+        return self._items.popleft()
+
+
+@dataclass(eq=False)
+class Member:
+    id: str
+    role: str  # "instructor" (holds the token) or "student"
+    name: str
+    joined_at: float
+    follow: bool = True
+    outbox: Outbox = field(default_factory=Outbox)
+    robot_rev: int | None = None  # the robot revision of the last state sent to this member
+
+    def info(self) -> dict[str, Any]:
+        return {"name": self.name, "role": self.role, "follow": self.follow, "joined": self.joined_at}
+
+    def reply(self, message: dict[str, Any]) -> None:
+        """A message for this member alone (a problem, a pong)."""
+        self.outbox.put(Envelope(str(message.get("type")), encode(message)))
+
+    def text_of(self, envelope: Envelope) -> str:
+        """The text to send: a state without its robot when this member already has that robot."""
+        if envelope.kind != "state":
+            return envelope.text
+        if envelope.slim is not None and envelope.robot_rev == self.robot_rev:
+            return envelope.slim
+        self.robot_rev = envelope.robot_rev
+        return envelope.text
+
+    async def texts(self) -> AsyncIterator[str]:
+        while (envelope := await self.outbox.get()) is not None:
+            yield self.text_of(envelope)
+
+
+class Room:
+    """This process's view of one room: its local members and the pump from the room's channel to them."""
+
+    def __init__(self, registry: "RoomRegistry", code: str):
+        self.registry = registry
+        self.bus = registry.bus
+        self.clock = registry.clock
+        self.code = code
+        self.members: dict[str, Member] = {}
+        self.ended: str | None = None
+        self._gone_conflated = 0
+        self._members_task: asyncio.Task | None = None
+        self._subscription = self.bus.subscribe(code)
+        self._pump = asyncio.create_task(self._run(), name=f"room {code}")
+
+    # -- members ------------------------------------------------------------------------------------
+    async def join(self, role: Any, token: Any = None, name: Any = None) -> Member:
+        record = await self._live_record()
+        if role == "instructor":
+            if not isinstance(token, str) or not hmac.compare_digest(token_digest(token), record["token_sha256"]):
+                raise RoomError(403, "this is not the instructor token of the room", ["token"])
+        elif role != "student":
+            raise RoomError(422, "role must be 'instructor' or 'student'", ["role"])
+        present = [key for key in record if key.startswith(MEMBER)]
+        if len(present) >= self.registry.max_members:
+            raise RoomError(503, f"the room is full ({self.registry.max_members} members)", ["role"])
+        display = "Instructor" if role == "instructor" else clean_name(name) or f"Student {len(present) + 1}"
+        member = Member(secrets.token_hex(4), role, display, self.clock.now(), outbox=Outbox(self.registry.outbox_limit))
+        fields: dict[str, Any] = {MEMBER + member.id: member.info()}
+        if role == "instructor":
+            fields["instructor_left"] = None
+        record = await self.bus.set_state(self.code, fields)
+        if record is None or self.ended:
+            raise RoomError(404, "this room has ended", ["code"])
+        self.members[member.id] = member
+        member.outbox.put(Envelope("welcome", encode(self._welcome(member, record))))
+        if "state_text" in record:  # a late joiner gets the current state at once
+            member.outbox.put(Envelope("state", record["state_text"], seq=record.get("seq"), robot_rev=record.get("robot_rev")))
+        self._members_changed()
+        return member
+
+    async def leave(self, member: Member) -> None:
+        if self.members.pop(member.id, None) is None:
+            return
+        member.outbox.close()
+        self._gone_conflated += member.outbox.conflated
+        record = None if self.ended else await self.bus.get_state(self.code)
+        if record is None:
+            return
+        fields: dict[str, Any] = {MEMBER + member.id: None}
+        if record.get("delegate") == member.id:
+            fields["delegate"] = None
+        if member.role == "instructor" and not any(
+                key != MEMBER + member.id and value["role"] == "instructor" for key, value in _members(record)):
+            fields["instructor_left"] = self.clock.now()
+        await self.bus.set_state(self.code, fields)
+        if "delegate" in fields:
+            await self._publish_control(None, record)
+        self._members_changed()
+
+    async def follow(self, member: Member, on: bool) -> None:
+        member.follow = on
+        await self.bus.set_state(self.code, {MEMBER + member.id: member.info()})
+        self._members_changed()
+
+    # -- driving ------------------------------------------------------------------------------------
+    async def ensure_driver(self, member: Member) -> dict[str, Any]:
+        """The room's record if ``member`` may drive; RoomError 403 otherwise."""
+        record = await self._live_record()
+        if member.role != "instructor" and record.get("delegate") != member.id:
+            raise RoomError(403, "only the instructor, or the student they handed control to, can drive the room")
+        return record
+
+    async def robot_spec(self) -> Any:
+        """The robot of the merged state (a built-in id or a spec), or None."""
+        record = await self.bus.get_state(self.code)
+        return (record or {}).get(STATE + "robot")
+
+    async def drive(self, member: Member, fields: dict[str, Any]) -> int:
+        """Merge the driver's (validated) fields into the room's state and broadcast it; its seq.
+
+        Fields are merged one level: ``camera`` and ``view`` key by key, the
+        others replaced; a field set to None is removed; a new robot without
+        a ``q`` removes the old q (the pages use the robot's home)."""
+        record = await self.ensure_driver(member)
+        state = {key: record[STATE + key] for key in STATE_KEYS if STATE + key in record}
+        rev = record.get("robot_rev", 0)
+        if "robot" in fields and fields["robot"] != state.get("robot"):
+            rev += 1
+            if "q" not in fields:
+                state.pop("q", None)
+        for key, value in fields.items():
+            if value is None:
+                state.pop(key, None)
+            elif key in ("camera", "view") and isinstance(state.get(key), dict):
+                state[key] = {**state[key], **value}
+            else:
+                state[key] = value
+        seq = await self.bus.next_seq(self.code)
+        body = {"type": "state", "seq": seq, "sent_at": self.clock.epoch_ms(), "driver": member.id, "robot_rev": rev, **state}
+        text = encode(body)
+        slim = encode({key: value for key, value in body.items() if key != "robot"}) if "robot" in body else None
+        updates: dict[str, Any] = {STATE + key: state.get(key) for key in STATE_KEYS}
+        updates.update(state_text=text, robot_rev=rev)
+        await self.bus.set_state(self.code, updates)
+        await self.bus.publish(self.code, Envelope("state", text, seq=seq, robot_rev=rev, slim=slim))
+        return seq
+
+    # -- control (the token holder only) ------------------------------------------------------------
+    async def hand(self, member: Member, to: Any) -> None:
+        record = await self._instructor_record(member)
+        target = record.get(MEMBER + to) if isinstance(to, str) else None
+        if target is None:
+            raise RoomError(404, "no member with this id in the room", ["to"])
+        if target["role"] != "student":
+            raise RoomError(422, "control is handed to a student (the instructor always drives)", ["to"])
+        await self.bus.set_state(self.code, {"delegate": to})
+        await self._publish_control(to, record)
+
+    async def take_back(self, member: Member) -> None:
+        record = await self._instructor_record(member)
+        await self.bus.set_state(self.code, {"delegate": None})
+        await self._publish_control(None, record)
+
+    async def close(self, member: Member) -> None:
+        await self._instructor_record(member)
+        await self.end("closed")
+
+    async def _instructor_record(self, member: Member) -> dict[str, Any]:
+        record = await self._live_record()
+        if member.role != "instructor":
+            raise RoomError(403, "only the instructor (the token holder) can do this")
+        return record
+
+    async def _publish_control(self, delegate: str | None, record: dict[str, Any]) -> None:
+        name = (record.get(MEMBER + delegate) or {}).get("name") if delegate else None
+        body = {"type": "control", "delegate": delegate, "delegate_name": name}
+        await self.bus.publish(self.code, Envelope("control", encode(body)))
+
+    # -- lifetime -----------------------------------------------------------------------------------
+    async def end(self, reason: str) -> None:
+        """End the room everywhere: every member gets ``ended`` and its socket closes."""
+        body = {"type": "ended", "reason": reason, "detail": ENDED_DETAIL.get(reason, reason)}
+        envelope = Envelope("ended", encode(body))
+        await self.bus.delete(self.code)
+        await self.bus.publish(self.code, envelope)
+        self._finish(envelope)
+
+    async def _live_record(self) -> dict[str, Any]:
+        record = None if self.ended else await self.bus.get_state(self.code)
+        if record is None:
+            raise RoomError(404, "this room has ended (or the server restarted)", ["code"])
+        reason = self.registry.expiry(record)
+        if reason is not None:
+            await self.end(reason)
+            raise RoomError(404, f"this room has ended: {ENDED_DETAIL[reason]}", ["code"])
+        return record
+
+    def _welcome(self, member: Member, record: dict[str, Any]) -> dict[str, Any]:
+        delegate = record.get("delegate")
+        return {
+            "type": "welcome", "room": self.code, "member": member.id, "role": member.role, "name": member.name,
+            "delegate": delegate, "delegate_name": (record.get(MEMBER + delegate) or {}).get("name") if delegate else None,
+            "expires_at": round(record["expires"] * 1000.0), "idle_timeout_s": self.registry.idle_s,
+        }
+
+    # -- fan-out ------------------------------------------------------------------------------------
+    async def _run(self) -> None:
+        try:
+            async for envelope in self._subscription:
+                if envelope.kind == "ended":
+                    self._finish(envelope)
+                    return
+                instructors_only = envelope.audience == "instructors"
+                for member in list(self.members.values()):
+                    if not instructors_only or member.role == "instructor":
+                        member.outbox.put(envelope)
+        finally:
+            self._subscription.close()
+
+    def _finish(self, envelope: Envelope) -> None:
+        if self.ended is not None:
+            return
+        self.ended = json.loads(envelope.text)["reason"]
+        for member in self.members.values():
+            member.outbox.put(envelope)
+            member.outbox.close()
+            self._gone_conflated += member.outbox.conflated
+        self.members.clear()
+        self._subscription.close()
+        if self._members_task is not None:
+            self._members_task.cancel()
+        self.registry._forget(self)
+
+    def _members_changed(self) -> None:
+        if self.ended is None and (self._members_task is None or self._members_task.done()):
+            self._members_task = asyncio.create_task(self._publish_members())
+
+    async def _publish_members(self) -> None:
+        await asyncio.sleep(MEMBERS_DELAY_S)
+        record = await self.bus.get_state(self.code)
+        if record is None:
+            return
+        members = sorted(({"id": key[len(MEMBER):], **value} for key, value in _members(record)), key=lambda m: (m["joined"], m["id"]))
+        students = [m for m in members if m["role"] == "student"]
+        body = {
+            "type": "members", "students": len(students), "following": sum(1 for m in students if m["follow"]),
+            "delegate": record.get("delegate"),
+            "members": [{"id": m["id"], "name": m["name"], "role": m["role"], "follow": m["follow"],
+                         "joined_at": round(m["joined"] * 1000.0)} for m in members],
+        }
+        await self.bus.publish(self.code, Envelope("members", encode(body), audience="instructors"))
+
+    def conflated(self) -> int:
+        """States conflated so far for this process's members of the room (slow or stalled members)."""
+        return self._gone_conflated + sum(m.outbox.conflated for m in self.members.values())
+
+
+def _members(record: dict[str, Any]):
+    return ((key, value) for key, value in record.items() if key.startswith(MEMBER))
+
+
+class RoomRegistry:
+    """Creates rooms, opens this process's view of them, and ends them when their time is up."""
+
+    def __init__(self, bus: RoomBus | None = None, clock: Clock | None = None, *, lifetime_s: float = MAX_LIFETIME_S,
+                 idle_s: float = IDLE_TIMEOUT_S, max_rooms: int = MAX_ROOMS, max_members: int = MAX_MEMBERS,
+                 outbox_limit: int = OUTBOX_LIMIT):
+        self.bus = bus if bus is not None else InMemoryBus()
+        self.clock = clock or Clock()
+        self.lifetime_s = lifetime_s
+        self.idle_s = idle_s
+        self.max_rooms = max_rooms
+        self.max_members = max_members
+        self.outbox_limit = outbox_limit
+        self.rooms: dict[str, Room] = {}
+        self._created: set[str] = set()
+        self._sweeper: asyncio.Task | None = None
+
+    async def create(self) -> dict[str, Any]:
+        """A new room: ``{"code", "token", "expires"}`` (epoch s).  Only the token's digest is kept."""
+        if len(self._created) >= self.max_rooms:
+            await self.sweep()
+            if len(self._created) >= self.max_rooms:
+                raise RoomError(503, f"this server already runs {self.max_rooms} rooms; try again later", ["body"])
+        now = self.clock.now()
+        token = secrets.token_urlsafe(16)  # 128 bits
+        record = {"token_sha256": token_digest(token), "created": now, "expires": now + self.lifetime_s,
+                  "instructor_left": now, "seq": 0, "robot_rev": 0}
+        for _ in range(32):
+            code = new_code()
+            if await self.bus.create(code, record):
+                self._created.add(code)
+                return {"code": code, "token": token, "expires": record["expires"]}
+        raise RoomError(503, "no free room code; try again", ["body"])  # pragma: no cover - 10^9 codes
+
+    async def open(self, code: Any) -> Room | None:
+        """This process's view of the room with ``code`` (any case, dash optional), or None if there is none."""
+        code = normalize_code(code)
+        if code is None:
+            return None
+        room = self.rooms.get(code)
+        if room is not None and room.ended is None:
+            return room
+        record = await self.bus.get_state(code)
+        if record is None:
+            return None
+        room = self.rooms.get(code)
+        if room is None or room.ended is not None:
+            room = self.rooms[code] = Room(self, code)
+        return room
+
+    async def describe(self, code: Any) -> dict[str, Any] | None:
+        """Public facts about a room (for GET /api/rooms/{code}), or None."""
+        room = await self.open(code)
+        record = await self.bus.get_state(room.code) if room is not None else None
+        if record is None or self.expiry(record) is not None:
+            return None
+        members = [value for _, value in _members(record)]
+        instructor = any(m["role"] == "instructor" for m in members)
+        return {
+            "code": room.code, "students": sum(1 for m in members if m["role"] == "student"),
+            "following": sum(1 for m in members if m["role"] == "student" and m["follow"]),
+            "instructor_connected": instructor, "seq": record.get("seq", 0), "expires": record["expires"],
+            "idle_ends": None if instructor else record["instructor_left"] + self.idle_s,
+            "conflated": room.conflated(),
+        }
+
+    def expiry(self, record: dict[str, Any]) -> str | None:
+        """Why a room's time is up ("expired", "idle") or None."""
+        now = self.clock.now()
+        if now >= record["expires"]:
+            return "expired"
+        left = record.get("instructor_left")
+        if left is not None and now >= left + self.idle_s and not any(v["role"] == "instructor" for _, v in _members(record)):
+            return "idle"
+        return None
+
+    async def sweep(self) -> list[str]:
+        """End every room whose time is up; the codes ended."""
+        ended = []
+        for code in sorted(set(self.rooms) | self._created):
+            record = await self.bus.get_state(code)
+            if record is None:
+                self._created.discard(code)
+                room = self.rooms.pop(code, None)
+                if room is not None and room.ended is None:
+                    room._finish(Envelope("ended", encode({"type": "ended", "reason": "closed", "detail": ENDED_DETAIL["closed"]})))
+                continue
+            reason = self.expiry(record)
+            if reason is not None:
+                room = await self.open(code)
+                if room is not None:
+                    await room.end(reason)
+                    ended.append(code)
+        return ended
+
+    def _forget(self, room: Room) -> None:
+        if self.rooms.get(room.code) is room:
+            del self.rooms[room.code]
+        self._created.discard(room.code)
+
+    async def start(self, interval: float = SWEEP_INTERVAL_S) -> None:
+        async def sweeping() -> None:
+            while True:
+                await asyncio.sleep(interval)
+                try:
+                    await self.sweep()
+                except Exception:  # noqa: BLE001 - a bus hiccup must not stop the sweeper
+                    log.exception("sweeping the classroom rooms failed")
+
+        self._sweeper = asyncio.create_task(sweeping(), name="room sweeper")
+
+    async def stop(self) -> None:
+        """At shutdown: rooms in this process's memory end (``restart``); shared rooms live on elsewhere."""
+        if self._sweeper is not None:
+            self._sweeper.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._sweeper
+        for room in list(self.rooms.values()):
+            if not self.bus.shared:
+                await room.end("restart")
+            else:
+                for member in list(room.members.values()):
+                    await room.leave(member)
