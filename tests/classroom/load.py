@@ -1,0 +1,237 @@
+"""A classroom under load, against a live server: one instructor driving at a fixed rate, many students.
+
+Shared by the bounded load test (tests/api/test_api_rooms.py) and the benchmark
+(benchmarks/bench_rooms.py, which also runs :func:`main` in client
+subprocesses).  Students are ``websockets`` clients in one asyncio loop; each
+records, for every state it receives, its ``seq`` and two latencies on the one
+machine's wall clock (epoch ms): the server's ``sent_at`` → received (fan-out)
+and the instructor's send time (carried in ``view.t0``) → received (end to end).
+Two students misbehave on purpose: a *stalled* one (a raw socket with a tiny
+receive buffer that joins and then never reads) and a *leaver* that
+disconnects halfway.
+
+    python tests/classroom/load.py --url http://127.0.0.1:8000 --code K7Q-2MX --students 100 --until EPOCH_S --out out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import base64
+import contextlib
+import json
+import os
+import socket
+import struct
+import sys
+import time
+import urllib.request
+from dataclasses import dataclass, field
+from typing import Any
+
+import websockets
+
+FINAL_STEP = "done"
+CONNECT_TIMEOUT_S = 30.0
+
+
+def now_ms() -> float:
+    return time.time() * 1000.0
+
+
+def ws_url(url: str, code: str) -> str:
+    return url.replace("http://", "ws://", 1) + f"/ws/room/{code}"
+
+
+def create_room(url: str) -> dict[str, Any]:
+    request = urllib.request.Request(url + "/api/rooms", method="POST", data=b"")
+    with urllib.request.urlopen(request, timeout=30) as response:
+        return json.loads(response.read())
+
+
+def room_info(url: str, code: str) -> dict[str, Any]:
+    with urllib.request.urlopen(f"{url}/api/rooms/{code}", timeout=30) as response:
+        return json.loads(response.read())
+
+
+@dataclass
+class StudentLog:
+    name: str
+    seqs: list[int] = field(default_factory=list)
+    fanout_ms: list[float] = field(default_factory=list)  # sent_at → received
+    end_to_end_ms: list[float] = field(default_factory=list)  # instructor's send (view.t0) → received
+    first_ms: float | None = None  # receive time of the first driven state
+    last_ms: float | None = None
+    final: bool = False  # got the final state
+    error: str | None = None
+
+    def record(self, message: dict[str, Any], received: float) -> None:
+        self.seqs.append(message["seq"])
+        t0 = (message.get("view") or {}).get("t0")
+        if t0 is None:
+            return  # the state from before the run (a late joiner's first message)
+        self.fanout_ms.append(received - message["sent_at"])
+        self.end_to_end_ms.append(received - t0)
+        self.first_ms = self.first_ms if self.first_ms is not None else received
+        self.last_ms = received
+        self.final = self.final or message.get("step") == FINAL_STEP
+
+    def summary(self) -> dict[str, Any]:
+        gaps = sum(1 for a, b in zip(self.seqs, self.seqs[1:]) if b != a + 1)
+        return {"name": self.name, "seqs": self.seqs, "gaps": gaps, "fanout_ms": self.fanout_ms,
+                "end_to_end_ms": self.end_to_end_ms, "first_ms": self.first_ms, "last_ms": self.last_ms,
+                "final": self.final, "error": self.error}
+
+
+async def student(url: str, code: str, name: str, ready: asyncio.Event | None, until_s: float, leave_after_s: float | None = None) -> StudentLog:
+    """A student following the room until the final state (or ``until_s``, epoch s); ``leave_after_s`` cuts it short."""
+    log = StudentLog(name)
+    try:
+        async with websockets.connect(ws_url(url, code), proxy=None, open_timeout=CONNECT_TIMEOUT_S, max_size=2**20) as ws:
+            await ws.send(json.dumps({"type": "join", "role": "student", "name": name}))
+            if ready is not None:
+                ready.set()
+            deadline = until_s if leave_after_s is None else None
+            while True:
+                timeout = (deadline or until_s) - time.time()
+                if timeout <= 0:
+                    return log
+                try:
+                    text = await asyncio.wait_for(ws.recv(), timeout)
+                except TimeoutError:
+                    return log
+                received = now_ms()
+                message = json.loads(text)
+                if message["type"] == "state":
+                    log.record(message, received)
+                    if log.final:
+                        return log
+                    if leave_after_s is not None and deadline is None and log.first_ms is not None:
+                        deadline = time.time() + leave_after_s
+                elif message["type"] in ("ended", "problem"):
+                    log.error = text
+                    return log
+    except Exception as error:  # noqa: BLE001 - reported in the summary
+        log.error = f"{type(error).__name__}: {error}"
+    return log
+
+
+class StalledStudent:
+    """Joins over a raw socket with a tiny receive buffer and never reads again (a frozen laptop)."""
+
+    def __init__(self, url: str, code: str):
+        host, port = url.removeprefix("http://").split(":")
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
+        self.sock.settimeout(CONNECT_TIMEOUT_S)
+        self.sock.connect((host, int(port)))
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall((f"GET /ws/room/{code} HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                           f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n").encode())
+        response = b""
+        while b"\r\n\r\n" not in response:
+            response += self.sock.recv(1)  # byte by byte: nothing after the headers is read
+        if b" 101 " not in response.split(b"\r\n", 1)[0]:
+            raise RuntimeError(f"no websocket upgrade: {response[:200]!r}")
+        self.sock.sendall(masked_text_frame(json.dumps({"type": "join", "role": "student", "name": "stalled"})))
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            self.sock.close()
+
+
+def masked_text_frame(text: str) -> bytes:
+    payload = text.encode()
+    mask = os.urandom(4)
+    length = len(payload)
+    header = bytes([0x81]) + (bytes([0x80 | length]) if length < 126 else bytes([0x80 | 126]) + struct.pack("!H", length))
+    return header + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+
+
+async def instructor_connect(url: str, room: dict[str, Any]):
+    ws = await websockets.connect(ws_url(url, room["code"]), proxy=None, open_timeout=CONNECT_TIMEOUT_S, max_size=2**20)
+    await ws.send(json.dumps({"type": "join", "role": "instructor", "token": room["token"]}))
+    return ws
+
+
+async def wait_for_students(ws, count: int, timeout_s: float) -> int:
+    """Read the instructor's messages until the members list shows ``count`` students; the count seen."""
+    deadline = time.time() + timeout_s
+    students = 0
+    while students < count and time.time() < deadline:
+        with contextlib.suppress(TimeoutError):
+            message = json.loads(await asyncio.wait_for(ws.recv(), max(0.01, deadline - time.time())))
+            if message["type"] == "members":
+                students = message["students"]
+    return students
+
+
+async def drive(ws, seconds: float, rate_hz: float, robot: str = "planar-2r") -> dict[str, Any]:
+    """Send states at ``rate_hz`` for ``seconds`` (then the final one) while draining the instructor's own copies."""
+    own: list[float] = []  # the instructor's own round trip: send → its copy of the broadcast back
+
+    async def drain() -> None:
+        with contextlib.suppress(Exception):
+            async for text in ws:
+                message = json.loads(text)
+                if message.get("type") == "state" and (message.get("view") or {}).get("t0") is not None:
+                    own.append(now_ms() - message["view"]["t0"])
+
+    reader = asyncio.create_task(drain())
+    await ws.send(json.dumps({"type": "state", "robot": robot, "q": [0.3, 0.6], "step": 0}))
+    period = 1.0 / rate_hz
+    count = max(1, round(seconds * rate_hz))
+    start = time.perf_counter()
+    late = 0
+    for k in range(count + 1):
+        target = start + k * period
+        delay = target - time.perf_counter()
+        if delay > 0:
+            await asyncio.sleep(delay)
+        else:
+            late += 1
+        angle = 0.3 + 0.5 * k / count
+        message = {"type": "state", "q": [angle, 0.6 - angle / 2], "step": FINAL_STEP if k == count else k,
+                   "camera": {"position": [1.5, -1.8 + k * 1e-3, 1.1], "look_at": [0, 0, 0.2], "up": [0, 0, 1]},
+                   "view": {"t0": now_ms()}}
+        await ws.send(json.dumps(message))
+    elapsed = time.perf_counter() - start
+    await asyncio.sleep(0.5)
+    reader.cancel()
+    with contextlib.suppress(asyncio.CancelledError):
+        await reader
+    return {"sent": count + 1, "seconds": elapsed, "rate_hz": count / elapsed if elapsed else 0.0, "late_sends": late, "own_ms": own}
+
+
+async def students_until(url: str, code: str, names: list[str], until_s: float, leaver: str | None = None,
+                         leave_after_s: float = 1.0) -> list[StudentLog]:
+    """All ``names`` as students (joined one after another), following until the final state or ``until_s``."""
+    tasks = []
+    for name in names:
+        ready = asyncio.Event()
+        tasks.append(asyncio.create_task(student(url, code, name, ready, until_s, leave_after_s if name == leaver else None)))
+        await asyncio.wait({asyncio.create_task(ready.wait()), tasks[-1]}, return_when=asyncio.FIRST_COMPLETED)
+    return list(await asyncio.gather(*tasks))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """A client process of the benchmark: students that follow a room, results as JSON in --out."""
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--url", required=True)
+    parser.add_argument("--code", required=True)
+    parser.add_argument("--students", type=int, required=True)
+    parser.add_argument("--prefix", default="s")
+    parser.add_argument("--until", type=float, required=True, help="epoch seconds")
+    parser.add_argument("--leaver", default=None)
+    parser.add_argument("--leave-after", type=float, default=1.0)
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    names = [f"{args.prefix}{i}" for i in range(args.students)]
+    logs = asyncio.run(students_until(args.url, args.code, names, args.until, args.leaver, args.leave_after))
+    with open(args.out, "w") as out:
+        json.dump([log.summary() for log in logs], out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
