@@ -40,6 +40,7 @@ C[:, j] = ½ (h(q̇ + e_j) − h(q̇) − h(e_j)), exactly.
 from __future__ import annotations
 
 import math
+import time
 from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Sequence
 
 import numpy as np
@@ -309,6 +310,26 @@ def forward_dynamics(model: Compiled, q: Any, qd: Any, tau: Any) -> np.ndarray:
     return _forward(model, _tree_state(model, qv), qdv, tauv)
 
 
+def bias_terms(model: Compiled, q: Any, qd: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(D(q), C(q, q̇) q̇, φ(q)) from one kinematics pass: what forward dynamics and a model-based controller need.
+
+    C q̇ and φ come from one Newton–Euler pass over two rows (q̇ without gravity, rest with gravity).
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> D, h, phi = bias_terms(compile_robot(load_robot("planar-2r")), [0.0, math.pi / 2], [1.0, 0.0])
+    >>> h.round(6) + 0.0, phi.round(4)   # C q̇ = (0, −h q̇1²) with h = −0.4; φ = (m1 lc1 + m2 l1) g, 0
+    (array([0. , 0.4]), array([14.715,  0.   ]))
+    """
+    _require_dynamics(model)
+    n = model.n
+    st = _tree_state(model, check_vector(q, n, "q"))
+    QD = np.zeros((2, n))
+    QD[0] = check_vector(qd, n, "qd")
+    terms = _rnea_batch(model, st, QD, np.zeros((2, n)), np.array([0.0, 1.0]))
+    return _inertia_from(model, st, _body_jacobians(model, st)), terms[0], terms[1]
+
+
 def kinetic_energy(model: Compiled, q: Any, qd: Any) -> float:
     """K = ½ q̇ᵀ D(q) q̇ (Spong ch. 7).
 
@@ -335,6 +356,68 @@ def potential_energy(model: Compiled, q: Any) -> float:
     return float(-np.einsum("b,bx,x->", model.body_masses, st.com_in_base, model.gravity))
 
 
+class SimulationTimeLimit(TimeoutError):
+    """The integration ran past its deadline (:func:`integrate_rk4`)."""
+
+
+def _check_step(dt: float, steps: int) -> None:
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"dt must be a positive number of seconds, not {dt!r}")
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0 or steps > 10_000_000:
+        raise ValueError(f"steps must be a whole number from 0 to 10,000,000, not {steps!r}")
+
+
+def integrate_rk4(
+    acceleration: Callable[[float, np.ndarray, np.ndarray], Any],
+    q0: Sequence[float],
+    qd0: Sequence[float],
+    dt: float,
+    steps: int,
+    record_every: int = 1,
+    deadline: float | None = None,
+) -> Simulation:
+    """Classical fixed-step Runge–Kutta 4 of q̈ = acceleration(t, q, q̇) from (q0, q̇0): the one integrator of dhlab.
+
+    The state is recorded at t = 0 and after every ``record_every`` steps
+    (``steps`` should be a multiple of it; a remainder is integrated but not
+    recorded).  ``deadline`` is a :func:`time.monotonic` instant: past it the
+    integration stops with :class:`SimulationTimeLimit` (checked every 32 steps).
+
+    >>> sim = integrate_rk4(lambda t, q, qd: -q, [1.0], [0.0], 0.01, 100, record_every=50)   # q̈ = −q: cos t
+    >>> sim.t.tolist(), round(float(sim.q[-1, 0]), 8) == round(math.cos(1.0), 8)
+    ([0.0, 0.5, 1.0], True)
+    """
+    _check_step(dt, steps)
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+        raise ValueError(f"record_every must be a whole number ≥ 1, not {record_every!r}")
+    q = np.array(q0, dtype=float)
+    qd = np.array(qd0, dtype=float)
+    records = steps // record_every + 1
+    ts = np.zeros(records)
+    Q = np.zeros((records, q.size))
+    QD = np.zeros((records, q.size))
+    Q[0], QD[0] = q, qd
+    half, sixth = 0.5 * dt, dt / 6
+    t = 0.0
+    for k in range(1, steps + 1):
+        a1 = acceleration(t, q, qd)
+        q2, qd2 = q + half * qd, qd + half * a1
+        a2 = acceleration(t + half, q2, qd2)
+        q3, qd3 = q + half * qd2, qd + half * a2
+        a3 = acceleration(t + half, q3, qd3)
+        q4, qd4 = q + dt * qd3, qd + dt * a3
+        a4 = acceleration(t + dt, q4, qd4)
+        q = q + sixth * (qd + 2 * qd2 + 2 * qd3 + qd4)
+        qd = qd + sixth * (a1 + 2 * a2 + 2 * a3 + a4)
+        t = k * dt
+        if k % record_every == 0:
+            r = k // record_every
+            ts[r], Q[r], QD[r] = t, q, qd
+        if deadline is not None and k % 32 == 0 and time.monotonic() > deadline:
+            raise SimulationTimeLimit(f"the integration passed its time limit after {k} of {steps} steps")
+    return Simulation(ts, Q, QD)
+
+
 def simulate(
     model: Compiled,
     q0: Any,
@@ -343,7 +426,7 @@ def simulate(
     dt: float = 1e-3,
     steps: int = 1000,
 ) -> Simulation:
-    """Integrate D q̈ + C q̇ + φ = τ from (q0, q̇0) with classical fixed-step Runge–Kutta 4.
+    """Integrate D q̈ + C q̇ + φ = τ from (q0, q̇0) with classical fixed-step Runge–Kutta 4 (:func:`integrate_rk4`).
 
     ``tau`` is None (no torque: the arm swings freely and conserves
     K + V), a constant vector, or a function ``tau(t, q, qd)``.
@@ -356,12 +439,9 @@ def simulate(
     """
     _require_dynamics(model)
     n = model.n
-    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
-        raise ValueError(f"dt must be a positive number of seconds, not {dt!r}")
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0 or steps > 10_000_000:
-        raise ValueError(f"steps must be a whole number from 0 to 10,000,000, not {steps!r}")
-    q = np.array(check_vector(q0, n, "q0"))
-    qd = np.array(check_vector(qd0, n, "qd0"))
+    _check_step(dt, steps)
+    q = check_vector(q0, n, "q0")
+    qd = check_vector(qd0, n, "qd0")
     if tau is None:
         zero = [0.0] * n
 
@@ -379,21 +459,4 @@ def simulate(
     def f(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return _forward(model, _tree_state(model, q.tolist()), qd.tolist(), torque(t, q, qd))
 
-    ts = np.zeros(steps + 1)
-    Q = np.zeros((steps + 1, n))
-    QD = np.zeros((steps + 1, n))
-    Q[0], QD[0] = q, qd
-    t = 0.0
-    for k in range(1, steps + 1):
-        a1 = f(t, q, qd)
-        q2, qd2 = q + 0.5 * dt * qd, qd + 0.5 * dt * a1
-        a2 = f(t + 0.5 * dt, q2, qd2)
-        q3, qd3 = q + 0.5 * dt * qd2, qd + 0.5 * dt * a2
-        a3 = f(t + 0.5 * dt, q3, qd3)
-        q4, qd4 = q + dt * qd3, qd + dt * a3
-        a4 = f(t + dt, q4, qd4)
-        q = q + dt / 6 * (qd + 2 * qd2 + 2 * qd3 + qd4)
-        qd = qd + dt / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-        t = k * dt
-        ts[k], Q[k], QD[k] = t, q, qd
-    return Simulation(ts, Q, QD)
+    return integrate_rk4(f, q, qd, dt, steps)
