@@ -39,7 +39,6 @@ from app.classroom.rooms import Member, Room, RoomError, RoomRegistry
 
 router = APIRouter(tags=["rooms"])
 JOIN_TIMEOUT_S = 30.0
-FLUSH_TIMEOUT_S = 5.0  # after a room ends, how long a member's last messages may take to leave
 CLOSE_TIMEOUT_S = 2.0
 STEP_MAX = 200
 VIEW_KEYS_MAX = 16
@@ -154,10 +153,12 @@ async def room_socket(websocket: WebSocket, code: str) -> None:
     member = await _join(websocket, room, limit)
     if member is None:
         return
+    sender = asyncio.create_task(_send_all(websocket, member))
     try:
-        await _serve(websocket, room, member, limit)
+        await _receive_all(websocket, room, member, limit)
     finally:
         await room.leave(member)
+        sender.cancel()
 
 
 async def _join(websocket: WebSocket, room: Room, limit: int) -> Member | None:
@@ -177,7 +178,7 @@ async def _join(websocket: WebSocket, room: Room, limit: int) -> Member | None:
         if text is None:
             return None
         try:
-            message = _parse(text, limit)
+            message = _parse_message(text, limit)
             if message.get("type") != "join":
                 raise ProblemError(422, "the first message is a join", [{"loc": ["type"], "msg": "expected 'join'"}])
             return await room.join(message.get("role"), message.get("token"), message.get("name"))
@@ -190,38 +191,23 @@ async def _join(websocket: WebSocket, room: Room, limit: int) -> Member | None:
             await _send_problem(websocket, _problem(error), text)
 
 
-async def _serve(websocket: WebSocket, room: Room, member: Member, limit: int) -> None:
-    """Send the member's outbox and handle its messages until either side ends."""
-    sender = asyncio.create_task(_send_all(websocket, member))
-    receiver = asyncio.create_task(_receive_all(websocket, room, member, limit))
-    try:
-        done, _ = await asyncio.wait({sender, receiver}, return_when=asyncio.FIRST_COMPLETED)
-    finally:
-        for task in (sender, receiver):
-            task.cancel()
-        await asyncio.gather(sender, receiver, return_exceptions=True)
-    if sender in done:  # the room ended and its last message was sent (else the member went away)
-        with contextlib.suppress(Exception):
-            async with asyncio.timeout(CLOSE_TIMEOUT_S):
-                await websocket.close(1000)
-
-
 async def _send_all(websocket: WebSocket, member: Member) -> None:
-    async for text in member.texts():
-        try:
+    """Send the member's outbox; once it closes (the room ended) close the socket, which ends the receive loop."""
+    with contextlib.suppress(Exception):  # a send to a socket that has gone fails: the receive loop ends it
+        async for text in member.texts():
             await websocket.send_text(text)
-        except Exception:  # the socket is gone: the receiver ends the membership
-            await asyncio.Event().wait()
+        await websocket.close(1000)
 
 
 async def _receive_all(websocket: WebSocket, room: Room, member: Member, limit: int) -> None:
     memo: dict[str, Any] = {}
     while True:
+        text = None
         try:
             text = await _receive_text(websocket)
             if text is None:
                 return
-            message = _parse(text, limit)
+            message = _parse_message(text, limit)
             await _handle(room, member, message, memo)
         except ProblemError as problem:
             member.reply(_problem_message(problem, text))
@@ -336,6 +322,14 @@ def _view_problems(view: Any) -> list[dict[str, Any]]:
 
 
 # -- sending and receiving ------------------------------------------------------------------------------
+def _parse_message(text: str, limit: int) -> dict[str, Any]:
+    """The page session's parsing rules (size cap, strict JSON, an object); deep nesting is malformed too."""
+    try:
+        return _parse(text, limit)
+    except RecursionError:
+        raise ProblemError(400, "the message is not valid JSON", [{"loc": ["body"], "msg": "malformed JSON"}]) from None
+
+
 async def _receive_text(websocket: WebSocket) -> str | None:
     """The next text message; None when the socket closed; ProblemError for a binary one."""
     message = await websocket.receive()
