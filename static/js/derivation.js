@@ -21,6 +21,9 @@ export function createDerivationPanel(root, progressElement) {
   let current = null;       // {key, controller}
   let currentStep = null;
   let userSelected = false;  // until the user opens or clicks a step, the first one is current
+  // steps opened by the page (initially, "expand all"): their toggle event must not render them at
+  // once, the idle renderer has them
+  const openedByPage = new WeakSet();
 
   const schedule = debounce(derive, DEBOUNCE_MS);
 
@@ -75,7 +78,14 @@ export function createDerivationPanel(root, progressElement) {
   function createSection(kind) {
     const title = kind === "kinematics" ? "Kinematics" : "Dynamics";
     const body = h("div", {class: "derivation-body"}, h("p", {class: "placeholder"}, `Deriving the ${kind}…`));
-    const toggleAll = (open) => body.querySelectorAll("details.step").forEach((step) => { step.open = open; });
+    const toggleAll = (open) => {
+      const steps = [...body.querySelectorAll("details.step")];
+      for (const step of steps) {
+        if (open && !step.open) openedByPage.add(step);
+        step.open = open;
+      }
+      if (open) renderer.enqueue(steps);
+    };
     const element = h("section", {class: "derivation-section", dataset: {kind}},
       h("div", {class: "section-head"},
         h("h3", {}, title),
@@ -115,11 +125,9 @@ export function createDerivationPanel(root, progressElement) {
         h("span", {class: "step-name"}, prettyTitle(step.title), large ? h("span", {class: "step-size"}, " (long)") : ""), copy),
       math);
     details._latex = step.latex;
+    if (open) openedByPage.add(details);
     details.addEventListener("toggle", () => {
-      if (details.open) {
-        renderer.renderNow(details);
-        chooseStep(details);
-      }
+      if (!openedByPage.delete(details) && details.open) renderer.renderNow(details);  // opened by the user
     });
     details.addEventListener("click", () => chooseStep(details));
     return details;

@@ -39,7 +39,8 @@ const persister = createPersister(state);
 const history = createHistory((size) => { $("#undo").disabled = size === 0; });
 const picker = createPicker($("#robot-picker"), $("#robot-description"), {onPick: pickRobot});
 const editor = createEditor($("#dh-editor"), {getSpec: () => state.spec, edit: editSpec});
-const sliders = createSliders($("#sliders"), {onChange: setJointValue});
+// a settled value is written to the URL at once, so a reload or a copied link has it
+const sliders = createSliders($("#sliders"), {onChange: setJointValue, onCommit: () => persister.flush()});
 const derivation = createDerivationPanel($("#derivation"), $("#derive-progress"));
 const numbers = createNumbersPanel($("#numbers"));
 const banner = createBanner($("#banner"));
@@ -337,6 +338,7 @@ async function copyLink(event) {
 }
 
 document.addEventListener("keydown", onKey);
+window.addEventListener("pagehide", () => persister.flush());
 $("#undo").addEventListener("click", undo);
 $("#copy-link").addEventListener("click", copyLink);
 window.addEventListener("hashchange", () => {

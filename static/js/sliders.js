@@ -5,7 +5,8 @@ import {parseNumber} from "./format.js";
 
 const RATE_KINDS = [["qd", "q̇", "rad/s"], ["qdd", "q̈", "rad/s²"]];
 
-export function createSliders(root, {onChange}) {
+/** onChange(kind, index, value) on every move; onCommit() when a value is settled (drag released, box left). */
+export function createSliders(root, {onChange, onCommit}) {
   let signature = null;
   let controls = [];  // per joint: {joint, decimals, slider, box, degrees, typed, qd, qdd, element}
 
@@ -51,7 +52,9 @@ export function createSliders(root, {onChange}) {
     box.addEventListener("change", () => {
       if (control.typed !== undefined) box.value = String(control.typed);
       control.typed = undefined;
+      onCommit();
     });
+    slider.addEventListener("change", onCommit);
 
     const rows = [h("div", {class: "slider-row"},
       h("label", {class: "joint-name", for: `q-${index}`}, variableLabel(joint.name)),
@@ -69,6 +72,7 @@ export function createSliders(root, {onChange}) {
         const value = parseNumber(input.value);
         if (value !== null) onChange(kind, index, value);
       });
+      input.addEventListener("change", onCommit);
       control[kind] = input;
       const shownUnit = unit === "m" ? rateUnit.replace("rad", "m") : rateUnit;
       return h("label", {class: "rate", for: input.id},
