@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import json
 import re
+import socket
 import threading
 import time
 import xml.etree.ElementTree as ET
@@ -296,9 +297,15 @@ def test_idle_expiry_on_a_fake_clock(tmp_path):
 
 # -- load -----------------------------------------------------------------------------------------------------
 def test_fifty_students_get_every_state(tmp_path):
-    """50 students × 3 s at 30 Hz with a stalled student and one leaving: no gaps, everyone gets the final state."""
-    students, seconds, rate = 50, 3.0, 30.0
-    with LiveServer(make_app(tmp_path / "cache")) as server:
+    """50 students × 4 s at 30 Hz with a stalled student and one leaving: no gaps, everyone gets the final state.
+
+    The server's sockets get a small kernel send buffer (accepted sockets inherit it from the listening one)
+    and the states carry 1.5 KB of view settings, so the stalled student's socket fills within the run and
+    the room conflates its outbox (on loopback the kernel would otherwise absorb megabytes first)."""
+    students, seconds, rate = 50, 4.0, 30.0
+    live = LiveServer(make_app(tmp_path / "cache"))
+    live._socket.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 8192)
+    with live as server:
         room = load.create_room(server.url)
 
         async def classroom():
@@ -311,7 +318,7 @@ def test_fifty_students_get_every_state(tmp_path):
                 seen = await load.wait_for_students(teacher, students + 2, 45)
                 assert seen == students + 2
                 before = await asyncio.to_thread(load.room_info, server.url, room["code"])
-                sent = await load.drive(teacher, seconds, rate)
+                sent = await load.drive(teacher, seconds, rate, pad=1500)
                 logs = await followers
                 await asyncio.sleep(0.2)
                 return sent, logs, before, await asyncio.to_thread(load.room_info, server.url, room["code"])
@@ -329,3 +336,4 @@ def test_fifty_students_get_every_state(tmp_path):
     assert leaver.seqs and not leaver.final
     assert before["students"] == students + 2 and before["following"] == students + 2
     assert after["students"] == 1 and after["seq"] == sent["sent"] + 1  # only the stalled one is still connected
+    assert after["conflated"] > 0  # the stalled student's outbox reached its bound: the latest state won

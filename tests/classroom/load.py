@@ -21,6 +21,7 @@ import base64
 import contextlib
 import json
 import os
+import re
 import socket
 import struct
 import sys
@@ -101,7 +102,7 @@ async def student(url: str, code: str, name: str, ready: asyncio.Event | None, u
                 except TimeoutError:
                     return log
                 received = now_ms()
-                message = json.loads(text)
+                message = parse_state(text)
                 if message["type"] == "state":
                     log.record(message, received)
                     if log.final:
@@ -114,6 +115,21 @@ async def student(url: str, code: str, name: str, ready: asyncio.Event | None, u
     except Exception as error:  # noqa: BLE001 - reported in the summary
         log.error = f"{type(error).__name__}: {error}"
     return log
+
+
+STATE = re.compile(r'^\{"type":"state","seq":(\d+),"sent_at":([0-9.]+),')
+T0 = re.compile(r'"view":\{[^{}]*"t0":([0-9.]+)')
+
+
+def parse_state(text: str) -> dict[str, Any]:
+    """The fields of a state message the students record, without decoding the whole message (a light client
+    leaves the machine's CPU to the server); any other message is decoded."""
+    match = STATE.match(text)
+    if match is None:
+        return json.loads(text)
+    t0 = T0.search(text)
+    return {"type": "state", "seq": int(match[1]), "sent_at": float(match[2]),
+            "view": {"t0": float(t0[1])} if t0 else None, "step": FINAL_STEP if f'"step":"{FINAL_STEP}"' in text else None}
 
 
 class StalledStudent:
@@ -166,8 +182,12 @@ async def wait_for_students(ws, count: int, timeout_s: float) -> int:
     return students
 
 
-async def drive(ws, seconds: float, rate_hz: float, robot: str = "planar-2r") -> dict[str, Any]:
-    """Send states at ``rate_hz`` for ``seconds`` (then the final one) while draining the instructor's own copies."""
+async def drive(ws, seconds: float, rate_hz: float, robot: str = "planar-2r", pad: int = 0) -> dict[str, Any]:
+    """Send states at ``rate_hz`` for ``seconds`` (then the final one) while draining the instructor's own copies.
+
+    ``pad`` bytes of view settings (notes of 100 characters) make each state larger, so that a stalled
+    member's socket buffers fill within a short run and the server's outbox bound is reached."""
+    notes = {f"note{i}": f"{i:x}" * 100 for i in range(min(15, pad // 100))}
     own: list[float] = []  # the instructor's own round trip: send → its copy of the broadcast back
 
     async def drain() -> None:
@@ -193,7 +213,7 @@ async def drive(ws, seconds: float, rate_hz: float, robot: str = "planar-2r") ->
         angle = 0.3 + 0.5 * k / count
         message = {"type": "state", "q": [angle, 0.6 - angle / 2], "step": FINAL_STEP if k == count else k,
                    "camera": {"position": [1.5, -1.8 + k * 1e-3, 1.1], "look_at": [0, 0, 0.2], "up": [0, 0, 1]},
-                   "view": {"t0": now_ms()}}
+                   "view": {**notes, "t0": now_ms()}}
         await ws.send(json.dumps(message))
     elapsed = time.perf_counter() - start
     await asyncio.sleep(0.5)
@@ -222,11 +242,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--students", type=int, required=True)
     parser.add_argument("--prefix", default="s")
     parser.add_argument("--until", type=float, required=True, help="epoch seconds")
-    parser.add_argument("--leaver", default=None)
+    parser.add_argument("--leaver", default=None, help="the name of one more student, who leaves early")
     parser.add_argument("--leave-after", type=float, default=1.0)
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
-    names = [f"{args.prefix}{i}" for i in range(args.students)]
+    names = [f"{args.prefix}{i}" for i in range(args.students)] + ([args.leaver] if args.leaver else [])
     logs = asyncio.run(students_until(args.url, args.code, names, args.until, args.leaver, args.leave_after))
     with open(args.out, "w") as out:
         json.dump([log.summary() for log in logs], out)
