@@ -6,6 +6,10 @@ flat function of q using the ``math`` module (a few microseconds a call: no
 numpy overhead on tiny arrays).  The direct algorithms of :mod:`app.numeric`
 stay the reference; tests compare the two.
 
+:func:`common_subexpressions` and :func:`float_coefficients` are shared with the
+exported Python and C sources (:mod:`app.export.code`): all generated code is
+CSE'd the same way.
+
 Safe: the expressions were built by dhlab's own parser from whitelisted nodes,
 so the generated source contains only arithmetic, ``math`` functions and the
 joint variables.
@@ -19,7 +23,8 @@ joint variables.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+import re
+from collections.abc import Callable, Mapping, Sequence
 
 import sympy
 
@@ -38,9 +43,44 @@ def _substitution(robot: Robot, parameters: Mapping[str, float] | None) -> dict:
     return {symbol(name): sympy.Float(value) for name, value in values.items()}
 
 
-def _floats(expr: sympy.Expr) -> sympy.Expr:
-    """Rational coefficients as floats, so the generated code does not divide at every call."""
-    return expr.xreplace({r: sympy.Float(r) for r in expr.atoms(sympy.Rational) if not r.is_Integer})
+def float_coefficients(expr: sympy.Expr) -> sympy.Expr:
+    """Rational coefficients as floats, so the generated code does not divide at every call.
+
+    Exponents stay exact, so a square root is still printed ``sqrt`` (not ``**0.5``).
+
+    >>> from sympy import Rational, sqrt, Symbol
+    >>> x = Symbol("x", real=True)
+    >>> float_coefficients(Rational(1, 4) * x + sqrt(x))
+    sqrt(x) + 0.25*x
+    """
+    if expr.is_Rational:
+        return expr if expr.is_Integer else sympy.Float(expr)
+    if not expr.args or not expr.has(sympy.Rational):
+        return expr
+    if expr.is_Pow:
+        return sympy.Pow(float_coefficients(expr.base), expr.exp)
+    return expr.func(*(float_coefficients(arg) for arg in expr.args))
+
+
+def common_subexpressions(exprs: Sequence[sympy.Expr]) -> tuple[list[tuple[sympy.Symbol, sympy.Expr]], list[sympy.Expr]]:
+    """``sympy.cse`` of a flat list of results, as all of dhlab's generated code uses it (``lambdify`` here,
+    the Python and C sources of :mod:`app.export.code`): ``(assignments, reduced outputs)``.
+
+    The temporaries are named x0, x1, … unless a symbol of the results is already called so
+    (then xx0, xx1, …), so they never shadow a joint variable or a parameter.
+
+    >>> from sympy import cos, symbols
+    >>> q1, x0 = symbols("q1 x0", real=True)
+    >>> common_subexpressions([cos(q1) * x0 + 1, cos(q1) * x0])
+    ([(xx0, x0*cos(q1))], [xx0 + 1, xx0])
+    """
+    exprs = [sympy.sympify(e) for e in exprs]
+    names = {s.name for e in exprs for s in e.free_symbols}
+    prefix = "x"
+    while any(re.fullmatch(re.escape(prefix) + r"\d+", name) for name in names):
+        prefix += "x"
+    assignments, reduced = sympy.cse(exprs, symbols=sympy.numbered_symbols(prefix, real=True), list=True)
+    return list(assignments), list(reduced)
 
 
 def kinematics_function(robot: Robot, parameters: Mapping[str, float] | None = None) -> Callable[[list[float]], tuple[Frames, list[list[float]]]]:
@@ -51,8 +91,8 @@ def kinematics_function(robot: Robot, parameters: Mapping[str, float] | None = N
     n = robot.dof
     entries = [frame[r, c] for frame in kinematics.frames for r in range(3) for c in range(4)]
     entries += list(J)
-    entries = [_floats(sympy.sympify(e).xreplace(substitution)) for e in entries]
-    flat = sympy.lambdify(robot.joint_variables, entries, modules="math", cse=True)
+    entries = [float_coefficients(sympy.sympify(e).xreplace(substitution)) for e in entries]
+    flat = sympy.lambdify(robot.joint_variables, entries, modules="math", cse=common_subexpressions)
     last_row = [0.0, 0.0, 0.0, 1.0]
 
     def evaluate(q: list[float]) -> tuple[Frames, list[list[float]]]:
@@ -96,8 +136,8 @@ def dynamics_function(robot: Robot, parameters: Mapping[str, float] | None = Non
     C = coriolis_matrix(christoffel_symbols(D, q), qd)
     phi = gravity_vector(potential_energy(robot, bodies), q)
     entries = [D[i, j] for i in range(n) for j in range(n)] + list(C) + list(phi)
-    entries = [_floats(sympy.sympify(e).xreplace(substitution)) for e in entries]
-    flat = sympy.lambdify(q + qd, entries, modules="math", cse=True)
+    entries = [float_coefficients(sympy.sympify(e).xreplace(substitution)) for e in entries]
+    flat = sympy.lambdify(q + qd, entries, modules="math", cse=common_subexpressions)
 
     def evaluate(q_: list[float], qd_: list[float], qdd_: list[float]):
         values = flat(*q_, *qd_)
