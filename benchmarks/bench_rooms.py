@@ -194,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--processes", type=int, default=2)
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=30.0)
-    parser.add_argument("--pad", type=int, default=600, help="bytes of view settings in each state (fills a stalled socket sooner)")
+    parser.add_argument("--pad", type=int, default=0, help="bytes of extra view settings in each state (default none: ~230-byte states)")
     parser.add_argument("--json", help="write the figures here")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="dhlab-bench-rooms-") as workdir:

@@ -2,8 +2,9 @@
 
 Shared by the bounded load test (tests/api/test_api_rooms.py) and the benchmark
 (benchmarks/bench_rooms.py, which also runs :func:`main` in client
-subprocesses).  Students are ``websockets`` clients in one asyncio loop; each
-records, for every state it receives, its ``seq`` and two latencies on the one
+subprocesses).  Students are lean websocket clients written on asyncio
+protocols (permessage-deflate offered and used, like a browser), all in one
+event loop; the instructor is a ``websockets`` client.  Each student records, for every state it receives, its ``seq`` and two latencies on the one
 machine's wall clock (epoch ms): the server's ``sent_at`` → received (fan-out)
 and the instructor's send time (carried in ``view.t0``) → received (end to end).
 Two students misbehave on purpose: a *stalled* one (a raw socket with a tiny
@@ -27,6 +28,7 @@ import struct
 import sys
 import time
 import urllib.request
+import zlib
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -84,36 +86,132 @@ class StudentLog:
                 "final": self.final, "error": self.error}
 
 
+class _StudentProtocol(asyncio.Protocol):
+    """A student's websocket, by hand on an asyncio protocol: the upgrade (offering permessage-deflate, as
+    browsers do), the join, then frames parsed and inflated as they arrive, pings answered.
+
+    The ``websockets`` library spends ~70 µs of client CPU on each message, more than the server spends on
+    each member: on a small machine a hundred of those clients would measure themselves, not the server."""
+
+    def __init__(self, host: str, code: str, name: str, log: StudentLog, leave_after_s: float | None):
+        self.request = (f"GET /ws/room/{code} HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                        f"Sec-WebSocket-Key: {base64.b64encode(os.urandom(16)).decode()}\r\nSec-WebSocket-Version: 13\r\n"
+                        "Sec-WebSocket-Extensions: permessage-deflate; client_max_window_bits\r\n\r\n").encode()
+        self.join = masked_frame(json.dumps({"type": "join", "role": "student", "name": name}).encode())
+        self.log = log
+        self.leave_after_s = leave_after_s
+        self.buffer = bytearray()
+        self.upgraded = False
+        self.inflate = None
+        self.joined: asyncio.Future = asyncio.get_running_loop().create_future()
+        self.done: asyncio.Future = asyncio.get_running_loop().create_future()
+        self.transport: asyncio.Transport | None = None
+
+    def connection_made(self, transport) -> None:
+        self.transport = transport
+        transport.write(self.request)
+
+    def connection_lost(self, error) -> None:
+        self._finish(None if self.log.final or self.leave_after_s is not None else f"connection lost: {error}")
+
+    def data_received(self, data: bytes) -> None:
+        received = now_ms()
+        self.buffer += data
+        if not self.upgraded:
+            end = self.buffer.find(b"\r\n\r\n")
+            if end < 0:
+                return
+            head = bytes(self.buffer[:end]).decode("latin-1")
+            del self.buffer[:end + 4]
+            if " 101 " not in head.split("\r\n", 1)[0]:
+                return self._finish(f"no websocket upgrade: {head[:200]}")
+            if "permessage-deflate" in head.lower():
+                self.inflate = zlib.decompressobj(-15)
+            self.upgraded = True
+            self.transport.write(self.join)
+            self._set(self.joined)
+        while (frame := self._frame()) is not None:
+            self._message(*frame, received)
+
+    def _frame(self):
+        buffer = self.buffer
+        if len(buffer) < 2:
+            return None
+        length, offset = buffer[1] & 0x7F, 2
+        if length == 126:
+            if len(buffer) < 4:
+                return None
+            length, offset = struct.unpack_from("!H", buffer, 2)[0], 4
+        elif length == 127:
+            if len(buffer) < 10:
+                return None
+            length, offset = struct.unpack_from("!Q", buffer, 2)[0], 10
+        if len(buffer) < offset + length:
+            return None
+        first, payload = buffer[0], bytes(buffer[offset:offset + length])
+        del buffer[:offset + length]
+        return first & 0x0F, bool(first & 0x40), payload
+
+    def _message(self, opcode: int, compressed: bool, payload: bytes, received: float) -> None:
+        if opcode == 0x9:  # ping
+            self.transport.write(masked_frame(payload, opcode=0xA))
+            return
+        if opcode == 0x8:  # close
+            return self._finish(None if self.log.final else f"closed by the server: {payload[:2].hex()}")
+        if opcode != 0x1:
+            return
+        if compressed:
+            payload = self.inflate.decompress(payload + b"\x00\x00\xff\xff")
+        text = payload.decode()
+        message = parse_state(text)
+        if message["type"] == "state":
+            first = self.log.first_ms
+            self.log.record(message, received)
+            if self.log.final:
+                self._close()
+            elif first is None and self.log.first_ms is not None and self.leave_after_s is not None:
+                asyncio.get_running_loop().call_later(self.leave_after_s, self._close)
+        elif message["type"] in ("ended", "problem"):
+            self._finish(text)
+
+    def _close(self) -> None:
+        if self.transport is not None and not self.transport.is_closing():
+            self.transport.write(masked_frame(struct.pack("!H", 1000), opcode=0x8))
+            self.transport.close()
+        self._finish(None)
+
+    def _finish(self, error: str | None) -> None:
+        if not self.done.done():
+            self.log.error = error
+            self.done.set_result(None)
+        self._set(self.joined)
+
+    @staticmethod
+    def _set(future: asyncio.Future) -> None:
+        if not future.done():
+            future.set_result(None)
+
+
 async def student(url: str, code: str, name: str, ready: asyncio.Event | None, until_s: float, leave_after_s: float | None = None) -> StudentLog:
-    """A student following the room until the final state (or ``until_s``, epoch s); ``leave_after_s`` cuts it short."""
+    """A student following the room until the final state (or ``until_s``, epoch s); ``leave_after_s`` after its
+    first state it leaves."""
     log = StudentLog(name)
+    host, port = url.removeprefix("http://").split(":")
+    loop = asyncio.get_running_loop()
     try:
-        async with websockets.connect(ws_url(url, code), proxy=None, open_timeout=CONNECT_TIMEOUT_S, max_size=2**20) as ws:
-            await ws.send(json.dumps({"type": "join", "role": "student", "name": name}))
-            if ready is not None:
-                ready.set()
-            deadline = until_s if leave_after_s is None else None
-            while True:
-                timeout = (deadline or until_s) - time.time()
-                if timeout <= 0:
-                    return log
-                try:
-                    text = await asyncio.wait_for(ws.recv(), timeout)
-                except TimeoutError:
-                    return log
-                received = now_ms()
-                message = parse_state(text)
-                if message["type"] == "state":
-                    log.record(message, received)
-                    if log.final:
-                        return log
-                    if leave_after_s is not None and deadline is None and log.first_ms is not None:
-                        deadline = time.time() + leave_after_s
-                elif message["type"] in ("ended", "problem"):
-                    log.error = text
-                    return log
+        transport, protocol = await asyncio.wait_for(
+            loop.create_connection(lambda: _StudentProtocol(f"{host}:{port}", code, name, log, leave_after_s), host, int(port)),
+            CONNECT_TIMEOUT_S)
+        await asyncio.wait_for(protocol.joined, CONNECT_TIMEOUT_S)
+        if ready is not None:
+            ready.set()
+        with contextlib.suppress(TimeoutError):
+            await asyncio.wait_for(protocol.done, max(0.0, until_s - time.time()))
+        transport.close()
     except Exception as error:  # noqa: BLE001 - reported in the summary
         log.error = f"{type(error).__name__}: {error}"
+    if ready is not None:
+        ready.set()
     return log
 
 
@@ -149,18 +247,18 @@ class StalledStudent:
             response += self.sock.recv(1)  # byte by byte: nothing after the headers is read
         if b" 101 " not in response.split(b"\r\n", 1)[0]:
             raise RuntimeError(f"no websocket upgrade: {response[:200]!r}")
-        self.sock.sendall(masked_text_frame(json.dumps({"type": "join", "role": "student", "name": "stalled"})))
+        self.sock.sendall(masked_frame(json.dumps({"type": "join", "role": "student", "name": "stalled"}).encode()))
 
     def close(self) -> None:
         with contextlib.suppress(OSError):
             self.sock.close()
 
 
-def masked_text_frame(text: str) -> bytes:
-    payload = text.encode()
+def masked_frame(payload: bytes, opcode: int = 0x1) -> bytes:
+    """One client frame (clients mask what they send)."""
     mask = os.urandom(4)
     length = len(payload)
-    header = bytes([0x81]) + (bytes([0x80 | length]) if length < 126 else bytes([0x80 | 126]) + struct.pack("!H", length))
+    header = bytes([0x80 | opcode]) + (bytes([0x80 | length]) if length < 126 else bytes([0x80 | 126]) + struct.pack("!H", length))
     return header + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
 
 
