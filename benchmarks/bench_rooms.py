@@ -97,7 +97,7 @@ async def one_student_baseline(url: str, seconds: float, rate: float, pad: int) 
     return {"sent": sent, "figures": summarize([logs[0].summary()], sent["sent"], sent["seconds"])}
 
 
-async def classroom(url: str, pid: int, students: int, processes: int, seconds: float, rate: float, workdir: str, pad: int) -> dict:
+async def classroom(url: str, pid: int, students: int, processes: int, seconds: float, rate: float, workdir: str, pad: int, deflate: bool = True) -> dict:
     room = load.create_room(url)
     code = room["code"]
     teacher = await load.instructor_connect(url, room)
@@ -115,6 +115,8 @@ async def classroom(url: str, pid: int, students: int, processes: int, seconds: 
                        "--prefix", f"p{i}s", "--until", str(until), "--out", out]
             if i == 0:
                 command += ["--leaver", "leaver", "--leave-after", str(seconds / 2)]
+            if not deflate:
+                command.append("--no-deflate")
             children.append(subprocess.Popen(command, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)}))
         started = time.perf_counter()
         seen = await load.wait_for_students(teacher, students + 2, 120)
@@ -137,10 +139,12 @@ async def classroom(url: str, pid: int, students: int, processes: int, seconds: 
         for child in children:
             if child.poll() is None:
                 child.kill()
-    logs = [entry for out in outputs for entry in json.load(open(out))]
+    per_process = [json.load(open(out)) for out in outputs]
+    logs = [entry for entries in per_process for entry in entries]
     leaver = next(log for log in logs if log["name"] == "leaver")
     healthy = [log for log in logs if log is not leaver]
-    return {"sent": sent, "join_s": join_s, "server_cpu_per_s": cpu, "client_cpu_s": client_cpu, "load_average": load_average, "figures": summarize(healthy, sent["sent"], sent["seconds"]),
+    by_process = [percentile([v for log in entries if log["name"] != "leaver" for v in log["fanout_ms"]], 95) for entries in per_process]
+    return {"sent": sent, "join_s": join_s, "fanout_p95_by_process": by_process, "server_cpu_per_s": cpu, "client_cpu_s": client_cpu, "load_average": load_average, "figures": summarize(healthy, sent["sent"], sent["seconds"]),
             "leaver_states": len(leaver["end_to_end_ms"]), "leaver_final": leaver["final"],
             "members_before": info_before["students"], "members_after": info_after["students"], "conflated": info_after["conflated"]}
 
@@ -175,6 +179,8 @@ def print_report(base: dict, room: dict, args: argparse.Namespace) -> None:
     print(f"  deliveries measured: {r['deliveries']}; server CPU {room['server_cpu_per_s']:.2f} s/s while driving; "
           f"student processes {room['client_cpu_s']:.1f} s CPU in all; load average {room['load_average']:.1f} at the end "
           f"(on {os.cpu_count()} CPUs, other work included); states conflated for slow members: {room['conflated']}")
+    print("  fan-out p95 by client process: " + ", ".join(f"{v:.1f} ms" for v in room["fanout_p95_by_process"])
+          + " (one process far above the others: that client process was short of CPU, not the server)")
     print(f"  leaver got {room['leaver_states']} states before leaving; members {room['members_before']} before, "
           f"{room['members_after']} after (the stalled one stays)")
     if r["errors"]:
@@ -195,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=30.0)
     parser.add_argument("--pad", type=int, default=0, help="bytes of extra view settings in each state (default none: ~230-byte states)")
+    parser.add_argument("--no-deflate", action="store_true", help="students do not offer permessage-deflate (to see its cost)")
     parser.add_argument("--json", help="write the figures here")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="dhlab-bench-rooms-") as workdir:
@@ -206,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"dhlab serve on {url} (healthy after {startup:.1f} s); machine: {os.cpu_count()} CPUs, "
                   f"load average {os.getloadavg()[0]:.1f}")
             base = asyncio.run(one_student_baseline(url, min(args.seconds, 5.0), args.rate, args.pad))
-            room = asyncio.run(classroom(url, server.process.pid, args.students, args.processes, args.seconds, args.rate, workdir, args.pad))
+            room = asyncio.run(classroom(url, server.process.pid, args.students, args.processes, args.seconds, args.rate, workdir, args.pad, not args.no_deflate))
         except Exception as error:  # noqa: BLE001 - reported, exit status 1
             print(f"bench_rooms: {type(error).__name__}: {error}\n{server.output()}", file=sys.stderr)
             return 1

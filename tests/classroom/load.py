@@ -93,10 +93,11 @@ class _StudentProtocol(asyncio.Protocol):
     The ``websockets`` library spends ~70 µs of client CPU on each message, more than the server spends on
     each member: on a small machine a hundred of those clients would measure themselves, not the server."""
 
-    def __init__(self, host: str, code: str, name: str, log: StudentLog, leave_after_s: float | None):
+    def __init__(self, host: str, code: str, name: str, log: StudentLog, leave_after_s: float | None, deflate: bool = True):
+        extensions = "Sec-WebSocket-Extensions: permessage-deflate; client_max_window_bits\r\n" if deflate else ""
         self.request = (f"GET /ws/room/{code} HTTP/1.1\r\nHost: {host}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
                         f"Sec-WebSocket-Key: {base64.b64encode(os.urandom(16)).decode()}\r\nSec-WebSocket-Version: 13\r\n"
-                        "Sec-WebSocket-Extensions: permessage-deflate; client_max_window_bits\r\n\r\n").encode()
+                        f"{extensions}\r\n").encode()
         self.join = masked_frame(json.dumps({"type": "join", "role": "student", "name": name}).encode())
         self.log = log
         self.leave_after_s = leave_after_s
@@ -192,7 +193,8 @@ class _StudentProtocol(asyncio.Protocol):
             future.set_result(None)
 
 
-async def student(url: str, code: str, name: str, ready: asyncio.Event | None, until_s: float, leave_after_s: float | None = None) -> StudentLog:
+async def student(url: str, code: str, name: str, ready: asyncio.Event | None, until_s: float, leave_after_s: float | None = None,
+                  deflate: bool = True) -> StudentLog:
     """A student following the room until the final state (or ``until_s``, epoch s); ``leave_after_s`` after its
     first state it leaves."""
     log = StudentLog(name)
@@ -200,7 +202,7 @@ async def student(url: str, code: str, name: str, ready: asyncio.Event | None, u
     loop = asyncio.get_running_loop()
     try:
         transport, protocol = await asyncio.wait_for(
-            loop.create_connection(lambda: _StudentProtocol(f"{host}:{port}", code, name, log, leave_after_s), host, int(port)),
+            loop.create_connection(lambda: _StudentProtocol(f"{host}:{port}", code, name, log, leave_after_s, deflate), host, int(port)),
             CONNECT_TIMEOUT_S)
         await asyncio.wait_for(protocol.joined, CONNECT_TIMEOUT_S)
         if ready is not None:
@@ -322,12 +324,12 @@ async def drive(ws, seconds: float, rate_hz: float, robot: str = "planar-2r", pa
 
 
 async def students_until(url: str, code: str, names: list[str], until_s: float, leaver: str | None = None,
-                         leave_after_s: float = 1.0) -> list[StudentLog]:
+                         leave_after_s: float = 1.0, deflate: bool = True) -> list[StudentLog]:
     """All ``names`` as students (joined one after another), following until the final state or ``until_s``."""
     tasks = []
     for name in names:
         ready = asyncio.Event()
-        tasks.append(asyncio.create_task(student(url, code, name, ready, until_s, leave_after_s if name == leaver else None)))
+        tasks.append(asyncio.create_task(student(url, code, name, ready, until_s, leave_after_s if name == leaver else None, deflate)))
         await asyncio.wait({asyncio.create_task(ready.wait()), tasks[-1]}, return_when=asyncio.FIRST_COMPLETED)
     return list(await asyncio.gather(*tasks))
 
@@ -342,10 +344,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--until", type=float, required=True, help="epoch seconds")
     parser.add_argument("--leaver", default=None, help="the name of one more student, who leaves early")
     parser.add_argument("--leave-after", type=float, default=1.0)
+    parser.add_argument("--no-deflate", action="store_true", help="do not offer permessage-deflate")
     parser.add_argument("--out", required=True)
     args = parser.parse_args(argv)
     names = [f"{args.prefix}{i}" for i in range(args.students)] + ([args.leaver] if args.leaver else [])
-    logs = asyncio.run(students_until(args.url, args.code, names, args.until, args.leaver, args.leave_after))
+    logs = asyncio.run(students_until(args.url, args.code, names, args.until, args.leaver, args.leave_after, not args.no_deflate))
     with open(args.out, "w") as out:
         json.dump([log.summary() for log in logs], out)
     return 0
