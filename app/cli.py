@@ -5,6 +5,8 @@
     dhlab derive ROBOT [--dynamics] [--format text|latex|json]
     dhlab evaluate ROBOT --q 0.1,0.2 [--qd …] [--qdd …] [--format text|json]
     dhlab check ROBOT TARGET ANSWER [--format text|json]
+    dhlab export ROBOT --format tex|md|python|c [--output PATH] [--no-dynamics]
+    dhlab convert ROBOT --to standard|modified [--format text|json|yaml]
 
 Every error is one line on stderr and exit status 2.
 """
@@ -110,6 +112,17 @@ def _parser() -> argparse.ArgumentParser:
     check.add_argument("target", help="A3[2,4], T[1,1], T0_3[1,1], J[1,2], det, D[1,2], c[1,2,1], V, phi[1], tau[2]")
     check.add_argument("answer", help="your answer, e.g. 'a2*c1*c2 + a3*c1*c23'")
     check.add_argument("--format", choices=["text", "json"], default="text")
+
+    export = commands.add_parser("export", help="the derivation as a LaTeX or Markdown document, or generated Python or C code")
+    export.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
+    export.add_argument("--format", choices=["tex", "md", "python", "c"], required=True)
+    export.add_argument("--output", help="file to write (for c: a directory for ROBOT.h and ROBOT.c); default stdout")
+    export.add_argument("--no-dynamics", action="store_true", help="kinematics only (dynamics are included when the robot has links)")
+
+    convert = commands.add_parser("convert", help="rewrite the robot in the other DH convention, with the proof that it is the same arm")
+    convert.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
+    convert.add_argument("--to", choices=["standard", "modified"], required=True)
+    convert.add_argument("--format", choices=["text", "json", "yaml"], default="text")
     return parser
 
 
@@ -231,6 +244,89 @@ def command_check(robot_source: str, target: str, answer: str, output_format: st
     return "\n".join(lines)
 
 
+def _robot_id(robot_source: str) -> str:
+    """The built-in id, or the file name of a spec without its extension."""
+    from pathlib import Path
+
+    return robot_source if robot_source in builtin_robot_ids() else Path(robot_source).stem
+
+
+def command_export(robot_source: str, output_format: str, output: str | None, dynamics: bool) -> str:
+    from pathlib import Path
+
+    from app.export import export_derivation
+    from app.symbolic.derivation import derive_dynamics, derive_kinematics
+
+    robot = load_robot(robot_source)
+    kinematics = derive_kinematics(robot)
+    answers = derive_dynamics(robot) if dynamics and robot.has_dynamics else None
+    try:
+        export = export_derivation(robot, output_format, kinematics, answers, _robot_id(robot_source))
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    if output is None:
+        return export.text()
+    target = Path(output)
+    if output_format == "c" or target.is_dir():
+        target.mkdir(parents=True, exist_ok=True)
+        paths = [target / name for name in export.files]
+    else:
+        paths = [target]
+    for path, text in zip(paths, export.files.values()):
+        path.write_text(text, encoding="utf-8")
+    return "wrote " + ", ".join(str(path) for path in paths)
+
+
+def command_convert(robot_source: str, to: str, output_format: str) -> str:
+    import yaml
+
+    from app.symbolic.conventions import ConversionError, convert_convention, conversion_answer
+
+    robot = load_robot(robot_source)
+    try:
+        if output_format == "json":
+            return json.dumps(conversion_answer(robot, to), indent=2)
+        conversion = convert_convention(robot, to)
+    except ConversionError as error:
+        raise UsageError(str(error)) from None
+    q = robot.joint_variables
+    fixed = [("tool", conversion.tool, "T0^n(original) = T0^n(converted) * T_tool"),
+             ("base", conversion.base, "T0^n(original) = T_base * T0^n(converted)")]
+    if output_format == "yaml":
+        lines = [f"# {robot.name} in {to} DH, converted by dhlab from its {robot.convention} DH table."]
+        for name, matrix, meaning in fixed:
+            if matrix is not None:
+                lines.append(f"# The spec has no {name} field: {meaning}, T_{name} =")
+                lines += ["#   " + row for row in _matrix_text(_matrix_answer(matrix), q).splitlines()]
+        lines.append(f"# Same T0^n: {'yes' if conversion.same_T else 'NO'} (numeric max error {conversion.numeric_error:.2g}).")
+        return "\n".join(lines) + "\n" + yaml.safe_dump(conversion.spec, sort_keys=False, allow_unicode=True, width=120).rstrip()
+    out = [f"{robot.name}: {robot.convention} DH -> {to} DH", "", conversion.explanation]
+    for title, table_robot in ((f"\n{robot.convention} DH table:", robot), (f"\n{to} DH table:", conversion.converted)):
+        header = ["i", "a", "alpha", "d", "theta"] if table_robot.convention == "standard" else ["i", "a(i-1)", "alpha(i-1)", "d", "theta"]
+        rows = [header] + [[str(j.index)] + [_shorthand(str(cell), q) for cell in j.row.cells()] for j in table_robot.joints]
+        out += [title, _format_table(rows)]
+    for name, matrix, meaning in fixed:
+        if matrix is not None:
+            out += [f"\nfixed {name} transform ({meaning}):", _matrix_text(_matrix_answer(matrix), q)]
+    if conversion.tool is None and conversion.base is None:
+        out.append("\nno fixed tool or base transform is needed")
+    out.append("\nframes (original frame k = base * converted frame k * G_k):")
+    for k, G in enumerate(conversion.frame_transforms[1:], start=1):
+        out.append(f"  frame {k}: " + ("the same" if G == G.eye(4) else "G_k = " + "; ".join(
+            ", ".join(_shorthand(str(G[r, c]), q) for c in range(4)) for r in range(3))))
+    if robot.links is not None:
+        out.append("links: com and inertia re-expressed in the new frames (see --format yaml or json)")
+    proof = "proved symbolically" if conversion.symbolic_proof else "checked numerically only"
+    out.append(f"\nsame T0^{robot.dof}: {'yes' if conversion.same_T else 'NO'} ({proof}; numeric max error {conversion.numeric_error:.2g})")
+    return "\n".join(out)
+
+
+def _matrix_answer(matrix) -> dict:
+    from app.symbolic.notation import expression_text
+
+    return {"entries": [[expression_text(matrix[r, c]) for c in range(matrix.cols)] for r in range(matrix.rows)]}
+
+
 def command_serve(host: str, port: int) -> None:
     import uvicorn
 
@@ -255,6 +351,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             output = command_derive(args.robot, args.dynamics, args.format)
         elif args.command == "check":
             output = command_check(args.robot, args.target, args.answer, args.format)
+        elif args.command == "export":
+            output = command_export(args.robot, args.format, args.output, not args.no_dynamics)
+        elif args.command == "convert":
+            output = command_convert(args.robot, args.to, args.format)
         else:
             q = parse_vector(args.q, "q")
             output = command_evaluate(args.robot, q, parse_vector(args.qd, "qd"), parse_vector(args.qdd, "qdd"), args.format)

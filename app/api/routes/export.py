@@ -1,0 +1,137 @@
+"""Exports (GET /api/robots/{id}/export, POST /api/export) and convention conversion (POST /api/convert).
+
+The derivations an export needs go through the derivation service (cached,
+guarded workers: a slow robot answers 504 like /api/kinematics); building the
+document or the code from them, and the conversion, run in the same worker
+pool with the same time limit, counted against the same queue limit.
+
+Answers: ``tex`` is ``application/x-tex``, ``md`` ``text/markdown``, ``python``
+``text/x-python``; ``c`` is JSON ``{"header", "source", "header_filename",
+"source_filename"}`` (two files, and JSON keeps them apart without a zip).
+Each comes with ``Content-Disposition: attachment; filename=…``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from fastapi import APIRouter, Query, Request
+from fastapi.responses import JSONResponse, Response
+from pydantic import BaseModel, ConfigDict, Field, StrictBool
+from starlette.concurrency import run_in_threadpool
+
+from app.api.problems import ProblemError
+from app.api.robot_input import robot_from_request
+from app.api.schemas import ROBOT_FIELD, Matrix, Step, problem_responses
+from app.export import FORMATS, MEDIA_TYPES, Export, export_task, robot_slug
+from app.model.spec import builtin_robot_ids
+from app.symbolic.conventions import conversion_task
+
+router = APIRouter(tags=["export"])
+ERRORS = problem_responses(400, 404, 413, 422, 503, 504)
+Format = Literal["tex", "md", "python", "c"]
+
+
+class ExportRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"robot": "planar-2r", "format": "tex"}]})
+    robot: str | dict[str, Any] = ROBOT_FIELD
+    format: Format = Field(description="tex (LaTeX document), md (Markdown), python (numpy module) or c (header and source)")
+    dynamics: StrictBool = Field(default=True, description="include the dynamics (when the robot has links); false exports kinematics only")
+
+
+class CSources(BaseModel):
+    header: str
+    source: str
+    header_filename: str
+    source_filename: str
+
+
+class ConvertRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"robot": "scara", "to": "standard"}]})
+    robot: str | dict[str, Any] = ROBOT_FIELD
+    to: Literal["standard", "modified"] = Field(description="the convention to write the robot in")
+
+
+class ConvertResponse(BaseModel):
+    robot: dict[str, Any] = Field(description="the converted robot spec")
+    tool: Matrix | None = Field(description="T0^n(original) = base · T0^n(converted) · tool; null when not needed")
+    base: Matrix | None
+    steps: list[Step]
+    same_T: bool
+
+
+_TEXT = {"schema": {"type": "string"}}
+EXPORT_RESPONSES = {
+    200: {
+        "description": "the export, as a file to save",
+        "content": {
+            MEDIA_TYPES["tex"]: _TEXT,
+            MEDIA_TYPES["md"]: _TEXT,
+            MEDIA_TYPES["python"]: _TEXT,
+            MEDIA_TYPES["c"]: {"schema": CSources.model_json_schema()},
+        },
+    },
+    **ERRORS,
+}
+
+
+async def _in_worker(request: Request, kind: str, label: str, function, args) -> Any:
+    """Run ``function(*args)`` in the derivation pool: its time limit (504), its queue limit (503), 422 on ValueError."""
+    service = request.app.state.derivations
+    timeout = service.settings.derive_timeout
+    if hasattr(service, "run_task"):
+        return await service.run_task(kind, function, args, timeout, label=label)
+    # a DerivationService from before run_task: what its check() does (remove once run_task is everywhere)
+    service._admit()
+    service._checks += 1
+    try:
+        return await service._run(kind, args[0], timeout, function, args)
+    finally:
+        service._checks -= 1
+
+
+async def _export(request: Request, robot_input: str | dict[str, Any], fmt: str, dynamics: bool) -> Response:
+    robot = await run_in_threadpool(robot_from_request, robot_input)
+    service = request.app.state.derivations
+    kinematics = await service.derive("kinematics", robot)
+    answers = await service.derive("dynamics", robot) if dynamics and robot.has_dynamics else None
+    robot_id = robot_input if isinstance(robot_input, str) else robot_slug(robot.name)
+    files = await _in_worker(request, "export", f"building the {fmt} export", export_task, (robot, fmt, kinematics, answers, robot_id))
+    export = Export(fmt, files)
+    headers = {"content-disposition": f'attachment; filename="{export.filename}"'}
+    if fmt == "c":
+        (header_name, header), (source_name, source) = files.items()
+        body = {"header": header, "source": source, "header_filename": header_name, "source_filename": source_name}
+        return JSONResponse(body, headers=headers)
+    return Response(export.text(), media_type=export.media_type, headers=headers)
+
+
+@router.get("/api/robots/{robot_id}/export", response_class=Response, responses=EXPORT_RESPONSES)
+async def export_builtin(
+    robot_id: str,
+    request: Request,
+    format: str | None = Query(default=None, description="tex, md, python or c (required)", json_schema_extra={"enum": list(FORMATS)}),
+    dynamics: bool = Query(default=True, description="include the dynamics (when the robot has links)"),
+) -> Response:
+    """The derivation of a built-in robot as a LaTeX document, Markdown, a Python module or C sources."""
+    if format not in FORMATS:
+        message = (f"unknown export format {format!r}" if format is not None else "the query parameter format is required") + f"; formats: {', '.join(FORMATS)}"
+        raise ProblemError(422, message, [{"loc": ["format"], "msg": message}])
+    if robot_id not in builtin_robot_ids():
+        message = f"unknown robot {robot_id!r}; built-in robots: {', '.join(builtin_robot_ids())}"
+        raise ProblemError(404, message, [{"loc": ["path", "robot_id"], "msg": message}])
+    return await _export(request, robot_id, format, dynamics)
+
+
+@router.post("/api/export", response_class=Response, responses=EXPORT_RESPONSES)
+async def export_spec(body: ExportRequest, request: Request) -> Response:
+    """The derivation of any robot (a built-in id or a spec) as LaTeX, Markdown, Python or C."""
+    return await _export(request, body.robot, body.format, body.dynamics)
+
+
+@router.post("/api/convert", response_model=ConvertResponse, responses=ERRORS, tags=["conventions"])
+async def convert(body: ConvertRequest, request: Request) -> dict:
+    """The robot written in the other DH convention (standard ↔ modified), the fixed tool or base transform the
+    other table cannot hold, the link data re-expressed in the new frames, and the proof that T0^n is the same."""
+    robot = await run_in_threadpool(robot_from_request, body.robot)
+    return await _in_worker(request, "conversion", "the conversion", conversion_task, (robot, body.to))
