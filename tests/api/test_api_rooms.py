@@ -12,11 +12,11 @@ import asyncio
 import json
 import re
 import socket
-import threading
 import time
 import xml.etree.ElementTree as ET
 from typing import Any
 
+import anyio
 import pytest
 from starlette.websockets import WebSocketDisconnect
 
@@ -37,23 +37,19 @@ def client(tmp_path_factory):
 
 
 def receive(ws, timeout: float = RECEIVE_TIMEOUT) -> dict[str, Any]:
-    """The next message (or the WebSocketDisconnect), failing after ``timeout`` seconds."""
-    box: dict[str, Any] = {}
+    """The next message; WebSocketDisconnect once the server closed; a failure after ``timeout`` seconds
+    (the TestClient's own receive waits forever).  Reads the session's stream on its event loop."""
+    async def next_message():
+        with anyio.fail_after(timeout):
+            return await ws._send_rx.receive()
 
-    def run():
-        try:
-            box["message"] = ws.receive_json()
-        except BaseException as error:  # noqa: BLE001 - re-raised below
-            box["error"] = error
-
-    thread = threading.Thread(target=run, daemon=True)
-    thread.start()
-    thread.join(timeout)
-    if "error" in box:
-        raise box["error"]
-    if "message" not in box:
-        raise AssertionError(f"no message within {timeout} s")
-    return box["message"]
+    try:
+        message = ws.portal.call(next_message)
+    except TimeoutError:
+        raise AssertionError(f"no message within {timeout} s") from None
+    if message["type"] == "websocket.close":
+        raise WebSocketDisconnect(code=message.get("code", 1000), reason=message.get("reason", ""))
+    return json.loads(message["text"])
 
 
 def receive_until(ws, kind: str, limit: int = 50) -> dict[str, Any]:
