@@ -49,6 +49,7 @@ MAX_MEMBERS = 500
 MAX_ROOMS = 200  # per process
 MEMBERS_DELAY_S = 0.05  # a burst of joins gives the instructor one members list
 NAME_MAX = 40
+TITLE_MAX = 100
 STATE_KEYS = ("robot", "q", "step", "camera", "view")
 ALWAYS_CONFLATED = frozenset({"members", "control"})
 MEMBER = "member:"
@@ -131,12 +132,12 @@ def encode(message: dict[str, Any]) -> str:
     return json.dumps(message, separators=(",", ":"), allow_nan=False)
 
 
-def clean_name(name: Any) -> str | None:
-    """A student's display name: printable, single-spaced, at most :data:`NAME_MAX` characters."""
+def clean_name(name: Any, limit: int = NAME_MAX) -> str | None:
+    """A display name (a student's, a room's title): printable, single-spaced, at most ``limit`` characters."""
     if not isinstance(name, str):
         return None
     printable = "".join(ch if unicodedata.category(ch)[0] != "C" else " " for ch in name)
-    cleaned = " ".join(printable.split())[:NAME_MAX].strip()
+    cleaned = " ".join(printable.split())[:limit].strip()
     return cleaned or None
 
 
@@ -384,7 +385,7 @@ class Room:
     def _welcome(self, member: Member, record: dict[str, Any]) -> dict[str, Any]:
         delegate = record.get("delegate")
         return {
-            "type": "welcome", "room": self.code, "member": member.id, "role": member.role, "name": member.name,
+            "type": "welcome", "room": self.code, "title": record.get("title"), "member": member.id, "role": member.role, "name": member.name,
             "delegate": delegate, "delegate_name": (record.get(MEMBER + delegate) or {}).get("name") if delegate else None,
             "expires_at": round(record["expires"] * 1000.0), "idle_timeout_s": self.registry.idle_s,
         }
@@ -462,8 +463,8 @@ class RoomRegistry:
         self._created: set[str] = set()
         self._sweeper: asyncio.Task | None = None
 
-    async def create(self) -> dict[str, Any]:
-        """A new room: ``{"code", "token", "expires"}`` (epoch s).  Only the token's digest is kept."""
+    async def create(self, title: str | None = None) -> dict[str, Any]:
+        """A new room: ``{"code", "token", "expires", "title"}`` (epoch s).  Only the token's digest is kept."""
         if len(self._created) >= self.max_rooms:
             await self.sweep()
             if len(self._created) >= self.max_rooms:
@@ -471,12 +472,12 @@ class RoomRegistry:
         now = self.clock.now()
         token = secrets.token_urlsafe(16)  # 128 bits
         record = {"token_sha256": token_digest(token), "created": now, "expires": now + self.lifetime_s,
-                  "instructor_left": now, "seq": 0, "robot_rev": 0}
+                  "instructor_left": now, "seq": 0, "robot_rev": 0, "title": clean_name(title, TITLE_MAX)}
         for _ in range(32):
             code = new_code()
             if await self.bus.create(code, record):
                 self._created.add(code)
-                return {"code": code, "token": token, "expires": record["expires"]}
+                return {"code": code, "token": token, "expires": record["expires"], "title": record["title"]}
         raise RoomError(503, "no free room code; try again", ["body"])  # pragma: no cover - 10^9 codes
 
     async def open(self, code: Any) -> Room | None:
@@ -504,7 +505,7 @@ class RoomRegistry:
         members = [value for _, value in _members(record)]
         instructor = any(m["role"] == "instructor" for m in members)
         return {
-            "code": room.code, "students": sum(1 for m in members if m["role"] == "student"),
+            "code": room.code, "title": record.get("title"), "students": sum(1 for m in members if m["role"] == "student"),
             "following": sum(1 for m in members if m["role"] == "student" and m["follow"]),
             "instructor_connected": instructor, "seq": record.get("seq", 0), "expires": record["expires"],
             "idle_ends": None if instructor else record["instructor_left"] + self.idle_s,

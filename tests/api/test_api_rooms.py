@@ -90,7 +90,7 @@ def join(ws, role: str = "student", **fields) -> dict[str, Any]:
 # -- REST ---------------------------------------------------------------------------------------------------
 def test_create_and_describe(client):
     room = new_room(client)
-    assert set(room) >= {"code", "join_url", "token", "expires_at", "idle_timeout_s", "qr_svg", "socket"}
+    assert set(room) >= {"code", "title", "join_url", "token", "expires_at", "idle_timeout_s", "qr_svg", "socket"} and room["title"] is None
     assert re.fullmatch(f"[{ALPHABET}]{{3}}-[{ALPHABET}]{{3}}", room["code"])
     assert room["join_url"] == f"/?room={room['code']}" and room["socket"] == f"/ws/room/{room['code']}"
     assert len(room["token"]) >= 22 and re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", room["expires_at"])
@@ -99,6 +99,13 @@ def test_create_and_describe(client):
     assert "token" not in json.dumps(info) and room["token"] not in json.dumps(info)
     assert_problem(client.get("/api/rooms/ZZZ-ZZZ"), 404, loc=["path", "code"])
     assert_problem(client.get("/api/rooms/not-a-code"), 404)
+    titled = client.post("/api/rooms", json={"title": " Lecture 5:\n the Jacobian "}).json()
+    assert titled["title"] == "Lecture 5: the Jacobian" and client.get(f"/api/rooms/{titled['code']}").json()["title"] == titled["title"]
+    with client.websocket_connect(titled["socket"]) as ws:
+        assert join(ws)["title"] == "Lecture 5: the Jacobian"
+    assert_problem(client.post("/api/rooms", json={"title": "x" * 101}), 422, loc=["title"])
+    assert_problem(client.post("/api/rooms", json={"colour": "red"}), 422, loc=["colour"])
+    assert_problem(client.post("/api/rooms", content=b"{", headers={"content-type": "application/json"}), 400)
 
 
 def test_qr_code_of_the_join_url(client):

@@ -30,12 +30,13 @@ import segno
 from fastapi import APIRouter, Query, Request, WebSocket
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
+from pydantic import BaseModel, ConfigDict, Field
 
 from app.api.problems import ProblemError, problem_body
 from app.api.robot_input import robot_from_request
 from app.api.routes.session import _parse
 from app.api.schemas import problem_responses
-from app.classroom.rooms import Member, Room, RoomError, RoomRegistry
+from app.classroom.rooms import TITLE_MAX, Member, Room, RoomError, RoomRegistry
 
 router = APIRouter(tags=["rooms"])
 JOIN_TIMEOUT_S = 30.0
@@ -65,17 +66,24 @@ def _problem(error: RoomError) -> ProblemError:
 
 
 # -- REST -----------------------------------------------------------------------------------------------
-@router.post("/api/rooms", status_code=201, summary="Start a classroom room", responses=problem_responses(503))
-async def create_room(request: Request) -> dict[str, Any]:
+class RoomRequest(BaseModel):
+    """The optional body of POST /api/rooms."""
+
+    model_config = ConfigDict(extra="forbid")
+    title: str | None = Field(None, max_length=TITLE_MAX, description="shown to the students, e.g. 'Lecture 5: the Jacobian'")
+
+
+@router.post("/api/rooms", status_code=201, summary="Start a classroom room", responses=problem_responses(400, 413, 422, 503))
+async def create_room(request: Request, body: RoomRequest | None = None) -> dict[str, Any]:
     """A new room: its code, the join URL (relative: the page knows its origin), the instructor token
-    (128 bits, shown only now) and when it ends at the latest."""
+    (128 bits, shown only now) and when it ends at the latest.  The body (optional) may give a title."""
     registry = rooms_of(request.app)
     try:
-        room = await registry.create()
+        room = await registry.create(body.title if body is not None else None)
     except RoomError as error:
         raise _problem(error) from None
     code = room["code"]
-    return {"code": code, "join_url": f"/?room={code}", "token": room["token"], "expires_at": _iso(room["expires"]),
+    return {"code": code, "title": room["title"], "join_url": f"/?room={code}", "token": room["token"], "expires_at": _iso(room["expires"]),
             "idle_timeout_s": registry.idle_s, "qr_svg": f"/api/rooms/{code}/qr.svg", "socket": f"/ws/room/{code}"}
 
 
