@@ -401,6 +401,9 @@ class Room:
                 for member in list(self.members.values()):
                     if not instructors_only or member.role == "instructor":
                         member.outbox.put(envelope)
+        except Exception:  # a bug: say so; the members then see the room as ended rather than silent
+            log.exception("room %s: fan-out failed", self.code)
+            self._finish(Envelope("ended", encode({"type": "ended", "reason": "error", "detail": "internal error (logged)"})))
         finally:
             self._subscription.close()
 
