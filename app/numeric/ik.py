@@ -76,16 +76,18 @@ def rotation_vector(R: np.ndarray) -> np.ndarray:
     >>> rotation_vector(np.diag([1.0, -1.0, -1.0])).round(6).tolist()   # half turn about x
     [3.141593, 0.0, 0.0]
     """
-    cos_angle = max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0))
-    angle = math.acos(cos_angle)
-    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    axis = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # 2 sin θ · u
+    cos_angle = (np.trace(R) - 1.0) / 2.0
+    sin_angle = 0.5 * float(np.linalg.norm(axis))
+    angle = math.atan2(sin_angle, cos_angle)  # acos(cos θ) loses half the digits near π (1e-4 rad at π − 1e-6)
     if angle < 1e-9:
         return 0.5 * axis  # first order: R ≈ I + [φ]×
-    if math.pi - angle < 1e-6:  # near a half turn the skew part vanishes: take the axis from R + I
-        column = np.argmax(np.diag(R))
-        u = (R[:, column] + np.eye(3)[column]) / math.sqrt(2.0 * (1.0 + R[column, column]))
-        return angle * u
-    return angle * axis / (2.0 * math.sin(angle))
+    if math.pi - angle < 1e-6:  # near a half turn the skew part vanishes: the axis from (R + Rᵀ)/2 − cos θ I = (1 − cos θ) u uᵀ
+        S = 0.5 * (R + R.T) - cos_angle * np.eye(3)
+        column = int(np.argmax(np.diag(S)))
+        u = S[:, column] / math.sqrt(S[column, column] * (1.0 - cos_angle))
+        return angle * (u if float(u @ axis) >= 0.0 else -u)  # the sign of the skew part: θ u, not θ (−u), below π
+    return angle * axis / (2.0 * sin_angle)
 
 
 def damped_inverse(J: np.ndarray, damping: float) -> np.ndarray:

@@ -71,8 +71,9 @@ class ViewerHub:
 
     def close_session(self, session: PageSession) -> None:
         self.sessions.pop(session.sid, None)
-        client = session.client
-        session.client = session.scene = None
+        with session._lock:  # an attach running on viser's thread finishes its scene first, then it is let go
+            client = session.client
+            session.client = session.scene = None
         if client is not None:
             client.scene.reset()
 

@@ -23,7 +23,7 @@ from pydantic import ValidationError
 from app.api.problems import ProblemError, problem_body
 from app.api.robot_input import robot_from_request
 from app.api.routes.evaluate import value_problems
-from app.api.schemas import EvaluateRequest
+from app.api.schemas import EvaluateRequest, problem_responses
 from app.viewer.session import PageSession
 
 router = APIRouter(tags=["page"])
@@ -79,7 +79,8 @@ async def session_socket(websocket: WebSocket) -> None:
             await sender
 
 
-@router.get("/api/sessions/{sid}/scene", tags=["page"], summary="What a page session's 3D view shows")
+@router.get("/api/sessions/{sid}/scene", tags=["page"], summary="What a page session's 3D view shows",
+            responses=problem_responses(404))
 def scene_state(sid: str, request: Request) -> dict[str, Any]:
     """The frame poses the session's viser client holds (and was sent), its robot and q.
 
@@ -103,7 +104,7 @@ def _parse(text: str, limit: int) -> dict[str, Any]:
         raise ProblemError(413, f"a message may have at most {limit} bytes", [{"loc": ["body"], "msg": "message too large"}])
     try:
         message = json.loads(text, parse_constant=_no_constant)
-    except ValueError:
+    except (ValueError, RecursionError):  # deep nesting within the size limit raises RecursionError
         raise ProblemError(400, "the message is not valid JSON", [{"loc": ["body"], "msg": "malformed JSON"}]) from None
     if not isinstance(message, dict):
         raise ProblemError(422, "a message is a JSON object with a type", [{"loc": ["body"], "msg": "expected an object"}])
@@ -117,8 +118,18 @@ def _no_constant(name: str) -> None:
 def _request_id(text: str) -> Any:
     with contextlib.suppress(Exception):
         message = json.loads(text)
-        return message.get("request", message.get("seq"))
+        return _echo(message.get("request", message.get("seq")))
     return None
+
+
+def _echo(value: Any) -> Any:
+    """The page's request id or seq as it is sent back, or None if it cannot be (inf or NaN is not JSON:
+    sending it would fail in the sender task and silence the socket)."""
+    try:
+        json.dumps(value, allow_nan=False)
+    except (ValueError, TypeError, RecursionError):
+        return None
+    return value
 
 
 async def _set_robot(session: PageSession, message: dict[str, Any]):
@@ -128,7 +139,7 @@ async def _set_robot(session: PageSession, message: dict[str, Any]):
     # parsing and compiling a new robot takes up to a few hundred ms: keep the event loop free for other tabs
     robot = await run_in_threadpool(robot_from_request, spec)
     info = await run_in_threadpool(session.set_robot, robot)
-    return {"type": "robot", "request": message.get("request"), "robot": info}, robot
+    return {"type": "robot", "request": _echo(message.get("request")), "robot": info}, robot
 
 
 def _set_state(session: PageSession, message: dict[str, Any]) -> dict[str, Any]:
@@ -147,7 +158,7 @@ def _set_state(session: PageSession, message: dict[str, Any]) -> dict[str, Any]:
         numbers = session.set_state(body.q, body.qd, body.qdd)
     except ValueError as error:
         raise ProblemError(422, str(error), [{"loc": ["q"], "msg": str(error)}]) from None
-    return {"type": "numbers", "seq": message.get("seq"), **numbers}
+    return {"type": "numbers", "seq": _echo(message.get("seq")), **numbers}
 
 
 async def _name_singular_sets(websocket: WebSocket, session: PageSession, robot, push) -> None:
