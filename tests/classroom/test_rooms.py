@@ -35,8 +35,11 @@ def kinds(messages) -> list[str]:
 
 
 async def settle() -> None:
-    """Let the room's pump and its members-list timer run."""
+    """Let the room's members-list timer fire and its pump deliver what that published (a loaded machine may
+    run both timers in one loop iteration: a few more turns of the loop let the pump catch up)."""
     await asyncio.sleep(MEMBERS_DELAY_S * 2)
+    for _ in range(10):
+        await asyncio.sleep(0)
 
 
 async def room_with(registry=None, students=1):
