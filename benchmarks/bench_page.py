@@ -18,6 +18,10 @@ headless Chromium via Playwright (tests/page/support.py).  Figures:
   throttle, the session websocket round trip, the server's evaluation and
   scene update.  Baseline: a ``fetch('/healthz')`` round trip from the same
   page.
+  Measured twice: with the 3D view (in headless Chromium viser renders with
+  software WebGL on the page's main thread, since the iframe is same-origin,
+  and that dominates) and with the 3D view's requests blocked (the page and
+  the server alone, what a machine with a GPU approaches).
 * slider to scene: from the ``input`` event to the server's viser holding the
   new frame poses (polled over the scene endpoint; coarse, ≥ 1 ms
   resolution) — viser then batches to the browser at ≈ 60 Hz.
@@ -136,24 +140,28 @@ def main() -> int:
             figures[f"page ready {robot} (ms)"] = statistics.median(samples)
         figures["baseline: static file load (ms)"] = statistics.median(page_ready_ms(browser, base + "/static/app.css", None) for _ in range(loads))
 
-        context = browser.new_context(viewport={"width": 1440, "height": 900})
-        local_only(context)
-        page = context.new_page()
-        page.goto(base + "/#robot=puma560")
-        page.wait_for_function(READY, timeout=60_000)
-        readout = page.evaluate(SLIDER_TO_READOUT, [moves, 1])
-        fetches = page.evaluate(FETCH_ROUND_TRIP, moves)
-        context.close()
-        figures["slider to readout p50 (ms)"] = statistics.median(readout)
-        figures["slider to readout p95 (ms)"] = percentile(readout, 95)
-        figures["baseline: fetch /healthz p50 (ms)"] = statistics.median(fetches)
+        for label, with_3d in (("with the 3D view", True), ("3D view blocked", False)):
+            context = browser.new_context(viewport={"width": 1440, "height": 900})
+            local_only(context)
+            if not with_3d:  # no viser client: the page alone, without headless Chromium's software WebGL on its main thread
+                context.route("**/viser/**", lambda route: route.abort())
+            page = context.new_page()
+            page.goto(base + "/#robot=puma560")
+            page.wait_for_function(READY, timeout=60_000)
+            page.wait_for_timeout(3000)  # let the 3D view connect and draw before measuring
+            readout = page.evaluate(SLIDER_TO_READOUT, [moves, 1])
+            fetches = page.evaluate(FETCH_ROUND_TRIP, moves)
+            context.close()
+            figures[f"slider to readout p50, {label} (ms)"] = statistics.median(readout)
+            figures[f"slider to readout p95, {label} (ms)"] = percentile(readout, 95)
+            figures[f"baseline: fetch /healthz p50, {label} (ms)"] = statistics.median(fetches)
         scene = slider_to_scene_ms(browser, base, max(20, moves // 4))
         figures["slider to server scene p50 (ms)"] = statistics.median(scene)
         figures["slider to server scene p95 (ms)"] = percentile(scene, 95)
         browser.close()
 
     baseline_load = figures["baseline: static file load (ms)"]
-    baseline_rtt = figures["baseline: fetch /healthz p50 (ms)"]
+    baseline_rtt = figures["baseline: fetch /healthz p50, 3D view blocked (ms)"]
     print(f"{'figure':42} {'value':>10}  ratio to baseline   target")
     for name, value in figures.items():
         if name.startswith("page ready"):

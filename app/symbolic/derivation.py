@@ -31,7 +31,7 @@ from app.symbolic.dynamics import (
     velocity_symbols,
 )
 from app.symbolic.kinematics import chain_kinematics, geometric_jacobian, link_transforms
-from app.symbolic.notation import Notation
+from app.symbolic.notation import Notation, text_latex
 from app.symbolic.simplify import sum_of_angles
 from app.symbolic.singularity import jacobian_singularity
 
@@ -167,7 +167,7 @@ def _singularity_steps(singularity, notation: Notation) -> list[dict]:
     factored = r" \cdot ".join(parts)
     steps.append(_step("Factored", r"\det = " + (factored or "1")))
     if singularity.conditions:
-        lines = r" \\ ".join(rf"{c['latex']} & \text{{{c['description']}}}" for c in singularity.conditions)
+        lines = r" \\ ".join(rf"{c['latex']} & {text_latex(c['description'])}" for c in singularity.conditions)
         steps.append(_step("Singular configurations", r"\begin{array}{ll}" + lines + r"\end{array}"))
     else:
         steps.append(_step("Singular configurations", r"\text{none: the determinant never vanishes}"))

@@ -192,3 +192,20 @@ def textbook_text(expr: sympy.Expr, joint_variables: list[sympy.Symbol]) -> str:
     'a3*c1*c23'
     """
     return _TextbookTextPrinter({q: i for i, q in enumerate(joint_variables, start=1)}).doprint(expr)
+
+
+_GREEK_IN_TEXT = {"θ": r"\theta", "α": r"\alpha", "σ": r"\sigma", "φ": r"\phi", "τ": r"\tau"}
+
+
+def text_latex(text: str) -> str:
+    r"""Prose as LaTeX: ``\text{…}`` with Greek letters (θ4) set in math, where fonts have them.
+
+    >>> text_latex("θ4 and θ6 can no longer be told apart")
+    '\\text{}\\theta_{4}\\text{ and }\\theta_{6}\\text{ can no longer be told apart}'
+    """
+    parts = re.split(r"([θασφτ])(\d*)", text)
+    out = [rf"\text{{{parts[0]}}}"]
+    for letter, index, rest in zip(parts[1::3], parts[2::3], parts[3::3]):
+        out.append(_GREEK_IN_TEXT[letter] + (f"_{{{index}}}" if index else ""))
+        out.append(rf"\text{{{rest}}}" if rest else "")
+    return "".join(out)

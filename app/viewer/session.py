@@ -51,6 +51,7 @@ class PageSession:
         self.qd: list[float] | None = None
         self.qdd: list[float] | None = None
         self.singular_sets: SingularSets | None = None
+        self.seq: Any = None  # the seq of the page's last state, echoed when the banner is refreshed
         self.client: Any = None
         self.scene: ArmScene | None = None
         self.show_frames = True
@@ -66,6 +67,7 @@ class PageSession:
             self.q = np.array(home_configuration(arm.compiled))
             self.qd = self.qdd = None
             self.singular_sets = None
+            self.seq = None
             self._rebuild_scene()
         return {
             "name": robot.name,

@@ -220,12 +220,11 @@ function onProblem({request, problem}) {
 }
 
 /**
- * A reply to a state for the current robot is shown. A push (seq null: the server has just named the
- * robot's singular sets) was evaluated at whatever q the server held then, possibly before our latest
- * state arrived, so ask again: the reply carries the named sets at our q.
+ * A reply to a state for the current robot is shown. A refresh (the server has just named the robot's
+ * singular sets) carries the seq of the last state the server evaluated, so it is judged the same way.
  */
 function onNumbers(message) {
-  if (message.seq === null || message.seq === undefined) sendState();
+  if (message.seq === null || message.seq === undefined) sendState();  // no state of ours evaluated yet
   else if (message.seq >= firstCurrentSeq) showNumbers(message);
 }
 
@@ -351,6 +350,7 @@ window.dhlab = {
   get sid() { return sid; },
   state,
   get lastNumbers() { return lastNumbers; },
+  get robot() { return accepted; },  // the server's description of the robot it accepted last
   send: (message) => session.send(message),
 };
 

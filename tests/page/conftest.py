@@ -9,7 +9,8 @@ from .support import SCREENSHOTS, launch_chromium, live_server, local_only
 
 @pytest.fixture(scope="session")
 def server(tmp_path_factory):
-    with live_server(tmp_path_factory.mktemp("page") / "cache") as url:
+    # no warming: its cold 6-axis dynamics would take both workers and a core for minutes while the browser runs
+    with live_server(tmp_path_factory.mktemp("page") / "cache", warm=False) as url:
         yield url
 
 
@@ -31,13 +32,19 @@ def context(browser):
     context.close()
 
 
+def expected_status(text: str) -> bool:
+    """Chromium logs every failed fetch; a 503 (busy) or 504 (a derivation over the time limit, e.g. a cold
+    6-axis dynamics while the server is still warming its cache) is an answer the page shows, not an error."""
+    return text.startswith("Failed to load resource: the server responded with a status of 50") and ("503" in text or "504" in text)
+
+
 @pytest.fixture
 def page(context, server):
     """A tab on the page with its console errors collected in ``page.errors`` (checked by the tests)."""
     page = context.new_page()
     page.errors = []
     page.on("pageerror", lambda error: page.errors.append(str(error)))
-    page.on("console", lambda message: page.errors.append(message.text) if message.type == "error" else None)
+    page.on("console", lambda message: page.errors.append(message.text) if message.type == "error" and not expected_status(message.text) else None)
     page.base_url = server
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     yield page

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -27,6 +28,15 @@ def open_page(page, fragment: str = "") -> None:
     page.wait_for_function("document.body.dataset.ready === '1'", timeout=READY_TIMEOUT)
 
 
+def wait_for_robot(page, name: str, dof: int) -> None:
+    """The server accepted the robot, its sliders are built and numbers for it are shown."""
+    page.wait_for_function(
+        """([name, dof]) => window.dhlab.robot && window.dhlab.robot.name === name
+             && document.querySelectorAll('#sliders input[type=range]').length === dof
+             && window.dhlab.lastNumbers && window.dhlab.lastNumbers.numbers.frames.length === dof""",
+        arg=[name, dof], timeout=READY_TIMEOUT)
+
+
 def sid_of(page) -> str:
     return page.evaluate("window.dhlab.sid")
 
@@ -42,7 +52,7 @@ def set_joint(page, index: int, value: float) -> None:
     box.dispatch_event("change")
 
 
-def wait_for_scene(page, robot: NumericRobot, q, timeout: float = 10.0) -> dict:
+def wait_for_scene(page, robot: NumericRobot, q, timeout: float = 30.0) -> dict:
     """The server's scene for this tab holds T0^k(q) for every frame k (positions and orientations)."""
     expected = robot.frames(q)
 
@@ -60,6 +70,11 @@ def wait_for_scene(page, robot: NumericRobot, q, timeout: float = 10.0) -> dict:
     return wait_until(matches, timeout)
 
 
+def wait_for_numbers(page, T_expected, timeout: float = 30.0) -> None:
+    """The numbers panel's last message holds T0^n = T_expected (the page has caught up with its sliders)."""
+    wait_until(lambda: (T := numbers_T(page)) is not None and np.allclose(T, T_expected, atol=1e-9), timeout)
+
+
 def numbers_T(page) -> list[list[float]]:
     return page.evaluate("window.dhlab.lastNumbers && window.dhlab.lastNumbers.numbers.T")
 
@@ -75,26 +90,25 @@ def test_page_loads_with_derivation_rendered_and_no_errors(page):
     assert page.errors == []
 
 
-@pytest.mark.parametrize("robot_id", builtin_robot_ids())
-def test_each_builtin_robot_moves_numbers_and_scene(page, robot_id):
+def test_every_builtin_robot_moves_numbers_and_scene(page):
+    """Pick each built-in robot in turn in one tab, as a student browsing them would."""
     open_page(page)
-    page.select_option("#robot-picker", robot_id)
-    robot = NumericRobot.from_robot(load_robot(robot_id))
-    page.wait_for_function(f"document.querySelectorAll('#sliders input[type=range]').length === {robot.n}", timeout=READY_TIMEOUT)
-    q0 = slider_values(page)
-    wait_for_scene(page, robot, q0)
-    before = numbers_T(page)
-
-    lower, upper = robot.limits[0]
-    target = round(q0[0] + 0.25 * (upper - lower), 2)
-    set_joint(page, 0, target)
-    q1 = slider_values(page)
-    assert q1[0] == pytest.approx(target, abs=1e-9) and q1[1:] == q0[1:]
-    page.wait_for_function("T => JSON.stringify(window.dhlab.lastNumbers.numbers.T) !== T", arg=json.dumps(before))
-    assert np.allclose(numbers_T(page), robot.end_pose(q1), atol=1e-9)
-    shown = page.locator("#numbers [data-number=T]").inner_text()
-    assert f"{robot.end_pose(q1)[0, 3]:.3g}".lstrip("-")[:3] in shown  # the panel shows the new x
-    wait_for_scene(page, robot, q1)
+    for robot_id in builtin_robot_ids():
+        page.select_option("#robot-picker", robot_id)
+        robot = NumericRobot.from_robot(load_robot(robot_id))
+        wait_for_robot(page, load_robot(robot_id).name, robot.n)
+        q0 = slider_values(page)
+        wait_for_scene(page, robot, q0)
+        lower, upper = robot.limits[0]
+        target = round(q0[0] + 0.25 * (upper - lower), 2)
+        set_joint(page, 0, target)
+        q1 = slider_values(page)
+        assert q1[0] == pytest.approx(target, abs=1e-9) and q1[1:] == q0[1:], robot_id
+        wait_for_numbers(page, robot.end_pose(q1))
+        shown = [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?", page.locator("#numbers [data-number=T]").inner_text())]
+        x = robot.end_pose(q1)[0, 3]
+        assert any(abs(v - x) <= 1e-3 * max(1.0, abs(x)) for v in shown), robot_id  # the panel shows the new x
+        wait_for_scene(page, robot, q1)
     assert page.locator(".katex-error").count() == 0
     assert page.errors == []
 
@@ -135,11 +149,25 @@ def test_wrist_singularity_banner_on_the_6r(page):
     assert page.errors == []
 
 
+def settled_camera(page) -> dict:
+    """The scene once the browser reports a camera that has stopped moving (viser animates to a new pose)."""
+    previous = {}
+
+    def settled():
+        scene = scene_of(page.base_url, sid_of(page))
+        camera = scene["camera"]
+        still = camera and camera["image_width"] > 0 and camera == previous.get("camera")
+        previous["camera"] = camera
+        return still and scene
+
+    return wait_until(settled, 20, interval=0.3)
+
+
 def test_dragging_the_tool_gizmo_moves_the_sliders(page):
     open_page(page, "#robot=planar-2r&q=0.3,0.9")
     robot = NumericRobot.from_robot(load_robot("planar-2r"))
     scene = wait_for_scene(page, robot, [0.3, 0.9])
-    scene = wait_until(lambda: (s := scene_of(page.base_url, sid_of(page)))["camera"]["image_width"] > 0 and s, 10)
+    scene = settled_camera(page)
     box = page.locator("#viewer").bounding_box()
     gizmo = scene["gizmo"]
     handle = np.asarray(gizmo["position"]) + 0.7 * gizmo["scale"] * rotation_of(gizmo["wxyz"])[:, 0]  # on its x arrow
@@ -151,12 +179,15 @@ def test_dragging_the_tool_gizmo_moves_the_sliders(page):
         page.mouse.move(box["x"] + x - 6 * step, box["y"] + y + 4 * step)
         page.wait_for_timeout(40)
     page.mouse.up()
-    page.wait_for_function("q => JSON.stringify([...document.querySelectorAll('#sliders input[type=range]')].map(e => Number(e.value))) !== q",
-                           arg=json.dumps(before), timeout=10_000)
-    after = slider_values(page)
-    assert max(abs(a - b) for a, b in zip(after, before)) > 0.05
-    server_q = scene_of(page.base_url, sid_of(page))["q"]
-    assert np.allclose(after, server_q, atol=0.02)  # the sliders show the configuration IK reached (to their step)
+
+    def sliders_show_the_servers_q():  # the sliders show the configuration IK reached (to their step)
+        server_q = scene_of(page.base_url, sid_of(page))["q"]
+        after = slider_values(page)
+        return np.allclose(after, server_q, atol=0.02) and max(abs(a - b) for a, b in zip(after, before)) > 0.05 and after
+
+    after = wait_until(sliders_show_the_servers_q, 20)
+    wait_for_scene(page, robot, scene_of(page.base_url, sid_of(page))["q"])
+    assert robot.end_pose(after)[:2, 3] != pytest.approx(robot.end_pose(before)[:2, 3], abs=1e-3)
 
 
 def test_reload_restores_the_robot_and_the_joint_values(page):
@@ -177,6 +208,7 @@ def test_a_link_reproduces_an_edited_robot_in_a_new_browser(page, browser, serve
     open_page(page)
     a = page.locator('[data-loc=\'["parameters","l1"]\']')
     a.fill("1.5")
+    set_joint(page, 0, 0.0)
     set_joint(page, 1, 0.5)
     page.wait_for_function("location.hash.includes('spec=') || location.hash.includes('l1')", timeout=10_000)
     page.wait_for_timeout(400)
@@ -205,7 +237,7 @@ def test_two_tabs_have_their_own_scenes(context, server):
     set_joint(first, 0, 1.0)
     wait_for_scene(first, planar, slider_values(first))
     assert scene_of(server, sid_of(second))["robot"] == "PUMA 560" or len(scene_of(server, sid_of(second))["frames"]) == 6
-    wait_for_scene(second, puma, slider_values(second), timeout=2)
+    wait_for_scene(second, puma, slider_values(second), timeout=5)  # untouched by the first tab's move
 
 
 def test_projector_mode_fills_the_screen_with_the_view_and_a_step(page):

@@ -158,7 +158,8 @@ def _set_state(session: PageSession, message: dict[str, Any]) -> dict[str, Any]:
         numbers = session.set_state(body.q, body.qd, body.qdd)
     except ValueError as error:
         raise ProblemError(422, str(error), [{"loc": ["q"], "msg": str(error)}]) from None
-    return {"type": "numbers", "seq": _echo(message.get("seq")), **numbers}
+    session.seq = _echo(message.get("seq"))
+    return {"type": "numbers", "seq": session.seq, **numbers}
 
 
 async def _name_singular_sets(websocket: WebSocket, session: PageSession, robot, push) -> None:
@@ -171,5 +172,5 @@ async def _name_singular_sets(websocket: WebSocket, session: PageSession, robot,
     except Exception as error:  # 504, 503 or an unusable derivation: the banner keeps the numeric estimate
         log.info("singular sets of %s not named: %s", robot.name, getattr(error, "detail", error))
         return
-    if numbers is not None:
-        push({"type": "numbers", "seq": None, **numbers})
+    if numbers is not None and session.seq is not None:  # before the page's first state there is nothing to refresh
+        push({"type": "numbers", "seq": session.seq, "refresh": True, **numbers})
