@@ -203,15 +203,10 @@ def _provenance(results: Results) -> list[str]:
 # ---------------------------------------------------------------------------
 
 
-class _PythonPrinter(PythonCodePrinter):
-    def __init__(self) -> None:
-        super().__init__({"fully_qualified_modules": True, "standard": "python3"})
-
-
 def python_module(results: Results) -> str:
     """A Python module (imports math and numpy only) with forward_kinematics, jacobian and, with dynamics,
     inertia_matrix, coriolis_matrix, gravity_vector and joint_torques."""
-    printer = _PythonPrinter()
+    printer = PythonCodePrinter({"fully_qualified_modules": True, "standard": "python3"})
     names = _names(results, _PYTHON_OWN, set(printer.reserved_words) | set(keyword.kwlist) | set(keyword.softkwlist))
     robot = results.robot
     functions = _functions(results)
@@ -266,7 +261,7 @@ def python_module(results: Results) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _python_function(f: _Function, names: _Names, printer: _PythonPrinter) -> list[str]:
+def _python_function(f: _Function, names: _Names, printer: PythonCodePrinter) -> list[str]:
     assignments, outputs = _blocks(f, names)
     used = _used(assignments, outputs)
     args = ", ".join(f.inputs)

@@ -40,11 +40,12 @@ from app.export.text import (
     title_parts,
     unicode_latex,
 )
+from app.model.expressions import symbol
 from app.model.robot import Robot
 from app.symbolic.notation import Notation
 
 PACKAGES = ("amsmath", "amssymb", "graphicx", "geometry")
-LINE_WIDTH = 95  # rough number of characters of math that fit on a line at \small with 1.8 cm margins
+LINE_WIDTH = 125  # rough number of characters of math (by _width) that fit on a line at \small with 1.8 cm margins
 SAFE_MACROS = {
     "begin", "end", "left", "right", "frac", "tfrac", "dfrac", "sqrt", "text", "mathrm", "operatorname", "dot", "ddot",
     "cdot", "times", "quad", "qquad", "hline", "sum", "partial", "det", "sin", "cos", "tan", "Rightarrow",
@@ -114,14 +115,27 @@ def step_problem(latex: str) -> str | None:
     return None
 
 
+_ENVIRONMENT = re.compile(r"\\begin\{([A-Za-z*]+)\}(?:\{[^{}]*\})?((?:(?!\\begin\{).)*?)\\end\{\1\}", re.S)
+
+
 def _width(latex: str) -> int:
-    """A rough count of the characters a piece of math takes on the line."""
-    text = re.sub(r"\\(begin|end)\{[^}]*\}(\{[^}]*\})?", "", latex)
-    text = re.sub(r"\\(left|right|Bigl|Bigr|displaystyle)(?![A-Za-z])|\s", "", text)
+    """A rough count of the characters a piece of math takes on the line: a matrix or aligned block is as wide as
+    its widest row, a fraction as its wider part, scripts count half."""
+    previous = None
+    while latex != previous:  # innermost environments first
+        previous = latex
+        latex = _ENVIRONMENT.sub(
+            lambda m: "x" * max(sum(_flat_width(cell) + 2 for cell in row.split("&")) for row in m.group(2).split(r"\\")),
+            latex, count=1)
+    return _flat_width(latex)
+
+
+def _flat_width(latex: str) -> int:
+    text = re.sub(r"\\(left|right|Bigl|Bigr|displaystyle|hline)(?![A-Za-z])|\s", "", latex)
     text = re.sub(r"\\[td]?frac(?![A-Za-z])", "/", text)
     text = re.sub(r"\\[A-Za-z]+", "x", text)
     previous = None
-    while text != previous:  # innermost groups first: a fraction is as wide as its wider part, scripts are small
+    while text != previous:  # innermost groups first
         previous = text
         text = re.sub(r"/\{([^{}]*)\}\{([^{}]*)\}", lambda m: "x" * max(len(m.group(1)), len(m.group(2))), text)
         text = re.sub(r"[_^]\{([^{}]*)\}", lambda m: "x" * ((len(m.group(1)) + 1) // 2), text)
@@ -129,8 +143,23 @@ def _width(latex: str) -> int:
     return len(text)
 
 
+def _cuts(latex: str) -> list[int]:
+    """Where a line may break: before a top-level binary + − =, and after a top-level ``,\;`` or ``,\quad``."""
+    tokens = scan(latex)
+    cuts = []
+    for index, token in enumerate(tokens):
+        if not token.top:
+            continue
+        if token.text in ("+", "-", "=") and token.start > 0 and latex[token.start - 1] == " ":
+            cuts.append(token.start)
+        elif token.text == "," and index + 2 < len(tokens) and tokens[index + 1].text in (r"\;", r"\quad", r"\qquad"):
+            cuts.append(tokens[index + 2].start)
+    return cuts
+
+
 def break_lines(latex: str, width: int = LINE_WIDTH) -> str:
-    r"""Break a long sum at top-level + and − into the lines of an ``aligned`` block (short math is unchanged).
+    r"""Break long math at top-level + − = and list separators into the lines of an ``aligned`` block (short math
+    is unchanged); no line is cut shorter than a third of the width.
 
     >>> text = break_lines("x = " + " + ".join(f"a_{{{i}}}" for i in range(40)), width=40)
     >>> text.startswith(r"\begin{aligned}& x = a_{0} + a_{1} + "), text.count(r" \\ &\quad + ")
@@ -141,11 +170,10 @@ def break_lines(latex: str, width: int = LINE_WIDTH) -> str:
     if _width(latex) <= width:
         return latex
     latex = _unpair_delimiters(latex)
-    cuts = [t.start for t in scan(latex)
-            if t.top and t.text in ("+", "-", "=") and t.start > 0 and latex[t.start - 1] == " "]
+    cuts = _cuts(latex)
     lines, start = [], 0
     for position, end in zip(cuts, cuts[1:] + [len(latex)]):
-        if _width(latex[start:end]) > width and position > start:
+        if _width(latex[start:end]) > width and _width(latex[start:position]) >= width // 3:
             lines.append(latex[start:position].strip())
             start = position
     lines.append(latex[start:].strip())
@@ -233,17 +261,11 @@ def _robot_section(robot: Robot, notation: Notation) -> list[str]:
                                                  "Row $i$ gives $A_i = \\mathrm{Rot}_{x,\\alpha_{i-1}}\\,\\mathrm{Trans}_{x,a_{i-1}}\\,"
                                                  "\\mathrm{Rot}_{z,\\theta_i}\\,\\mathrm{Trans}_{z,d_i}$ (modified DH, Craig)."), ""]
     if robot.parameters:
-        values = ", ".join(f"${notation.latex(_symbol(name))} = {value:g}$" for name, value in sorted(robot.parameters.items()))
+        values = ", ".join(f"${notation.latex(symbol(name))} = {value:g}$" for name, value in sorted(robot.parameters.items()))
         lines += [r"\noindent Parameter values (the derivation keeps them symbolic): " + values + ".", ""]
     gravity = ", ".join(notation.latex(g) for g in robot.gravity)
     lines += [rf"\noindent Gravity in the base frame: $g = ({ascii_math(gravity)})$.", ""]
     return lines
-
-
-def _symbol(name: str):
-    from app.model.expressions import symbol
-
-    return symbol(name)
 
 
 def latex_document(robot: Robot, kinematics: dict, dynamics: dict | None = None, robot_id: str = "robot") -> str:

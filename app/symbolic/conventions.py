@@ -181,10 +181,7 @@ def convert_convention(robot: Robot, to: str) -> Conversion:
     if robot.convention != to:
         note = f"[{to} DH, converted by dhlab from the {robot.convention} DH table] "
         spec["description"] = (note + robot.description)[:2000]
-    spec["joints"] = [
-        {**raw, "a": _cell(row.a), "alpha": _cell(row.alpha), "d": _cell(row.d), "theta": _cell(row.theta)}
-        for raw, row in zip(robot.spec["joints"], new_rows)
-    ]
+    spec["joints"] = [{**raw, **_row_spec(row)} for raw, row in zip(robot.spec["joints"], new_rows)]
     g = base_matrix[:3, :3].T * sympy.Matrix(robot.gravity)
     spec["gravity"] = [_cell(textbook_form(c)) for c in g]
     link_steps = []
@@ -226,12 +223,11 @@ def convert_convention(robot: Robot, to: str) -> Conversion:
     except SpecError as error:
         raise ConversionError(f"the robot in {to} DH is not a valid spec: {error}") from None
 
-    T_original = compose_motions(robot.motions_to_frame(n)).frames[-1]
-    T_converted = compose_motions(base + converted.motions_to_frame(n) + tool).frames[-1]
-    difference = (T_original - T_converted).applyfunc(sympy.expand)
+    original_frames, converted_frames = _frames(robot), _frames(converted)
+    difference = (original_frames[-1] - base_matrix * converted_frames[-1] * tool_matrix).applyfunc(sympy.expand)
     reduced = [canonical_polynomial(entry) for entry in difference]
     symbolic_proof = all(r is not None and r == 0 for r in reduced)
-    error = _numeric_error(robot, converted, base_matrix, tool_matrix, G_matrices)
+    error = _numeric_error(robot, original_frames, converted_frames, base_matrix, G_matrices)
     same_T = error <= NUMERIC_TOLERANCE and (symbolic_proof or all(r is None or r == 0 for r in reduced))
     explanation = _explanation(robot.convention, to)
     steps = _steps(robot, converted, notation, base_matrix if base else None, tool_matrix if tool else None,
@@ -248,11 +244,14 @@ def _row_spec(row: DHRow) -> dict:
     return {"a": _cell(row.a), "alpha": _cell(row.alpha), "d": _cell(row.d), "theta": _cell(row.theta)}
 
 
-def _numeric_error(robot: Robot, converted: Robot, base: sympy.Matrix, tool: sympy.Matrix, G: list[sympy.Matrix]) -> float:
+def _frames(robot: Robot) -> list[sympy.Matrix]:
+    """T0^1 … T0^n, composed from the elementary motions."""
+    return compose_motions(robot.motions_to_frame(robot.dof), [4 * k for k in range(1, robot.dof + 1)]).frames
+
+
+def _numeric_error(robot: Robot, original: list[sympy.Matrix], new: list[sympy.Matrix], base: sympy.Matrix, G: list[sympy.Matrix]) -> float:
     """max |original frame k − base · converted frame k · G_k| over every frame and a few random configurations."""
     n = robot.dof
-    original = compose_motions(robot.motions_to_frame(n), [4 * k for k in range(1, n + 1)]).frames
-    new = compose_motions(converted.motions_to_frame(n), [4 * k for k in range(1, n + 1)]).frames
     # each side evaluated on its own, then multiplied as numbers: not the symbolic difference again
     sides = [*original, *new, base, *G[1:]]
     symbols = sorted(set().union(*(m.free_symbols for m in sides)), key=lambda s: s.name)

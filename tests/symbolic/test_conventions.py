@@ -13,6 +13,7 @@ gives the same T; and D(q), φ(q) and the Newton–Euler τ of the converted rob
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -60,18 +61,21 @@ def trans_x(a):
     return T
 
 
-def cell_value(text, values: dict) -> float:
-    """A cell of a (trusted, test-built or dhlab-converted) spec as a number."""
-    expr = sympy.sympify(str(text), locals={name: sympy.Symbol(name, real=True) for name in values})
-    return float(expr.subs({sympy.Symbol(k, real=True): v for k, v in values.items()}))
+@functools.lru_cache(maxsize=4096)
+def cell_function(text: str, parameters: tuple, variables: tuple):
+    """A cell of a (trusted: test-built or dhlab-converted) spec, read with sympy, as a function of q."""
+    names = {name: sympy.Symbol(name, real=True) for name in (*dict(parameters), *variables)}
+    expr = sympy.sympify(str(text), locals=names).subs({names[k]: v for k, v in parameters})
+    return sympy.lambdify([names[v] for v in variables], expr, modules="math")
 
 
 def oracle_frames(spec: dict, q) -> list[np.ndarray]:
     """T0^1 … T0^n of a spec: A_i = Rz Tz Tx Rx (standard) or Rx Tx Rz Tz (modified), numbers only."""
-    values = {**spec.get("parameters", {}), **{j["q"]: float(v) for j, v in zip(spec["joints"], q)}}
+    parameters = tuple(sorted(spec.get("parameters", {}).items()))
+    variables = tuple(j["q"] for j in spec["joints"])
     T, frames = np.eye(4), []
     for joint in spec["joints"]:
-        a, alpha, d, theta = (cell_value(joint[key], values) for key in ("a", "alpha", "d", "theta"))
+        a, alpha, d, theta = (float(cell_function(str(joint[key]), parameters, variables)(*q)) for key in ("a", "alpha", "d", "theta"))
         if spec["convention"] == "standard":
             A = rot_z(theta) @ trans_z(d) @ trans_x(a) @ rot_x(alpha)
         else:
