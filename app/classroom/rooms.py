@@ -12,7 +12,9 @@ or stalled member never slows the room or the others.  The outbox is bounded:
 ``members`` and ``control`` messages replace any pending one of their kind; a
 state arriving at a full outbox replaces every pending state (the latest
 state wins, the member sees a gap in ``seq``).  Each message is encoded as
-JSON once and the same text goes to every member.
+JSON once and the same text goes to every member.  A room broadcasts at most
+:data:`MAX_RATE_HZ` states a second: a driver sending faster has its states
+merged (nothing lost: the same state as applying them one by one).
 
 Lifetime: a room ends :data:`MAX_LIFETIME_S` after creation, or
 :data:`IDLE_TIMEOUT_S` after its last instructor socket closed (or after
@@ -29,6 +31,7 @@ import hashlib
 import hmac
 import json
 import logging
+import math
 import secrets
 import unicodedata
 from collections import deque
@@ -46,6 +49,7 @@ IDLE_TIMEOUT_S = 20 * 60.0
 SWEEP_INTERVAL_S = 30.0
 OUTBOX_LIMIT = 32  # about a second of states at 30 Hz before a slow member's pending states are conflated
 MAX_MEMBERS = 500
+MAX_RATE_HZ = 60.0  # states a room broadcasts a second at most; faster drivers are merged
 MAX_ROOMS = 200  # per process
 MEMBERS_DELAY_S = 0.05  # a burst of joins gives the instructor one members list
 NAME_MAX = 40
@@ -236,6 +240,9 @@ class Room:
         self.ended: str | None = None
         self._gone_conflated = 0
         self._members_task: asyncio.Task | None = None
+        self._pending: list[tuple[Member, dict[str, Any]]] = []  # states waiting for the next broadcast slot
+        self._flush: asyncio.Task | None = None
+        self._last_broadcast = -math.inf
         self._subscription = self.bus.subscribe(code)
         self._pump = asyncio.create_task(self._run(), name=f"room {code}")
 
@@ -302,28 +309,56 @@ class Room:
         record = await self.bus.get_state(self.code)
         return (record or {}).get(STATE + "robot")
 
-    async def drive(self, member: Member, fields: dict[str, Any]) -> int:
-        """Merge the driver's (validated) fields into the room's state and broadcast it; its seq.
+    async def drive(self, member: Member, fields: dict[str, Any]) -> int | None:
+        """Merge the driver's (validated) fields into the room's state and broadcast it; its seq, or None
+        when the broadcast is deferred (see below).
 
         Fields are merged one level: ``camera`` and ``view`` key by key, the
         others replaced; a field set to None is removed; a new robot without
-        a ``q`` removes the old q (the pages use the robot's home)."""
-        record = await self.ensure_driver(member)
+        a ``q`` removes the old q (the pages use the robot's home).  A room
+        broadcasts at most ``max_rate_hz`` states a second: a state that comes
+        sooner waits for the next slot, merged with any others that arrive
+        meanwhile (the result is the same as applying them one by one)."""
+        await self.ensure_driver(member)
+        self._pending.append((member, fields))
+        if self._flush is not None:
+            return None
+        wait = self._last_broadcast + self.registry.min_interval_s - asyncio.get_running_loop().time()
+        if wait > 0:
+            self._flush = asyncio.create_task(self._broadcast_later(wait))
+            return None
+        return await self._broadcast()
+
+    async def _broadcast_later(self, wait: float) -> None:
+        await asyncio.sleep(wait)
+        self._flush = None
+        with contextlib.suppress(RoomError):  # the room ended meanwhile
+            await self._broadcast()
+
+    async def _broadcast(self) -> int | None:
+        pending, self._pending = self._pending, []
+        record = await self._live_record()
+        delegate = record.get("delegate")
+        pending = [(m, f) for m, f in pending if m.role == "instructor" or m.id == delegate]  # control may have moved
+        if not pending:
+            return None
         state = {key: record[STATE + key] for key in STATE_KEYS if STATE + key in record}
         rev = record.get("robot_rev", 0)
-        if "robot" in fields and fields["robot"] != state.get("robot"):
-            rev += 1
-            if "q" not in fields:
-                state.pop("q", None)
-        for key, value in fields.items():
-            if value is None:
-                state.pop(key, None)
-            elif key in ("camera", "view") and isinstance(state.get(key), dict):
-                state[key] = {**state[key], **value}
-            else:
-                state[key] = value
+        for _, fields in pending:
+            if "robot" in fields and fields["robot"] != state.get("robot"):
+                rev += 1
+                if "q" not in fields:
+                    state.pop("q", None)
+            for key, value in fields.items():
+                if value is None:
+                    state.pop(key, None)
+                elif key in ("camera", "view") and isinstance(state.get(key), dict):
+                    state[key] = {**state[key], **value}
+                else:
+                    state[key] = value
+        self._last_broadcast = asyncio.get_running_loop().time()
         seq = await self.bus.next_seq(self.code)
-        body = {"type": "state", "seq": seq, "sent_at": self.clock.epoch_ms(), "driver": member.id, "robot_rev": rev, **state}
+        body = {"type": "state", "seq": seq, "sent_at": self.clock.epoch_ms(), "driver": pending[-1][0].id, "robot_rev": rev, **state}
         text = encode(body)
         slim = encode({key: value for key, value in body.items() if key != "robot"}) if "robot" in body else None
         updates: dict[str, Any] = {STATE + key: state.get(key) for key in STATE_KEYS}
@@ -417,8 +452,9 @@ class Room:
             self._gone_conflated += member.outbox.conflated
         self.members.clear()
         self._subscription.close()
-        if self._members_task is not None:
-            self._members_task.cancel()
+        for task in (self._members_task, self._flush):
+            if task is not None:
+                task.cancel()
         self.registry._forget(self)
 
     def _members_changed(self) -> None:
@@ -454,7 +490,7 @@ class RoomRegistry:
 
     def __init__(self, bus: RoomBus | None = None, clock: Clock | None = None, *, lifetime_s: float = MAX_LIFETIME_S,
                  idle_s: float = IDLE_TIMEOUT_S, max_rooms: int = MAX_ROOMS, max_members: int = MAX_MEMBERS,
-                 outbox_limit: int = OUTBOX_LIMIT):
+                 outbox_limit: int = OUTBOX_LIMIT, max_rate_hz: float | None = MAX_RATE_HZ):
         self.bus = bus if bus is not None else InMemoryBus()
         self.clock = clock or Clock()
         self.lifetime_s = lifetime_s
@@ -462,6 +498,7 @@ class RoomRegistry:
         self.max_rooms = max_rooms
         self.max_members = max_members
         self.outbox_limit = outbox_limit
+        self.min_interval_s = 1.0 / max_rate_hz if max_rate_hz else 0.0
         self.rooms: dict[str, Room] = {}
         self._created: set[str] = set()
         self._sweeper: asyncio.Task | None = None

@@ -334,9 +334,9 @@ def test_fifty_students_get_every_state(tmp_path):
     for log in healthy:
         assert log.error is None and log.final, log.summary()
         assert log.seqs == list(range(log.seqs[0], log.seqs[0] + len(log.seqs))), f"{log.name} missed states"
-        assert log.seqs[-1] == sent["sent"] + 1  # the robot's first state plus every state sent
+        assert log.seqs[-1] == after["seq"]  # the last state broadcast (a late send merges into the next, at 60 Hz)
     leaver = next(log for log in logs if log.name == "leaver")
     assert leaver.seqs and not leaver.final
     assert before["students"] == students + 2 and before["following"] == students + 2
-    assert after["students"] == 1 and after["seq"] == sent["sent"] + 1  # only the stalled one is still connected
+    assert after["students"] == 1 and sent["sent"] // 2 < after["seq"] <= sent["sent"] + 1  # only the stalled one is still connected
     assert after["conflated"] > 0  # the stalled student's outbox reached its bound: the latest state won

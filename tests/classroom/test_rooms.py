@@ -43,7 +43,9 @@ async def settle() -> None:
 
 
 async def room_with(registry=None, students=1):
-    registry = registry or RoomRegistry(clock=ManualClock())
+    """A room with its instructor and ``students``; by default without the broadcast rate cap (the tests drive
+    states back to back and expect one broadcast each)."""
+    registry = registry or RoomRegistry(clock=ManualClock(), max_rate_hz=None)
     created = await registry.create()
     room = await registry.open(created["code"])
     instructor = await room.join("instructor", created["token"])
@@ -129,6 +131,36 @@ def test_merge_rules():
     assert "step" not in fourth
     assert fifth["robot"] == "scara" and "q" not in fifth and fifth["robot_rev"] == 2
     assert [m["seq"] for m in (first, second, third, fourth, fifth)] == [1, 2, 3, 4, 5]
+
+
+def test_a_fast_driver_is_merged_to_the_rate_cap():
+    """Five states back to back at the 60 Hz cap: the first goes out at once, the other four as one merged state."""
+    async def scenario():
+        registry = RoomRegistry(clock=ManualClock())
+        _, _, room, instructor, (alice,) = await room_with(registry)
+        texts(alice)
+        seqs = [await room.drive(instructor, {"robot": "planar-2r", "q": [0.0, 0.0], "camera": {"up": [0, 0, 1]}})]
+        seqs.append(await room.drive(instructor, {"q": [0.1, 0.0], "camera": {"position": [1, 2, 3]}}))
+        seqs.append(await room.drive(instructor, {"step": 2, "view": {"frames": False}}))
+        seqs.append(await room.drive(instructor, {"q": [0.3, 0.0], "step": None}))
+        await room.hand(instructor, alice.id)
+        seqs.append(await room.drive(alice, {"view": {"ellipsoid": True}}))
+        await asyncio.sleep(registry.min_interval_s * 2)
+        await settle()
+        # a delegate's pending state is dropped when control moves before its slot
+        await room.drive(alice, {"q": [0.9, 0.9]})  # the slot is free: broadcast at once
+        await room.drive(alice, {"q": [1.0, 1.0]})  # waits
+        await room.take_back(instructor)
+        await asyncio.sleep(registry.min_interval_s * 2)
+        await settle()
+        return seqs, [m for m in texts(alice) if m["type"] == "state"]
+    seqs, states = run(scenario())
+    assert seqs == [1, None, None, None, None]
+    assert [s["seq"] for s in states] == [1, 2, 3]
+    merged = states[1]
+    assert merged["q"] == [0.3, 0.0] and "step" not in merged and merged["camera"] == {"up": [0, 0, 1], "position": [1, 2, 3]}
+    assert merged["view"] == {"frames": False, "ellipsoid": True} and merged["driver"] != states[0]["driver"]  # alice's came last
+    assert states[2]["q"] == [0.9, 0.9]
 
 
 def test_robot_only_when_the_member_lacks_it():
