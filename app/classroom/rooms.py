@@ -14,7 +14,8 @@ state arriving at a full outbox replaces every pending state (the latest
 state wins, the member sees a gap in ``seq``).  Each message is encoded as
 JSON once and the same text goes to every member.  A room broadcasts at most
 :data:`MAX_RATE_HZ` states a second: a driver sending faster has its states
-merged (nothing lost: the same state as applying them one by one).
+merged (nothing lost: the same state as applying them one by one); short
+bursts of :data:`RATE_BURST` go out one by one.
 
 Lifetime: a room ends :data:`MAX_LIFETIME_S` after creation, or
 :data:`IDLE_TIMEOUT_S` after its last instructor socket closed (or after
@@ -49,7 +50,8 @@ IDLE_TIMEOUT_S = 20 * 60.0
 SWEEP_INTERVAL_S = 30.0
 OUTBOX_LIMIT = 32  # about a second of states at 30 Hz before a slow member's pending states are conflated
 MAX_MEMBERS = 500
-MAX_RATE_HZ = 60.0  # states a room broadcasts a second at most; faster drivers are merged
+MAX_RATE_HZ = 60.0  # states a room broadcasts a second at most, on average; faster drivers are merged
+RATE_BURST = 5  # a late send and the next one (sender jitter) still go out one by one
 MAX_ROOMS = 200  # per process
 MEMBERS_DELAY_S = 0.05  # a burst of joins gives the instructor one members list
 NAME_MAX = 40
@@ -242,7 +244,8 @@ class Room:
         self._members_task: asyncio.Task | None = None
         self._pending: list[tuple[Member, dict[str, Any]]] = []  # states waiting for the next broadcast slot
         self._flush: asyncio.Task | None = None
-        self._last_broadcast = -math.inf
+        self._tokens = float(registry.rate_burst)
+        self._token_time = -math.inf
         self._subscription = self.bus.subscribe(code)
         self._pump = asyncio.create_task(self._run(), name=f"room {code}")
 
@@ -323,14 +326,30 @@ class Room:
         self._pending.append((member, fields))
         if self._flush is not None:
             return None
-        wait = self._last_broadcast + self.registry.min_interval_s - asyncio.get_running_loop().time()
+        wait = self._take_slot()
         if wait > 0:
             self._flush = asyncio.create_task(self._broadcast_later(wait))
             return None
         return await self._broadcast()
 
+    def _take_slot(self) -> float:
+        """A token bucket (``max_rate_hz``, bursts of ``rate_burst``): 0 if a broadcast may go now (and takes
+        its token), else how long until one may."""
+        rate = self.registry.max_rate_hz
+        if not rate:
+            return 0.0
+        now = asyncio.get_running_loop().time()
+        self._tokens = min(float(self.registry.rate_burst), self._tokens + (now - self._token_time) * rate)
+        self._token_time = now
+        if self._tokens >= 1.0:
+            self._tokens -= 1.0
+            return 0.0
+        return (1.0 - self._tokens) / rate
+
     async def _broadcast_later(self, wait: float) -> None:
-        await asyncio.sleep(wait)
+        while wait > 0:
+            await asyncio.sleep(wait)
+            wait = self._take_slot()
         self._flush = None
         with contextlib.suppress(RoomError):  # the room ended meanwhile
             await self._broadcast()
@@ -356,7 +375,6 @@ class Room:
                     state[key] = {**state[key], **value}
                 else:
                     state[key] = value
-        self._last_broadcast = asyncio.get_running_loop().time()
         seq = await self.bus.next_seq(self.code)
         body = {"type": "state", "seq": seq, "sent_at": self.clock.epoch_ms(), "driver": pending[-1][0].id, "robot_rev": rev, **state}
         text = encode(body)
@@ -490,7 +508,7 @@ class RoomRegistry:
 
     def __init__(self, bus: RoomBus | None = None, clock: Clock | None = None, *, lifetime_s: float = MAX_LIFETIME_S,
                  idle_s: float = IDLE_TIMEOUT_S, max_rooms: int = MAX_ROOMS, max_members: int = MAX_MEMBERS,
-                 outbox_limit: int = OUTBOX_LIMIT, max_rate_hz: float | None = MAX_RATE_HZ):
+                 outbox_limit: int = OUTBOX_LIMIT, max_rate_hz: float | None = MAX_RATE_HZ, rate_burst: int = RATE_BURST):
         self.bus = bus if bus is not None else InMemoryBus()
         self.clock = clock or Clock()
         self.lifetime_s = lifetime_s
@@ -498,7 +516,8 @@ class RoomRegistry:
         self.max_rooms = max_rooms
         self.max_members = max_members
         self.outbox_limit = outbox_limit
-        self.min_interval_s = 1.0 / max_rate_hz if max_rate_hz else 0.0
+        self.max_rate_hz = max_rate_hz
+        self.rate_burst = rate_burst
         self.rooms: dict[str, Room] = {}
         self._created: set[str] = set()
         self._sweeper: asyncio.Task | None = None

@@ -134,33 +134,34 @@ def test_merge_rules():
 
 
 def test_a_fast_driver_is_merged_to_the_rate_cap():
-    """Five states back to back at the 60 Hz cap: the first goes out at once, the other four as one merged state."""
+    """Back-to-back states at the 60 Hz cap: a burst of 5 goes out one by one, the rest as one merged state."""
     async def scenario():
         registry = RoomRegistry(clock=ManualClock())
         _, _, room, instructor, (alice,) = await room_with(registry)
         texts(alice)
         seqs = [await room.drive(instructor, {"robot": "planar-2r", "q": [0.0, 0.0], "camera": {"up": [0, 0, 1]}})]
+        seqs += [await room.drive(instructor, {"q": [0.01 * k, 0.0]}) for k in range(1, 5)]
         seqs.append(await room.drive(instructor, {"q": [0.1, 0.0], "camera": {"position": [1, 2, 3]}}))
         seqs.append(await room.drive(instructor, {"step": 2, "view": {"frames": False}}))
         seqs.append(await room.drive(instructor, {"q": [0.3, 0.0], "step": None}))
         await room.hand(instructor, alice.id)
         seqs.append(await room.drive(alice, {"view": {"ellipsoid": True}}))
-        await asyncio.sleep(registry.min_interval_s * 2)
+        await asyncio.sleep(0.1)
         await settle()
+        sent = [m for m in texts(alice) if m["type"] == "state"]
         # a delegate's pending state is dropped when control moves before its slot
-        await room.drive(alice, {"q": [0.9, 0.9]})  # the slot is free: broadcast at once
-        await room.drive(alice, {"q": [1.0, 1.0]})  # waits
+        room._tokens, room._token_time = 0.0, asyncio.get_running_loop().time()  # no slot free now
+        await room.drive(alice, {"q": [1.0, 1.0]})
         await room.take_back(instructor)
-        await asyncio.sleep(registry.min_interval_s * 2)
+        await asyncio.sleep(0.1)
         await settle()
-        return seqs, [m for m in texts(alice) if m["type"] == "state"]
-    seqs, states = run(scenario())
-    assert seqs == [1, None, None, None, None]
-    assert [s["seq"] for s in states] == [1, 2, 3]
-    merged = states[1]
+        return seqs, sent, [m for m in texts(alice) if m["type"] == "state"]
+    seqs, states, after = run(scenario())
+    assert seqs == [1, 2, 3, 4, 5, None, None, None, None]
+    assert [s["seq"] for s in states] == [1, 2, 3, 4, 5, 6] and after == []
+    merged = states[-1]
     assert merged["q"] == [0.3, 0.0] and "step" not in merged and merged["camera"] == {"up": [0, 0, 1], "position": [1, 2, 3]}
     assert merged["view"] == {"frames": False, "ellipsoid": True} and merged["driver"] != states[0]["driver"]  # alice's came last
-    assert states[2]["q"] == [0.9, 0.9]
 
 
 def test_robot_only_when_the_member_lacks_it():
