@@ -365,11 +365,13 @@ def _problem_message(problem: ProblemError, text: str | None) -> dict[str, Any]:
 
 
 async def _send_problem(websocket: WebSocket, problem: ProblemError, text: str | None) -> None:
-    await websocket.send_text(json.dumps(_problem_message(problem, text)))
+    """Before the join (no outbox yet): best effort, a socket that has gone is noticed at the next receive."""
+    with contextlib.suppress(Exception):
+        await websocket.send_text(json.dumps(_problem_message(problem, text)))
 
 
 async def _refuse(websocket: WebSocket, problem: ProblemError, close_code: int, text: str | None = None) -> None:
     with contextlib.suppress(Exception):
         async with asyncio.timeout(CLOSE_TIMEOUT_S):
-            await _send_problem(websocket, problem, text)
+            await websocket.send_text(json.dumps(_problem_message(problem, text)))
             await websocket.close(close_code)
