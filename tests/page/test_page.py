@@ -210,8 +210,7 @@ def test_a_link_reproduces_an_edited_robot_in_a_new_browser(page, browser, serve
     a.fill("1.5")
     set_joint(page, 0, 0.0)
     set_joint(page, 1, 0.5)
-    page.wait_for_function("location.hash.includes('spec=') || location.hash.includes('l1')", timeout=10_000)
-    page.wait_for_timeout(400)
+    page.wait_for_function("location.hash.includes('spec=') && /[#&]q=0(\\.0+)?,0\\.5(&|$)/.test(location.hash)", timeout=20_000)
     link = page.evaluate("location.href")
     other = browser.new_context(viewport={"width": 1200, "height": 800})
     try:
