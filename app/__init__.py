@@ -1,3 +1,3 @@
 """dhlab: derive and explore manipulator kinematics and dynamics from DH tables."""
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
