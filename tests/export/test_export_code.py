@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from app import __version__
 from app.export import export_derivation
 from app.numeric.model import NumericRobot
 
@@ -146,7 +147,7 @@ def test_generated_code_says_what_made_it(answers):
     robot, kinematics, dynamics = answers("scara")
     text = export_derivation(robot, "python", kinematics, dynamics, "scara").files["scara.py"]
     header = text.split('"""')[1]
-    assert "SCARA" in header and "modified DH convention" in header and "dhlab 0.1.0" in header
+    assert "SCARA" in header and "modified DH convention" in header and f"dhlab {__version__}" in header
     files = export_derivation(robot, "c", kinematics, dynamics, "scara").files
     assert list(files) == ["scara.h", "scara.c"]
     assert "#include <math.h>" in files["scara.c"] and '#include "scara.h"' in files["scara.c"]
