@@ -18,6 +18,7 @@ from __future__ import annotations
 import random
 import re
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import sympy
 
@@ -30,6 +31,7 @@ TARGET = re.compile(
     r"^\s*(?:(?P<det>det)|(?P<V>V)|(?P<name>A\d|T0_\d|T|J|D|c|phi|tau)\s*\[\s*(?P<indices>\d+(?:\s*,\s*\d+)*)\s*\])\s*$"
 )
 SAMPLES = 24
+READ_BACK_LENGTH = 10_000_000  # dhlab's own results (a PUMA D entry is ~1,700 characters)
 TOLERANCE = 1e-8
 
 
@@ -73,60 +75,138 @@ def parse_answer(robot: Robot, answer: str) -> sympy.Expr:
     return parse_expression(answer, names=_Shorthand(robot.joint_variables, {s.name for s in robot.symbols()}))
 
 
-def expected_value(robot: Robot, target: str) -> sympy.Expr:
-    """dhlab's value of one quantity named as in CONTRACT.md: A3[2,4], T[1,1], T0_3[1,1], J[1,2], det, D[1,2],
-    c[1,2,1], V, phi[1], tau[2] (1-based indices)."""
-    from app.symbolic import dynamics as dyn
-    from app.symbolic.kinematics import chain_kinematics, forward_kinematics, geometric_jacobian, link_transforms
-    from app.symbolic.singularity import jacobian_singularity
+@dataclass(frozen=True)
+class Target:
+    """One checkable quantity: ``name`` (A, T, J, det, D, c, V, phi, tau), the frame of A_i / T0^k, 1-based indices."""
 
+    name: str
+    frame: int | None
+    indices: tuple[int, ...]
+
+    @property
+    def kind(self) -> str:
+        """Which derivation holds it: ``kinematics`` or ``dynamics``."""
+        return "kinematics" if self.name in ("A", "T", "J", "det") else "dynamics"
+
+
+def target_kind(target: str) -> str | None:
+    """``kinematics`` or ``dynamics``: which derivation answers ``target`` (None when it is not a target at all).
+
+    >>> target_kind("T0_3[1,4]"), target_kind("c[1,2,1]"), target_kind("Q[1]")
+    ('kinematics', 'dynamics', None)
+    """
+    match = TARGET.match(target or "")
+    if not match:
+        return None
+    name = match.group("name") or ""
+    return "kinematics" if match.group("det") or name in ("T", "J") or name[:1] in ("A", "T") else "dynamics"
+
+
+def parse_target(robot: Robot, target: str) -> Target:
+    """The target named as in CONTRACT.md (A3[2,4], T[1,1], T0_3[1,1], J[1,2], det, D[1,2], c[1,2,1], V, phi[1],
+    tau[2]; 1-based indices), checked against the robot; CheckError says what is wrong."""
     match = TARGET.match(target or "")
     if not match:
         raise CheckError(f"unknown target {target!r}; use e.g. A3[2,4], T[1,1], T0_3[1,1], J[1,2], det, D[1,2], c[1,2,1], V, phi[1], tau[2]")
     n = robot.dof
     if match.group("det"):
-        return jacobian_singularity(robot).determinant
+        return Target("det", None, ())
     name = match.group("name") or "V"
-    indices = [int(i) for i in match.group("indices").split(",")] if match.group("indices") else []
+    indices = tuple(int(i) for i in match.group("indices").split(",")) if match.group("indices") else ()
     if name in ("D", "c", "V", "phi", "tau") and not robot.has_dynamics:
         raise CheckError("this robot has no links (masses and inertias), so it has no dynamics to check")
 
-    def entry(matrix: sympy.Matrix, rows: int, cols: int) -> sympy.Expr:
+    def entry(rows: int, cols: int) -> None:
         if len(indices) != 2 or not (1 <= indices[0] <= rows and 1 <= indices[1] <= cols):
             raise CheckError(f"{name} is {rows}×{cols}: give [row, column] with 1 ≤ row ≤ {rows}, 1 ≤ column ≤ {cols}")
-        return matrix[indices[0] - 1, indices[1] - 1]
 
+    frame = None
     if name.startswith("A"):
-        i = int(name[1:])
-        if not 1 <= i <= n:
+        frame = int(name[1:])
+        if not 1 <= frame <= n:
             raise CheckError(f"the robot has A1 … A{n}")
-        return entry(link_transforms(robot)[i - 1], 4, 4)
+        entry(4, 4)
+        return Target("A", frame, indices)
     if name == "T" or name.startswith("T0_"):
-        k = n if name == "T" else int(name[3:])
-        if not 1 <= k <= n:
+        frame = n if name == "T" else int(name[3:])
+        if not 1 <= frame <= n:
             raise CheckError(f"the robot has T0_1 … T0_{n}")
-        return entry(forward_kinematics(robot)[k - 1], 4, 4)
+        entry(4, 4)
+        return Target("T", frame, indices)
     if name == "J":
-        return entry(geometric_jacobian(robot, chain_kinematics(robot)), 6, n)
-    bodies = dyn.body_jacobians(robot)
-    D = dyn.inertia_matrix(robot, bodies)
-    if name == "D":
-        return entry(D, n, n)
-    if name == "c":
+        entry(6, n)
+    elif name == "D":
+        entry(n, n)
+    elif name == "c":
         if len(indices) != 3 or not all(1 <= i <= n for i in indices):
             raise CheckError(f"c needs three indices [i,j,k], each from 1 to {n}")
-        return dyn.christoffel_symbols(D, robot.joint_variables)[tuple(indices)]
-    V = dyn.potential_energy(robot, bodies)
-    if name == "V":
-        return V
-    if len(indices) != 1 or not 1 <= indices[0] <= n:
+    elif name != "V" and (len(indices) != 1 or not 1 <= indices[0] <= n):
         raise CheckError(f"{name} needs one index from 1 to {n}")
-    phi = dyn.gravity_vector(V, robot.joint_variables)
-    if name == "phi":
-        return phi[indices[0] - 1]
+    return Target(name, frame, indices)
+
+
+def expected_text(robot: Robot, target: str, derivation: Mapping) -> str | None:
+    """The value of ``target`` as printed in a /api/kinematics or /api/dynamics answer of ``robot`` (the one
+    :meth:`Target.kind` names), or None when that answer does not hold it (T0_k for k < n) or the target is wrong.
+
+    >>> from app.model import load_robot
+    >>> from app.symbolic.derivation import derive_kinematics
+    >>> robot = load_robot("planar-2r")
+    >>> expected_text(robot, "T[1,4]", derive_kinematics(robot))
+    'l1*cos(q1) + l2*cos(q1 + q2)'
+    """
+    try:
+        t = parse_target(robot, target)
+        r, c = (t.indices[0] - 1, t.indices[1] - 1) if len(t.indices) == 2 else (0, 0)
+        if t.name == "A":
+            return derivation["A"][t.frame - 1]["entries"][r][c]
+        if t.name == "T":
+            return derivation["T"]["entries"][r][c] if t.frame == robot.dof else None
+        if t.name in ("J", "D"):
+            return derivation["jacobian" if t.name == "J" else "D"]["entries"][r][c]
+        if t.name == "det":
+            return derivation["singularity"]["expression"]["expr"]
+        if t.name == "c":
+            i, j, k = t.indices
+            return next((s["expr"] for s in derivation["christoffel"] if (s["i"], s["j"], s["k"]) == (i, j, k)), "0")
+        if t.name == "V":
+            return derivation["V"]["expr"]
+        return derivation[t.name][t.indices[0] - 1]["expr"]
+    except (CheckError, KeyError, IndexError, TypeError):
+        return None
+
+
+def expected_value(robot: Robot, target: str) -> sympy.Expr:
+    """dhlab's value of one quantity named as in CONTRACT.md (:func:`parse_target`), derived here."""
+    from app.symbolic import dynamics as dyn
+    from app.symbolic.kinematics import chain_kinematics, forward_kinematics, geometric_jacobian, link_transforms
+    from app.symbolic.singularity import jacobian_singularity
+
+    t = parse_target(robot, target)
+    if t.name == "det":
+        return jacobian_singularity(robot).determinant
+    at = (t.indices[0] - 1, t.indices[1] - 1) if len(t.indices) == 2 else None
+    if t.name == "A":
+        return link_transforms(robot)[t.frame - 1][at]
+    if t.name == "T":
+        return forward_kinematics(robot)[t.frame - 1][at]
+    if t.name == "J":
+        return geometric_jacobian(robot, chain_kinematics(robot))[at]
     q = robot.joint_variables
+    bodies = dyn.body_jacobians(robot)
+    D = dyn.inertia_matrix(robot, bodies)
+    if t.name == "D":
+        return D[at]
+    if t.name == "c":
+        return dyn.christoffel_symbols(D, q)[t.indices]
+    V = dyn.potential_energy(robot, bodies)
+    if t.name == "V":
+        return V
+    phi = dyn.gravity_vector(V, q)
+    if t.name == "phi":
+        return phi[t.indices[0] - 1]
     C = dyn.coriolis_matrix(dyn.christoffel_symbols(D, q), dyn.velocity_symbols(q))
-    return dyn.joint_torques(D, C, phi, dyn.velocity_symbols(q), dyn.acceleration_symbols(q))[indices[0] - 1]
+    return dyn.joint_torques(D, C, phi, dyn.velocity_symbols(q), dyn.acceleration_symbols(q))[t.indices[0] - 1]
 
 
 def _samples(robot: Robot, symbols: set[sympy.Symbol], count: int, use_robot_values: bool) -> list[dict]:
@@ -217,9 +297,19 @@ def _hint(robot: Robot, expected: sympy.Expr, answer: sympy.Expr, difference: sy
     return "the answer differs from the right one; compare term by term"
 
 
-def check_answer(robot: Robot, target: str, answer_text: str) -> dict:
-    """The /api/check answer: correct, expected, answer, difference, counterexample, hint."""
-    expected = sympy.sympify(expected_value(robot, target))
+def check_answer(robot: Robot, target: str, answer_text: str, cached_expected: str | None = None) -> dict:
+    """The /api/check answer: correct, expected, answer, difference, counterexample, hint.
+
+    ``cached_expected`` is dhlab's value of the target as printed in a cached
+    derivation (:func:`expected_text`); it is read back with the whitelisting
+    parser instead of deriving the value again.  Without it the value is derived
+    (:func:`expected_value`).
+    """
+    if cached_expected is None:
+        expected = sympy.sympify(expected_value(robot, target))
+    else:
+        parse_target(robot, target)  # the same errors for a wrong target either way
+        expected = parse_expression(cached_expected, max_length=READ_BACK_LENGTH)
     try:
         answer = parse_answer(robot, answer_text)
     except ExpressionError as error:
