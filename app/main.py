@@ -25,6 +25,7 @@ from app.api.middleware import BodyLimitMiddleware, SecureHeadersMiddleware
 from app.api.problems import install_problem_handlers
 from app.api.routes import check, derivations, evaluate, export, health, robots, session, viewer
 from app.api.routes import rooms as classroom_rooms
+from app.api.routes import simulate as simulation
 from app.api.settings import Settings
 from app.api.workers import DerivationService
 from app.model.spec import builtin_robot_ids, load_robot
@@ -86,7 +87,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
     )
     app.state.settings = settings
     install_problem_handlers(app)
-    for module in (health, robots, derivations, evaluate, check, session, viewer, export, classroom_rooms):
+    for module in (health, robots, derivations, evaluate, check, session, viewer, export, classroom_rooms, simulation):
         app.include_router(module.router)
 
     @app.get("/", include_in_schema=False)
