@@ -174,6 +174,9 @@ def print_report(base: dict, room: dict, args: argparse.Namespace) -> None:
     print(f"  {'':34}{'200 room':>10}{'baseline':>10}{'ratio':>9}".replace("200", str(args.students)))
     for name, value, baseline, unit in rows:
         print(f"  {name:34}{value:8.1f}{unit:>2}{baseline:8.1f}{unit:>2}{ratio(value, baseline):>9}")
+    own, own_base = room["sent"].get("own_ms") or [], base["sent"].get("own_ms") or []
+    print(f"  the instructor's own copy back (its send → the broadcast it receives): p50 {percentile(own, 50):.1f} ms, "
+          f"p95 {percentile(own, 95):.1f} ms (baseline run {percentile(own_base, 95):.1f} ms)")
     print(f"  dropped states (seq gaps), healthy students: {r['gaps']} in {r['students_with_gaps']} students; "
           f"final state received by {r['final']}/{r['students']}; fewest states received {r['received_min']}/{r['sent']}")
     print(f"  deliveries measured: {r['deliveries']}; server CPU {room['server_cpu_per_s']:.2f} s/s while driving; "
