@@ -334,7 +334,9 @@ def command_serve(host: str, port: int) -> None:
 
     print(f"dhlab: serving on http://{host}:{port}/ (Ctrl+C to stop)", flush=True)
     app = create_app()
-    uvicorn.run(app, host=host, port=port, log_level="warning", ws_max_size=app.state.settings.max_body_bytes)
+    uvicorn.run(app, host=host, port=port, log_level="warning", ws_max_size=app.state.settings.max_body_bytes,
+                # per-message deflate costs ~40 % of a room's fan-out CPU for small JSON messages
+                ws_per_message_deflate=False)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from typing import Any, Callable
 
 import numpy as np
@@ -39,6 +40,7 @@ from app.numeric.singular_sets import WARNING_DISTANCE, SingularSets
 from app.viewer.scene import ArmScene
 
 Push = Callable[[dict[str, Any]], None]
+CAMERA_REPORT_INTERVAL = 0.1  # s: camera reports to the page at most 10 a second
 
 
 class PageSession:
@@ -57,6 +59,7 @@ class PageSession:
         self.show_frames = True
         self.show_ellipsoid = True
         self._lock = threading.RLock()
+        self._camera_reported = 0.0
 
     # -- the page's messages ----------------------------------------------------------------------
     def set_robot(self, robot: Robot) -> dict[str, Any]:
@@ -146,7 +149,30 @@ class PageSession:
         with self._lock:
             self.client = client
             self._rebuild_scene()
+        client.camera.on_update(self._camera_moved)
         self.push({"type": "viewer", "connected": True})
+
+    def set_camera(self, position=None, look_at=None, up=None) -> None:
+        """Point this tab's 3D camera (a student following a room sees what the instructor sees)."""
+        with self._lock:
+            if self.client is None:
+                return
+            camera = self.client.camera
+            if up is not None:
+                camera.up_direction = tuple(up)
+            if position is not None:
+                camera.position = tuple(position)
+            if look_at is not None:
+                camera.look_at = tuple(look_at)
+
+    def _camera_moved(self, camera: Any) -> None:
+        """Tell the page where its camera is (at most every CAMERA_REPORT_INTERVAL s): an instructor's page sends it to the room."""
+        now = time.monotonic()
+        if now - self._camera_reported < CAMERA_REPORT_INTERVAL:
+            return
+        self._camera_reported = now
+        self.push({"type": "camera", "position": [float(v) for v in camera.position], "look_at": [float(v) for v in camera.look_at],
+                   "up": [float(v) for v in camera.up_direction]})
 
     def detach(self, client: Any) -> None:
         with self._lock:

@@ -484,3 +484,23 @@ def test_relay_attaches_the_tabs_viewer_through_the_apps_port(client):
             assert isinstance(viewer.receive_bytes(), bytes)  # viser's scene messages come back through the relay
         disconnected = receive_until(ws, lambda m: m["type"] == "viewer")[-1]
         assert disconnected == {"type": "viewer", "connected": False}
+
+
+def test_a_binary_frame_is_415_and_the_session_survives(client):
+    """Regression: receive_text raised KeyError('text') on a binary frame and the session socket died."""
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        set_robot(ws, "planar-2r")
+        ws.send_bytes(b"\x00\x01")
+        assert_problem(reply_to(ws), 415, ["body"])
+        assert_alive(ws)
+
+
+@pytest.mark.parametrize("field, value", [("position", [1, 2]), ("look_at", [0, "x", 0]), ("up", [0, 0, True]), ("position", "up")])
+def test_camera_vectors_are_checked(client, field, value):
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        set_robot(ws, "planar-2r")
+        send(ws, json.dumps({"type": "camera", field: value}))
+        assert_problem(reply_to(ws), 422, [field])
+        assert_alive(ws)

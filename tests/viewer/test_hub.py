@@ -17,7 +17,7 @@ from app.model import load_robot
 from app.numeric import NumericRobot
 from app.viewer.hub import ViewerHub, session_id_of
 
-from .support import FakeViserClient, wait_for
+from .support import FakeViserClient, camera_message, wait_for
 
 
 @pytest.fixture(scope="module")
@@ -230,3 +230,21 @@ def test_port_is_a_real_free_port_on_loopback(hub):
     stopped = ViewerHub()
     with pytest.raises(RuntimeError):
         stopped.port
+
+
+def test_the_camera_is_reported_to_the_page_and_can_be_pointed(hub):
+    """An instructor's page learns where its camera is (to send it to a room); a student's can be pointed there."""
+    session, page = open_tab(hub)
+    try:
+        session.set_robot(load_robot("planar-2r"))
+        with FakeViserClient(url(hub, session.sid)) as viewer:
+            attached(session)
+            time.sleep(0.15)  # past the report throttle, so the next camera message is reported
+            moved = {**camera_message(), "position": [0.5, -3.0, 2.0], "look_at": [0.1, 0.2, 0.3]}
+            viewer.send(moved)
+            report = wait_for(lambda: [m for m in page.of_type("camera") if m["position"] == [0.5, -3.0, 2.0]], what="a camera report")[-1]
+            assert report["look_at"] == pytest.approx([0.1, 0.2, 0.3]) and report["up"] == pytest.approx([0.0, 0.0, 1.0])
+            session.set_camera(position=[1.0, 1.0, 1.0], look_at=[0.0, 0.0, 0.0], up=[0.0, 0.0, 1.0])
+            assert session.client.camera.position == pytest.approx([1.0, 1.0, 1.0])
+    finally:
+        hub.close_session(session)

@@ -34,7 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from app.api.problems import ProblemError, problem_body
 from app.api.robot_input import robot_from_request
-from app.api.routes.session import _parse
+from app.api.routes.session import parse_message, receive_text
 from app.api.schemas import problem_responses
 from app.classroom.rooms import TITLE_MAX, Member, Room, RoomError, RoomRegistry
 
@@ -176,7 +176,7 @@ async def _join(websocket: WebSocket, room: Room, limit: int) -> Member | None:
     while True:
         try:
             async with asyncio.timeout_at(deadline):
-                text = await _receive_text(websocket)
+                text = await receive_text(websocket)
         except TimeoutError:
             await _refuse(websocket, ProblemError(408, "send a join message first", [{"loc": ["type"], "msg": "no join"}]), 4408)
             return None
@@ -212,7 +212,7 @@ async def _receive_all(websocket: WebSocket, room: Room, member: Member, limit: 
     while True:
         text = None
         try:
-            text = await _receive_text(websocket)
+            text = await receive_text(websocket)
             if text is None:
                 return
             message = _parse_message(text, limit)
@@ -333,19 +333,9 @@ def _view_problems(view: Any) -> list[dict[str, Any]]:
 def _parse_message(text: str, limit: int) -> dict[str, Any]:
     """The page session's parsing rules (size cap, strict JSON, an object); deep nesting is malformed too."""
     try:
-        return _parse(text, limit)
+        return parse_message(text, limit)
     except RecursionError:
         raise ProblemError(400, "the message is not valid JSON", [{"loc": ["body"], "msg": "malformed JSON"}]) from None
-
-
-async def _receive_text(websocket: WebSocket) -> str | None:
-    """The next text message; None when the socket closed; ProblemError for a binary one."""
-    message = await websocket.receive()
-    if message["type"] == "websocket.disconnect":
-        return None
-    if message.get("text") is not None:
-        return message["text"]
-    raise ProblemError(415, "messages are JSON text frames", [{"loc": ["body"], "msg": "binary frame"}])
 
 
 def _request_id(message: dict[str, Any]) -> Any:

@@ -14,6 +14,7 @@ import asyncio
 import contextlib
 import json
 import logging
+import math
 from typing import Any
 
 from fastapi import APIRouter, Request, WebSocket, WebSocketDisconnect
@@ -48,10 +49,13 @@ async def session_socket(websocket: WebSocket) -> None:
     await outbox.put({"type": "hello", "sid": session.sid, "viewer_path": VIEWER_PATH, "viewer_socket": f"/viser-ws/{session.sid}"})
     try:
         while True:
-            text = await websocket.receive_text()
             reply = None
+            text = ""
             try:
-                message = _parse(text, limit)
+                text = await receive_text(websocket)
+                if text is None:
+                    break
+                message = parse_message(text, limit)
                 kind = message.get("type")
                 if kind == "robot":
                     reply, robot = await _set_robot(session, message)
@@ -62,8 +66,10 @@ async def session_socket(websocket: WebSocket) -> None:
                     reply = _set_state(session, message)
                 elif kind == "view":
                     session.set_view(bool(message.get("frames", True)), bool(message.get("ellipsoid", True)))
+                elif kind == "camera":
+                    _set_camera(session, message)
                 else:
-                    raise ProblemError(422, "unknown message type; expected robot, state or view", [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}])
+                    raise ProblemError(422, "unknown message type; expected robot, state, view or camera", [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}])
             except ProblemError as problem:
                 reply = {"type": "problem", "request": _request_id(text), "problem": problem_body(problem.status, problem.detail, problem.errors)}
             if reply is not None:
@@ -91,6 +97,33 @@ def scene_state(sid: str, request: Request) -> dict[str, Any]:
     return session.scene_state()
 
 
+async def receive_text(websocket: WebSocket) -> str | None:
+    """The next text message; None when the socket closed; a 415 ProblemError for a binary frame."""
+    message = await websocket.receive()
+    if message["type"] == "websocket.disconnect":
+        return None
+    if message.get("text") is not None:
+        return message["text"]
+    raise ProblemError(415, "messages are JSON text frames", [{"loc": ["body"], "msg": "binary frame"}])
+
+
+def _set_camera(session: PageSession, message: dict[str, Any]) -> None:
+    """Point the tab's 3D camera (a student following a room sees the instructor's view)."""
+    vectors = {}
+    for name in ("position", "look_at", "up"):
+        value = message.get(name)
+        if value is None:
+            continue
+        if not (isinstance(value, list) and len(value) == 3 and all(_finite_number(v) for v in value)):
+            raise ProblemError(422, f"{name} must be 3 finite numbers", [{"loc": [name], "msg": "expected [x, y, z]"}])
+        vectors[name] = [float(v) for v in value]
+    session.set_camera(**vectors)
+
+
+def _finite_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 async def _drain(websocket: WebSocket, outbox: asyncio.Queue) -> None:
     while (message := await outbox.get()) is not None:
         try:
@@ -99,7 +132,7 @@ async def _drain(websocket: WebSocket, outbox: asyncio.Queue) -> None:
             return
 
 
-def _parse(text: str, limit: int) -> dict[str, Any]:
+def parse_message(text: str, limit: int) -> dict[str, Any]:
     if len(text) > limit:
         raise ProblemError(413, f"a message may have at most {limit} bytes", [{"loc": ["body"], "msg": "message too large"}])
     try:
