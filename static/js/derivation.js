@@ -2,6 +2,7 @@
 // as a collapsible section rendered with KaTeX in idle time, a progress indicator, and clear errors.
 
 import {postJSON} from "./api.js";
+import {createChecker} from "./checker.js";
 import {copyText, debounce, flashLabel, h} from "./dom.js";
 import {canonicalJSON} from "./state.js";
 import {renderDisplay} from "./math.js";
@@ -57,7 +58,10 @@ export function createDerivationPanel(root, progressElement) {
         onRetry: (seconds, attempt) => job === current && progress.note(`server busy, retry ${attempt} in ${seconds} s`),
       });
       remember(cacheKey, answer);
-      if (job === current) section.showSteps(answer.steps);
+      if (job === current) {
+        section.showSteps(answer.steps);
+        section.showChecker(createChecker(kind, answer, robot));
+      }
     } catch (error) {
       if (error.name === "AbortError" || job !== current) return;
       section.showError(error, () => {
@@ -86,13 +90,14 @@ export function createDerivationPanel(root, progressElement) {
       }
       if (open) renderer.enqueue(steps);
     };
+    const checkerSlot = h("div", {class: "checker-slot"});
     const element = h("section", {class: "derivation-section", dataset: {kind}},
       h("div", {class: "section-head"},
         h("h3", {}, title),
         h("span", {class: "section-actions", hidden: true},
           h("button", {type: "button", class: "link-button", onclick: () => toggleAll(true)}, "expand all"),
           h("button", {type: "button", class: "link-button", onclick: () => toggleAll(false)}, "collapse all"))),
-      body);
+      body, checkerSlot);
     return {
       element,
       showSteps(steps) {
@@ -106,7 +111,11 @@ export function createDerivationPanel(root, progressElement) {
         renderer.enqueue(items.filter((item) => item._latex.length <= LARGE_LATEX));
         if (!userSelected) select(root.querySelector("details.step"));
       },
+      showChecker(checker) {
+        checkerSlot.replaceChildren(checker);
+      },
       showError(error, retry) {
+        checkerSlot.replaceChildren();
         body.replaceChildren(errorElement(error, kind, retry));
       },
     };
