@@ -41,6 +41,30 @@ export async function postJSON(path, body, {signal, onRetry} = {}) {
   }
 }
 
+/**
+ * A file the server sends (an export): GET, or POST with a JSON body; the same 503 retries as postJSON.
+ * Gives {text, type, filename} (filename from Content-Disposition, else `fallbackName`).
+ */
+export async function fetchFile(path, {body, signal, onRetry, fallbackName = "download"} = {}) {
+  const options = body === undefined ? {signal}
+    : {method: "POST", headers: {"content-type": "application/json"}, body: JSON.stringify(body), signal};
+  for (let attempt = 1; ; attempt += 1) {
+    const response = await fetchOrProblem(path, options);
+    if (response.ok) {
+      const disposition = response.headers.get("content-disposition") ?? "";
+      const filename = /filename="?([^";]+)"?/.exec(disposition)?.[1] ?? fallbackName;
+      return {text: await response.text(), type: response.headers.get("content-type") ?? "text/plain", filename};
+    }
+    if (response.status === 503 && attempt <= MAX_BUSY_RETRIES) {
+      const seconds = retryAfterSeconds(response);
+      onRetry?.(seconds, attempt);
+      await sleep(seconds * 1000, signal);
+      continue;
+    }
+    throw new ProblemError(await readProblem(response));
+  }
+}
+
 async function fetchOrProblem(path, options) {
   try {
     return await fetch(path, options);

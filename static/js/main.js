@@ -4,6 +4,7 @@ import {getJSON} from "./api.js";
 import {createBanner, createIkInfo} from "./banner.js";
 import {createDerivationPanel} from "./derivation.js";
 import {createEditor} from "./dh-editor.js";
+import {createExports} from "./exports.js";
 import {copyText, debounce, flashLabel, isTypingTarget} from "./dom.js";
 import {createNumbersPanel} from "./numbers.js";
 import {createPicker} from "./picker.js";
@@ -43,6 +44,7 @@ const editor = createEditor($("#dh-editor"), {getSpec: () => state.spec, edit: e
 const sliders = createSliders($("#sliders"), {onChange: setJointValue, onCommit: () => persister.flush()});
 const derivation = createDerivationPanel($("#derivation"), $("#derive-progress"));
 const numbers = createNumbersPanel($("#numbers"));
+createExports($("#export-bar"), {getRobot: () => (state.spec || state.base ? robotPayload(state) : null), hasDynamics: () => accepted?.has_dynamics ?? true});
 const banner = createBanner($("#banner"));
 const ikInfo = createIkInfo($("#ik-info"));
 const projector = createProjector($("#projector"), derivation);
