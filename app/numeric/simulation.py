@@ -61,6 +61,14 @@ from app.numeric import dynamics as dyn
 from app.numeric.kinematics import check_vector
 from app.numeric.model import NumericRobot
 
+try:  # the linear-solve kernel without np.linalg.solve's per-call checks (3.5 µs, not 13–16 µs, for a 6 × 6)
+    from numpy.linalg import _umath_linalg
+
+    def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _umath_linalg.solve1(A, b, signature="dd->d")
+except (ImportError, AttributeError):  # pragma: no cover - another numpy
+    _solve = np.linalg.solve
+
 MODES = ("free", "pd", "computed_torque")
 DEFAULT_OMEGA_N = 5.0  # rad/s
 SETTLING_TOLERANCE = 1e-3  # rad (or m): "reached" means every |e_j| below this
@@ -106,7 +114,8 @@ class Motion:
     path: str
     sampling: Sampling
     gains: Gains | None
-    compute_seconds: float
+    compute_seconds: float  # wall time of the whole call
+    cpu_seconds: float  # CPU time of this process over the call (what the wall time is on an idle machine)
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -245,7 +254,7 @@ def simulate_motion(
     Raises ValueError for unusable arguments, a singular D(q) or a motion that
     is not finite.
     """
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     if not robot.has_dynamics:
         raise ValueError("this robot has no links (masses, centres of mass, inertia tensors), so it cannot be simulated")
     if mode not in MODES:
@@ -282,14 +291,16 @@ def simulate_motion(
 
     def acceleration(t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         D, h, phi = terms(q.tolist(), qd.tolist())
-        try:
-            return np.linalg.solve(D, torque(t, q, qd, D, h, phi) - h - phi)
-        except np.linalg.LinAlgError:
-            raise ValueError(f"the inertia matrix D(q) is singular at t = {t:.4g} s (a joint moves no mass)") from None
+        return _solve(D, torque(t, q, qd, D, h, phi) - h - phi)
 
-    run = dyn.integrate_rk4(acceleration, q0, qd0, plan.dt, plan.steps, plan.stride, deadline)
+    diverged = "the simulated motion is not finite (it diverged; try a smaller dt or a lower omega_n)"
+    try:
+        with np.errstate(invalid="raise", divide="raise"):  # a singular D(q), or a motion blowing up
+            run = dyn.integrate_rk4(acceleration, q0, qd0, plan.dt, plan.steps, plan.stride, deadline)
+    except (FloatingPointError, ZeroDivisionError, OverflowError, np.linalg.LinAlgError):
+        raise ValueError(f"{diverged}, or D(q) became singular (a joint that moves no mass)") from None
     if not (np.all(np.isfinite(run.q)) and np.all(np.isfinite(run.qd))):
-        raise ValueError("the simulated motion is not finite (it diverged; try a smaller dt or a lower omega_n)")
+        raise ValueError(diverged)
     samples = len(run.t)
     tau = np.zeros((samples, n))
     kinetic = np.zeros(samples)
@@ -302,4 +313,4 @@ def simulate_motion(
         kinetic[k] = 0.5 * qd @ D @ qd
         potential[k] = dyn.potential_energy(model, q.tolist())
     return Motion(run.t, run.q, run.qd, tau, kinetic, potential, mode, path, plan, gains,
-                  time.perf_counter() - started, _limit_warnings(robot, run.t, run.q))
+                  time.perf_counter() - started, time.process_time() - cpu_started, _limit_warnings(robot, run.t, run.q))

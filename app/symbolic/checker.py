@@ -31,6 +31,7 @@ TARGET = re.compile(
     r"^\s*(?:(?P<det>det)|(?P<V>V)|(?P<name>A\d|T0_\d|T|J|D|c|phi|tau)\s*\[\s*(?P<indices>\d+(?:\s*,\s*\d+)*)\s*\])\s*$"
 )
 SAMPLES = 24
+MAX_REGROUPED_TERMS = 24  # a wrong answer's difference with more terms is shown expanded, not in textbook form
 READ_BACK_LENGTH = 10_000_000  # dhlab's own results (a PUMA D entry is ~1,700 characters)
 TOLERANCE = 1e-8
 
@@ -347,7 +348,12 @@ def check_answer(robot: Robot, target: str, answer_text: str, cached_expected: s
                 }
                 break
     correct = counterexample is None
-    simplified = sympy.Integer(0) if correct else textbook_form(difference)
+    if correct:
+        simplified = sympy.Integer(0)
+    elif len(sympy.Add.make_args(difference)) > MAX_REGROUPED_TERMS:
+        simplified = difference  # regrouping (TR10i) is quadratic in the terms: 10 s for a PUMA d11; shown expanded
+    else:
+        simplified = textbook_form(difference)
     return {
         "correct": correct,
         "expected": notation.expression(expected),

@@ -54,7 +54,7 @@ def test_simulate_answers_direct_first_then_generated(client):
         assert np.array(cold[key]).shape == (31, 2)
     assert set(cold["energy"]) == {"kinetic", "potential", "total"}
     np.testing.assert_allclose(cold["energy"]["total"], np.add(cold["energy"]["kinetic"], cold["energy"]["potential"]))
-    assert cold["dt"] <= 1e-3 and cold["steps"] == 30 * round(1 / 60 / cold["dt"]) and cold["compute_seconds"] > 0
+    assert cold["dt"] <= 1e-3 and cold["steps"] == 30 * round(1 / 60 / cold["dt"]) and cold["compute_seconds"] > 0 and cold["cpu_seconds"] > 0
     assert cold["gains"]["omega_n"] == 5.0 and cold["warnings"] == []
     # the first request started the derivation in the background; this one joins it (or finds it cached)
     assert client.post("/api/dynamics", json={"robot": "planar-2r"}).status_code == 200

@@ -22,6 +22,7 @@ from app.model import load_robot
 from app.model.spec import robot_from_spec
 from app.numeric.dynamics import SimulationTimeLimit, inertia_matrix
 from app.numeric.metrics import home_configuration
+from app.numeric import simulation
 from app.numeric.model import NumericRobot
 from app.numeric.simulation import (
     computed_torque_gains, critically_damped_error, direct_terms, pd_decay_rate, pd_gains, sampling, settling_time,
@@ -282,6 +283,27 @@ def test_bad_arguments_are_value_errors():
     without_links = NumericRobot.from_robot(robot_from_spec({"name": "no links", "joints": [{"type": "R", "a": "1", "theta": "q1"}]}))
     with pytest.raises(ValueError, match="no links"):
         simulate_motion(without_links, [0.0])
+
+
+def test_a_joint_that_moves_no_mass_is_a_value_error():
+    """D(q) singular (the second link has neither mass nor inertia): refused, not a NaN motion."""
+    massless = NumericRobot.from_robot(robot_from_spec({
+        "name": "massless second link",
+        "joints": [{"type": "R", "a": "1", "theta": "q1"}, {"type": "R", "a": "1", "theta": "q2"}],
+        "links": [{"mass": "1", "com": ["-0.5", "0", "0"], "inertia": [["0", "0", "0"], ["0", "0", "0"], ["0", "0", "0.1"]]},
+                  {"mass": "0", "com": ["0", "0", "0"], "inertia": [["0", "0", "0"], ["0", "0", "0"], ["0", "0", "0"]]}],
+        "gravity": ["0", "-g", "0"],
+    }))
+    with pytest.raises(ValueError, match="singular"):
+        simulate_motion(massless, [0.1, 0.2], duration=0.1)
+
+
+def test_the_solve_kernel_is_numpys_solve():
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(6, 6))
+    A = A @ A.T + np.eye(6)
+    b = rng.normal(size=6)
+    np.testing.assert_allclose(simulation._solve(A, b), np.linalg.solve(A, b), rtol=1e-12)
 
 
 def test_a_deadline_stops_the_integration():

@@ -223,3 +223,15 @@ def test_what_the_cache_does_not_hold():
     assert parse_target(robot, "T0_3[2,4]").frame == 3 and parse_target(robot, "det").kind == "kinematics"
     assert [target_kind(t) for t in ("A2[1,1]", "J[1,1]", "det", "D[1,1]", "V", "tau[1]", "x")] == [
         "kinematics", "kinematics", "kinematics", "dynamics", "dynamics", "dynamics", None]
+
+
+def test_a_large_difference_is_shown_expanded():
+    """Regrouping a difference of more than MAX_REGROUPED_TERMS terms into sum-of-angles form is skipped (it is
+    quadratic in the terms: 10 s for a wrong answer to the PUMA's d11); the difference is still right."""
+    robot = load_robot("planar-2r")
+    big = " + ".join(f"{k}*l1*cos(q1)*cos(q2)**{k}" for k in range(1, checker.MAX_REGROUPED_TERMS + 3))
+    result = check_answer(robot, "T[1,4]", "l1*cos(q1)", big)
+    assert not result["correct"]
+    shown = parse_expression(result["difference"]["expr"], max_length=10**7)
+    expected = parse_expression(big, max_length=10**7)
+    assert sympy.expand(shown - (parse_expression("l1*cos(q1)") - expected)) == 0

@@ -83,6 +83,7 @@ class SimulateResponse(BaseModel):
     energy: Energy
     path: Literal["generated", "direct"]
     compute_seconds: float
+    cpu_seconds: float
     compile_seconds: float
     mode: str
     dt: float
@@ -172,6 +173,7 @@ def run_simulation(robot: Robot, request: dict[str, Any], answer: dict[str, Any]
         "energy": {"kinetic": motion.kinetic.tolist(), "potential": motion.potential.tolist(), "total": motion.total.tolist()},
         "path": motion.path,
         "compute_seconds": motion.compute_seconds,
+        "cpu_seconds": motion.cpu_seconds,
         "compile_seconds": compile_seconds,
         "mode": motion.mode,
         "dt": motion.sampling.dt,
