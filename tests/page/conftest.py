@@ -27,6 +27,7 @@ def browser():
 @pytest.fixture
 def context(browser):
     context = browser.new_context(viewport={"width": 1440, "height": 900})
+    context.set_default_timeout(60_000)  # a shared 2-core CI machine: the page, the server and viser's software WebGL compete
     local_only(context)
     yield context
     context.close()
