@@ -34,7 +34,10 @@ def live_server(cache_dir: Path, warm: bool = True) -> Iterator[str]:
     command = [shutil.which("dhlab") or "dhlab", "serve", "--port", str(port)]
     if shutil.which("dhlab") is None:  # not installed as a script: the same entry point through the module
         command = [sys.executable, "-c", "import sys; from app.cli import main; sys.exit(main())", "serve", "--port", str(port)]
-    env = {**os.environ, "DHLAB_CACHE_DIR": str(cache_dir), "DHLAB_WARM": "1" if warm else "0"}
+    # serve this checkout (an editable install may point at another copy of the repository)
+    root = str(Path(__file__).resolve().parents[2])
+    env = {**os.environ, "DHLAB_CACHE_DIR": str(cache_dir), "DHLAB_WARM": "1" if warm else "0",
+           "PYTHONPATH": os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p)}
     log = open(cache_dir.parent / f"server-{port}.log", "w")
     process = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
     url = f"http://127.0.0.1:{port}"

@@ -246,6 +246,9 @@ def test_projector_mode_fills_the_screen_with_the_view_and_a_step(page):
     assert page.evaluate("document.body.classList.contains('projector')")
     viewer = page.locator("#viewer").bounding_box()
     assert viewer["width"] * viewer["height"] > 0.3 * 1440 * 900
+    current = page.locator("#derivation .step.current")
+    current.locator(".katex").first.wait_for(timeout=10_000)  # the projected step is typeset, not LaTeX source
+    assert "\\begin{" not in current.inner_text()
     page.screenshot(path=str(SCREENSHOTS / "page-projector.png"))
     page.keyboard.press("Escape")
     assert not page.evaluate("document.body.classList.contains('projector')")
