@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import multiprocessing
 from collections import Counter
@@ -36,7 +37,14 @@ from app.model.spec import spec_key
 
 log = logging.getLogger("dhlab.workers")
 KINDS = ("kinematics", "dynamics")
-BACKGROUND_TIMEOUT = 300.0  # seconds a derivation started in the background may take (no client waits for it)
+BACKGROUND_TIMEOUT = 300.0  # seconds a built-in robot's derivation started in the background may take (no client waits)
+
+
+@functools.lru_cache(maxsize=1)
+def _builtin_keys() -> frozenset[str]:
+    from app.model.spec import builtin_robot_ids, load_robot
+
+    return frozenset(spec_key(load_robot(robot_id)) for robot_id in builtin_robot_ids())
 
 
 def _init_worker(megabytes: int) -> None:
@@ -135,9 +143,11 @@ class DerivationService:
     def prepare(self, kind: str, robot: Robot) -> bool:
         """Start the derivation in the background, to be cached for the next request; True if one is (now) running.
 
-        One background derivation at a time (others are not queued: a later request asks again), with a
-        long time limit (:data:`BACKGROUND_TIMEOUT`); one that failed is not started again.  Call it after
-        :meth:`lookup` found nothing.
+        One background derivation at a time (others are not queued: a later request asks again); one that
+        failed is not started again.  Its time limit is the usual one for a robot spec (as if its derivation
+        had been asked for), and a long one (:data:`BACKGROUND_TIMEOUT`) for a built-in robot (the PUMA's
+        dynamics take 25–65 s), as when the cache is warmed at start-up.  Call it after :meth:`lookup` found
+        nothing.
         """
         key = cache_key(kind, spec_key(robot))
         if key in self._inflight:
@@ -145,9 +155,13 @@ class DerivationService:
         if self._background or key in self._failed or self._pool is None:
             return False
 
+        def time_limit() -> float:  # loading the built-in robots the first time takes a moment: off the event loop
+            builtin = spec_key(robot) in _builtin_keys()
+            return max(self.settings.derive_timeout, BACKGROUND_TIMEOUT) if builtin else self.settings.derive_timeout
+
         async def background() -> None:
             try:
-                await self.derive(kind, robot, timeout=max(BACKGROUND_TIMEOUT, self.settings.derive_timeout))
+                await self.derive(kind, robot, timeout=await asyncio.to_thread(time_limit))
             except ProblemError as error:
                 if error.status != 503:
                     if len(self._failed) > 1000:

@@ -119,6 +119,19 @@ def test_a_simulation_over_its_time_limit_is_504_and_the_worker_stays(tmp_path):
         assert "simulation" in problem["detail"] and "limit of 1 s" in problem["detail"]
         quick = c.post("/api/simulate", json={"robot": "planar-2r", "q": [0.1, 0.2], "duration": 0.05})
         assert quick.status_code == 200, quick.text[:300]
+        # a robot spec's background derivation has the usual limit (1 s here; the Stanford arm's dynamics take
+        # 5-15 s): it fails once, is remembered, and is not started again; the simulations stay on the direct path
+        spec = c.get("/api/robots/stanford").json()
+        spec.pop("id", None)
+        spec["name"] = "a Stanford arm of one's own"
+        body = {"robot": spec, "q": [0.1, 0.2, 0.5, 0.1, 0.2, 0.3], "duration": 0.02}
+        derivations = service(c)
+        wait_for(lambda: not derivations._background, 120)  # planar-3r's, started above (a built-in: a long limit)
+        done = derivations.runs["dynamics"]
+        assert c.post("/api/simulate", json=body).json()["path"] == "direct"
+        wait_for(lambda: not derivations._background and derivations._failed, 120)
+        assert c.post("/api/simulate", json=body).json()["path"] == "direct"
+        assert not derivations._background and derivations.runs["dynamics"] == done
 
 
 # --------------------------------------------------------------------------- /api/sweep, /api/workspace
