@@ -114,7 +114,7 @@ def test_simulate_unknown_robot_is_404(client):
 
 def test_a_simulation_over_its_time_limit_is_504_and_the_worker_stays(tmp_path):
     with open_client(tmp_path / "cache", derive_timeout=1.0, workers=1) as c:
-        slow = c.post("/api/simulate", json={"robot": "planar-3r", "q": [0.1, 0.2, 0.3], "duration": 10, "dt": 1e-4})
+        slow = c.post("/api/simulate", json={"robot": "planar-2r", "q": [0.1, 0.2], "duration": 10, "dt": 1e-4})
         problem = assert_problem(slow, 504)
         assert "simulation" in problem["detail"] and "limit of 1 s" in problem["detail"]
         quick = c.post("/api/simulate", json={"robot": "planar-2r", "q": [0.1, 0.2], "duration": 0.05})
@@ -126,7 +126,7 @@ def test_a_simulation_over_its_time_limit_is_504_and_the_worker_stays(tmp_path):
         spec["name"] = "a Stanford arm of one's own"
         body = {"robot": spec, "q": [0.1, 0.2, 0.5, 0.1, 0.2, 0.3], "duration": 0.02}
         derivations = service(c)
-        wait_for(lambda: not derivations._background, 120)  # planar-3r's, started above (a built-in: a long limit)
+        wait_for(lambda: not derivations._background, 120)  # planar-2r's, started above (a built-in: a long limit)
         done = derivations.runs["dynamics"]
         assert c.post("/api/simulate", json=body).json()["path"] == "direct"
         wait_for(lambda: not derivations._background and derivations._failed, 120)

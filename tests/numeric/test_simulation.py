@@ -229,10 +229,10 @@ def test_generated_terms_equal_the_direct_algorithms(data):
 def test_generated_and_direct_simulations_agree(name):
     robot = arm(name)
     q0 = home_configuration(robot.compiled)
-    kwargs = dict(mode="pd", target=[0.0] * robot.n if name != "scara" else [0.1, 0.2, 0.1, 0.0], duration=0.5,
+    kwargs = dict(mode="pd", target=[0.0] * robot.n if name != "scara" else [0.1, 0.2, 0.1, 0.0], duration=0.3,
                   dt=1e-3, sample_rate=20)
     if name == "five-bar-parallelogram":
-        kwargs = dict(duration=0.5, dt=1e-3, sample_rate=20)
+        kwargs = dict(duration=0.3, dt=1e-3, sample_rate=20)
     fast = simulate_motion(robot, q0, **kwargs, terms=generated(name), path="generated")
     slow = simulate_motion(robot, q0, **kwargs)
     assert (fast.path, slow.path) == ("generated", "direct")

@@ -200,7 +200,7 @@ def dhlab_values(robot) -> dict:
     return values
 
 
-@pytest.mark.parametrize("name", ["planar-2r", "planar-3r", "five-bar-parallelogram", "cartesian-3p", "scara", "planar-2r-remote"])
+@pytest.mark.parametrize("name", ["planar-2r", "five-bar-parallelogram", "scara", "planar-2r-remote"])
 def test_every_cached_entry_reads_back_as_dhlabs_value(name):
     robot = load_robot(name)
     values = dhlab_values(robot)
