@@ -155,7 +155,9 @@ def run(args: argparse.Namespace) -> dict:
             generated = [r for _, r in runs if r["path"] == "generated"]
             if not generated:
                 raise RuntimeError("no simulation took the generated path")
-            warm_runs = [r for r in generated if r["compile_seconds"] == 0.0] or generated
+            warm_pairs = [(w, r) for w, r in runs if r["path"] == "generated" and r["compile_seconds"] == 0.0] or \
+                [(w, r) for w, r in runs if r["path"] == "generated"]
+            warm_runs = [r for _, r in warm_pairs]
             warm = [r["cpu_seconds"] for r in warm_runs]
             warm_wall = [r["compute_seconds"] for r in warm_runs]
             compile_s = [r["compile_seconds"] for r in generated if r["compile_seconds"] > 0]
@@ -172,7 +174,7 @@ def run(args: argparse.Namespace) -> dict:
                             f"ran ({dynamics_s:.0f} s more to wait for it)")
             report.add("simulate puma560 5 s at 1 kHz, generated, CPU", statistics.median(warm), "s", direct["cpu_seconds"],
                        "direct", 2.0, note=f"median of {len(warm)} (best {best:.2f} s); wall in the worker "
-                       f"{statistics.median(warm_wall):.2f} s, request {statistics.median(w for w, _ in runs):.2f} s; "
+                       f"{statistics.median(warm_wall):.2f} s, request {statistics.median(w for w, _ in warm_pairs):.2f} s; "
                        f"largest |q_generated - q_direct| = {dq:.1e} rad")
             report.add("  wall time in the worker (loaded machine)", statistics.median(warm_wall), "s", direct["compute_seconds"], "direct")
             if compile_s:
