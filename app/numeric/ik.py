@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -153,7 +153,3 @@ def solve_toward(arm: NumericRobot, q: Any, T_target: np.ndarray, iterations: in
         step = ik_step(arm, step.q, T_target, damping)
     return IKStep(step.q, first.plain_speed, first.damped_speed, step.residual, first.stalled)
 
-
-def task_error(arm: NumericRobot, q: Sequence[float], T_target: np.ndarray) -> float:
-    """‖pose error‖ on the task rows (metres and radians mixed: for tests and the page)."""
-    return float(np.linalg.norm(pose_error(arm.end_pose(q), T_target)[list(arm.task_rows)]))

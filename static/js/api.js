@@ -23,22 +23,8 @@ export async function getJSON(path, {signal} = {}) {
  * onRetry(seconds, attempt) lets the caller say so.
  */
 export async function postJSON(path, body, {signal, onRetry} = {}) {
-  for (let attempt = 1; ; attempt += 1) {
-    const response = await fetchOrProblem(path, {
-      method: "POST",
-      headers: {"content-type": "application/json"},
-      body: JSON.stringify(body),
-      signal,
-    });
-    if (response.ok) return response.json();
-    if (response.status === 503 && attempt <= MAX_BUSY_RETRIES) {
-      const seconds = retryAfterSeconds(response);
-      onRetry?.(seconds, attempt);
-      await sleep(seconds * 1000, signal);
-      continue;
-    }
-    throw new ProblemError(await readProblem(response));
-  }
+  const response = await fetchRetryingWhenBusy(path, jsonPost(body, signal), {signal, onRetry});
+  return response.json();
 }
 
 /**
@@ -46,15 +32,22 @@ export async function postJSON(path, body, {signal, onRetry} = {}) {
  * Gives {text, type, filename} (filename from Content-Disposition, else `fallbackName`).
  */
 export async function fetchFile(path, {body, signal, onRetry, fallbackName = "download"} = {}) {
-  const options = body === undefined ? {signal}
-    : {method: "POST", headers: {"content-type": "application/json"}, body: JSON.stringify(body), signal};
+  const options = body === undefined ? {signal} : jsonPost(body, signal);
+  const response = await fetchRetryingWhenBusy(path, options, {signal, onRetry});
+  const disposition = response.headers.get("content-disposition") ?? "";
+  const filename = /filename="?([^";]+)"?/.exec(disposition)?.[1] ?? fallbackName;
+  return {text: await response.text(), type: response.headers.get("content-type") ?? "text/plain", filename};
+}
+
+function jsonPost(body, signal) {
+  return {method: "POST", headers: {"content-type": "application/json"}, body: JSON.stringify(body), signal};
+}
+
+/** The successful response; a 503 (busy) is retried after its Retry-After up to MAX_BUSY_RETRIES times. */
+async function fetchRetryingWhenBusy(path, options, {signal, onRetry}) {
   for (let attempt = 1; ; attempt += 1) {
     const response = await fetchOrProblem(path, options);
-    if (response.ok) {
-      const disposition = response.headers.get("content-disposition") ?? "";
-      const filename = /filename="?([^";]+)"?/.exec(disposition)?.[1] ?? fallbackName;
-      return {text: await response.text(), type: response.headers.get("content-type") ?? "text/plain", filename};
-    }
+    if (response.ok) return response;
     if (response.status === 503 && attempt <= MAX_BUSY_RETRIES) {
       const seconds = retryAfterSeconds(response);
       onRetry?.(seconds, attempt);
