@@ -11,6 +11,7 @@ import {createPicker} from "./picker.js";
 import {createProjector} from "./projector.js";
 import {createSession} from "./session.js";
 import {createSliders} from "./sliders.js";
+import {createTabs} from "./tabs.js";
 import {
   DEFAULT_ROBOT, canonicalJSON, createHistory, createPersister, createState, readHash, readStored, robotPayload,
 } from "./state.js";
@@ -53,6 +54,51 @@ const viewer = createViewer(
   {state, send: (message) => session.send(message), onToggle: () => persister.schedule()},
 );
 const session = createSession({onMessage: handleMessage, onStatus: showConnection});
+const tabs = createTabs($(".tabs"), {onShow: (name) => emit("tab", name)});
+const listeners = new Map();  // event → callbacks: "accepted", "numbers", "tab", "message:<type>"
+
+function on(event, callback) {
+  if (!listeners.has(event)) listeners.set(event, []);
+  listeners.get(event).push(callback);
+}
+
+function emit(event, ...values) {
+  for (const callback of listeners.get(event) ?? []) callback(...values);
+  return listeners.has(event);
+}
+
+/**
+ * What the views beyond the editor (room, simulation, lab, conventions) may use: the state, the accepted robot,
+ * events, and the two ways to change what is shown — load a robot, or set joint values as a slider would.
+ */
+const page = {
+  state,
+  derivation,
+  tabs,
+  robot: () => accepted,
+  robotPayload: () => robotPayload(state),
+  /** accepted(robot, payload) after the server accepts a robot; numbers(message); tab(name); message:<type>(message). */
+  on,
+  /** Show a robot as if loaded from a link: {base} for a built-in, {spec} for a draft, with optional q, qd, qdd. */
+  load: (source) => load(source),
+  /** Move the joints as the sliders would (values are clipped to the limits): the 3D view and the numbers follow. */
+  setJointValues(values) {
+    if (!accepted) return false;
+    for (const kind of ["q", "qd", "qdd"]) {
+      if (!values[kind]) continue;
+      state[kind] = accepted.joints.map(({limits: [low, high]}, i) => {
+        const value = values[kind][i] ?? state[kind][i] ?? 0;
+        return kind === "q" ? Math.min(high, Math.max(low, value)) : value;
+      });
+    }
+    sliders.setValues(state);
+    persister.schedule();
+    scheduleState();
+    return true;
+  },
+  send: (message) => session.send(message),
+  showNotice: (text) => showNotice(text),
+};
 const sendRobotSoon = debounce(sendRobot, ROBOT_DEBOUNCE_MS);
 
 // ---- loading ----
@@ -174,7 +220,7 @@ function handleMessage(message) {
     case "numbers": return onNumbers(message);
     case "ik": return onIk(message);
     case "viewer": return viewer.viewerStatus(message.connected);
-    default: return console.warn("dhlab: unknown session message", message.type);
+    default: if (!emit(`message:${message.type}`, message)) console.warn("dhlab: unknown session message", message.type);
   }
 }
 
@@ -208,6 +254,7 @@ function onRobot(message) {
   firstCurrentSeq = counter + 1;
   sendState();
   derivation.request(sentRobot.payload, accepted.has_dynamics);
+  emit("accepted", accepted, sentRobot.payload);
 }
 
 function onProblem({request, problem}) {
@@ -241,6 +288,7 @@ function onIk(message) {
 
 function showNumbers(message) {
   lastNumbers = message;
+  emit("numbers", message);
   numbers.render(message.numbers);
   banner.render(message.singularity, message.severity);
   if (!accepted) return;
@@ -354,6 +402,9 @@ window.dhlab = {
   get lastNumbers() { return lastNumbers; },
   get robot() { return accepted; },  // the server's description of the robot it accepted last
   send: (message) => session.send(message),
+  page,
 };
+
+// ---- views built on the page API (one line each) ----
 
 start();
