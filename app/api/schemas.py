@@ -37,6 +37,7 @@ class EvaluateRequest(BaseModel):
     qd: list[Number] | None = Field(default=None, max_length=8, description="joint velocities (default 0)")
     qdd: list[Number] | None = Field(default=None, max_length=8, description="joint accelerations (default 0)")
     parameters: dict[str, Number] | None = Field(default=None, max_length=200, description="override parameter values")
+    christoffel: Annotated[bool, Strict()] = Field(default=False, description="also give every Christoffel symbol c_ijk at q (robots with links)")
 
 
 class CheckRequest(BaseModel):
@@ -108,6 +109,13 @@ class DynamicsResponse(BaseModel):
     steps: list[Step]
 
 
+class ChristoffelValue(BaseModel):
+    i: int
+    j: int
+    k: int
+    value: float
+
+
 class EvaluateResponse(BaseModel):
     frames: list[list[list[float]]]
     T: list[list[float]]
@@ -122,6 +130,7 @@ class EvaluateResponse(BaseModel):
     C: list[list[float]] | None = None
     gravity: list[float] | None = None
     tau: list[float] | None = None
+    christoffel: list[ChristoffelValue] | None = None
 
 
 class CheckResponse(BaseModel):

@@ -254,6 +254,30 @@ def coriolis_matrix(model: Compiled, q: Any, qd: Any) -> np.ndarray:
     return _coriolis_by_polarisation(h, model.n)
 
 
+def christoffel_symbols(model: Compiled, q: Any) -> np.ndarray:
+    """c[i, j, k] = c_(i+1)(j+1)(k+1) = ½(∂d_kj/∂q_i + ∂d_ki/∂q_j − ∂d_ij/∂q_k) at q (Spong ch. 7, textbook.md problem 10).
+
+    The velocity term h_k(w) = Σ_ij c_ijk w_i w_j of Newton–Euler (no gravity, no q̈) is a quadratic form
+    with symmetric coefficients, so c_ijk = ½(h_k(e_i + e_j) − h_k(e_i) − h_k(e_j)) (c_iik = h_k(e_i)), exactly,
+    from one batched pass over the rows e_i + e_j and e_i.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> c = christoffel_symbols(compile_robot(load_robot("planar-2r")), [0.0, math.pi / 2])   # h = −m2 l1 lc2 s2 = −0.4
+    >>> [round(float(c[i, j, k]), 9) + 0.0 for i, j, k in ((0, 1, 0), (1, 0, 0), (1, 1, 0), (0, 0, 1), (0, 0, 0), (1, 1, 1))]   # c121 = c211 = c221 = h, c112 = −h
+    [-0.4, -0.4, -0.4, 0.4, 0.0, 0.0]
+    """
+    _require_dynamics(model)
+    n = model.n
+    st = _tree_state(model, check_vector(q, n, "q"))
+    eye = np.eye(n)
+    pairs = (eye[:, None, :] + eye[None, :, :]).reshape(n * n, n)  # row i*n + j: e_i + e_j
+    rows = np.vstack((pairs, eye))
+    h = _rnea_batch(model, st, rows, np.zeros_like(rows), np.zeros(len(rows)))
+    single = h[n * n:]  # (n, n): h(e_i)
+    return 0.5 * (h[:n * n].reshape(n, n, n) - single[:, None, :] - single[None, :, :])
+
+
 def dynamics(model: Compiled, q: Any, qd: Any = None, qdd: Any = None) -> DynamicsTerms:
     """D, C, φ and τ = D q̈ + C q̇ + φ (from Newton–Euler) at one state, sharing the kinematics; q̇, q̈ default to 0.
 

@@ -18,7 +18,7 @@ import numpy as np
 from app.model import load_robot
 from app.model.robot import Robot
 from app.model.spec import spec_key
-from app.numeric.dynamics import dynamics
+from app.numeric.dynamics import christoffel_symbols, dynamics
 from app.numeric.kinematics import chain_kinematics, check_vector, frames_to_array, jacobian_from
 from app.numeric.metrics import CONDITION_CAP, metrics_from
 from app.numeric.model import NumericRobot
@@ -112,6 +112,7 @@ def evaluate(
     qd: Any = None,
     qdd: Any = None,
     parameters: Mapping[str, float] | None = None,
+    christoffel: bool = False,
 ) -> dict[str, Any]:
     """The /api/evaluate answer at (q, q̇, q̈): frames, T, J, singularity measures and, with links, D, C, φ, τ.
 
@@ -124,6 +125,9 @@ def evaluate(
     are given as 0.  ``qd`` and ``qdd`` default to zeros.  Raises ValueError,
     with a message for the user, for vectors of the wrong length, non-finite
     values, missing or bad parameters, or a result that is not finite.
+    With ``christoffel`` (and links) the answer also has ``christoffel``: every
+    c_ijk at q as ``{"i", "j", "k", "value"}`` (1-based, i, j, k = 1..n), round-off
+    below 1e-12 of D's largest entry given as 0.
 
     >>> answer = evaluate(load_robot("planar-2r"), [0.0, 1.5707963267948966], qd=[1.0, 0.0])
     >>> answer["T"][0][3], answer["T"][1][3], round(answer["manipulability"], 12)
@@ -158,4 +162,12 @@ def evaluate(
         answer["C"] = _clean(terms.C, "Coriolis matrix C")
         answer["gravity"] = _clean(terms.gravity, "gravity vector")
         answer["tau"] = _clean(terms.tau, "joint torque vector")
+        if christoffel:  # asked for (the drive-train lab): every c_ijk at q, 1-based, round-off as 0 like D
+            # c_ijk has the units of D: round-off is judged against D's scale, so a vanishing set reads 0 exactly
+            c = christoffel_symbols(model, qv)
+            if not np.all(np.isfinite(c)):
+                raise ValueError("the Christoffel symbols are not finite at this configuration")
+            c = np.where(np.abs(c) <= ROUND_OFF * np.abs(terms.D).max(initial=0.0), 0.0, c) + 0.0
+            answer["christoffel"] = [{"i": i + 1, "j": j + 1, "k": k + 1, "value": float(c[i, j, k])}
+                                     for i in range(n) for j in range(n) for k in range(n)]
     return answer

@@ -25,7 +25,7 @@ def evaluate(body: EvaluateRequest) -> JSONResponse:
         detail = problems[0]["msg"] if len(problems) == 1 else f"{len(problems)} problems in the values"
         raise ProblemError(422, detail, problems)
     try:
-        result = evaluate_numbers(robot, body.q, body.qd, body.qdd, body.parameters)
+        result = evaluate_numbers(robot, body.q, body.qd, body.qdd, body.parameters, christoffel=body.christoffel)
     except ValueError as error:
         raise ProblemError(422, str(error), [{"loc": ["body"], "msg": str(error)}]) from None
     # already plain floats of the documented shape: skip re-validating hundreds of numbers per request
