@@ -12,7 +12,9 @@ What is drawn (all in the base frame, z up):
 * the linear-velocity manipulability ellipsoid {v = J_v q̇ : ‖q̇‖ ≤ 1} at the
   tool: its axes are the left singular vectors of J_v and its radii the
   singular values (drawn at :data:`ELLIPSOID_SECONDS` s of motion);
-* colours that turn from blue to warning-red as the arm nears a singular set.
+* colours that turn from blue to warning-red as the arm nears a singular set;
+* on request, the reachable workspace: tool positions of sampled configurations
+  as a point cloud coloured by manipulability (viridis).
 
 :meth:`ArmScene.poses` reads back what viser holds for each frame, which is
 what it sends to the browser.
@@ -34,6 +36,14 @@ WARNING = np.array([220, 38, 38])  # link colour at a singularity
 AXIS_COLOR = (90, 98, 112)
 PRISM_COLOR = (214, 137, 16)
 ELLIPSOID_COLOR = (16, 163, 127)
+# matplotlib's viridis at 33 evenly spaced points (dark purple → yellow), interpolated linearly: the workspace colours
+VIRIDIS = np.array([(68, 1, 84), (71, 13, 96), (72, 24, 106), (72, 35, 116), (71, 45, 123), (69, 55, 129), (66, 64, 134),
+                    (62, 73, 137), (59, 82, 139), (55, 91, 141), (51, 99, 141), (47, 107, 142), (44, 114, 142),
+                    (41, 122, 142), (38, 130, 142), (35, 137, 142), (33, 145, 140), (31, 152, 139), (31, 160, 136),
+                    (34, 167, 133), (40, 174, 128), (50, 182, 122), (63, 188, 115), (78, 195, 107), (94, 201, 98),
+                    (112, 207, 87), (132, 212, 75), (152, 216, 62), (173, 220, 48), (194, 223, 35), (216, 226, 25),
+                    (236, 229, 27), (253, 231, 37)], dtype=float)
+WORKSPACE_POINT_SIZE = 0.012  # × the arm's characteristic length
 
 
 def quaternion_wxyz(R: np.ndarray) -> np.ndarray:
@@ -73,6 +83,22 @@ def rotation_taking_z_to(u: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(u, x), u])
 
 
+def viridis(values: np.ndarray, low: float, high: float) -> np.ndarray:
+    """RGB (uint8, one row per value) of viridis with ``low`` dark purple and ``high`` yellow (clipped outside).
+
+    >>> viridis(np.array([0.0, 0.5, 1.0, 2.0]), 0.0, 1.0).tolist()
+    [[68, 1, 84], [33, 145, 140], [253, 231, 37], [253, 231, 37]]
+    """
+    values = np.asarray(values, dtype=float)
+    span = high - low
+    x = np.clip((values - low) / span, 0.0, 1.0) if span > 0 else np.zeros_like(values)
+    x = np.nan_to_num(x, nan=0.0)
+    position = x * (len(VIRIDIS) - 1)
+    lower = np.minimum(position.astype(int), len(VIRIDIS) - 2)
+    weight = (position - lower)[:, None]
+    return np.round((1.0 - weight) * VIRIDIS[lower] + weight * VIRIDIS[lower + 1]).astype(np.uint8)
+
+
 def warning_color(severity: float) -> tuple[int, int, int]:
     """Blue at severity 0 (far from any singular set) to red at 1 (on one).
 
@@ -94,6 +120,7 @@ class ArmScene:
         self.show_ellipsoid = True
         self._on_drag = on_drag
         self._dragging = False
+        self.workspace = None  # the reachable-workspace point cloud, when shown
         self._build(np.asarray(q, dtype=float))
 
     # -- construction -------------------------------------------------------------------------
@@ -185,6 +212,35 @@ class ArmScene:
         for handle in self.frames[:-1]:
             handle.visible = frames
         self.ellipsoid.visible = ellipsoid
+
+    # -- the reachable workspace ---------------------------------------------------------------
+    def show_workspace(self, positions: np.ndarray, manipulability: np.ndarray) -> None:
+        """Tool positions of sampled configurations as points coloured by manipulability (viridis, 0 → the largest)."""
+        self.clear_workspace()
+        positions = np.asarray(positions, dtype=float).reshape(-1, 3)
+        manipulability = np.asarray(manipulability, dtype=float).reshape(-1)
+        top = float(manipulability.max()) if manipulability.size else 0.0
+        colors = viridis(manipulability, 0.0, top)
+        self.workspace = self.scene.add_point_cloud("/workspace", points=positions, colors=colors,
+                                                    point_size=WORKSPACE_POINT_SIZE * self.length, point_shape="circle",
+                                                    precision="float32", point_shading="flat")
+
+    def clear_workspace(self) -> None:
+        if self.workspace is not None:
+            self.workspace.remove()
+            self.workspace = None
+
+    def workspace_state(self, points: bool = False) -> dict[str, Any] | None:
+        """The point cloud as viser holds it: its size and point size, and with ``points`` its positions and colours."""
+        cloud = self.workspace
+        if cloud is None:
+            return None
+        positions = np.asarray(cloud.points, dtype=float)
+        state: dict[str, Any] = {"points": int(positions.shape[0]), "point_size": float(cloud.point_size)}
+        if points:
+            state["positions"] = positions.tolist()
+            state["colors"] = np.asarray(cloud.colors).astype(int).tolist()
+        return state
 
     # -- the tool gizmo -------------------------------------------------------------------------
     def _gizmo_moved(self, event: Any) -> None:

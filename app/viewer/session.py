@@ -12,7 +12,11 @@ by :meth:`PageSession.handle` with the reply to send back:
   /api/evaluate answer (the same function), the named singular set the arm is
   near (:mod:`app.numeric.singular_sets`) and a severity in [0, 1]; the 3D
   scene is redrawn at q;
-* ``{"type": "view", "frames", "ellipsoid"}`` → nothing; toggles the scene.
+* ``{"type": "view", "frames", "ellipsoid"}`` → nothing; toggles the scene;
+* ``{"type": "workspace", "samples", "seed"}`` → ``workspace``: that many
+  configurations drawn within the joint limits (:func:`app.numeric.plots.workspace_sample`),
+  their tool positions drawn as a point cloud coloured by manipulability;
+  ``{"type": "workspace", "clear": true}`` removes it (so does a new robot).
 
 Dragging the tool gizmo in the 3D view runs damped least squares
 (:mod:`app.numeric.ik`) and pushes an ``ik`` message with the new q.
@@ -36,6 +40,7 @@ from app.model.robot import Robot
 from app.numeric.evaluate import compiled_robot, evaluate
 from app.numeric.ik import solve_toward
 from app.numeric.metrics import NEAR_SINGULAR_DISTANCE, home_configuration
+from app.numeric.plots import workspace_sample
 from app.numeric.singular_sets import WARNING_DISTANCE, SingularSets
 from app.viewer.scene import ArmScene
 
@@ -58,6 +63,7 @@ class PageSession:
         self.scene: ArmScene | None = None
         self.show_frames = True
         self.show_ellipsoid = True
+        self.workspace: dict[str, Any] | None = None  # the sampled workspace shown in the scene (kept across viewer reconnects)
         self._lock = threading.RLock()
         self._camera_reported = 0.0
 
@@ -71,6 +77,7 @@ class PageSession:
             self.qd = self.qdd = None
             self.singular_sets = None
             self.seq = None
+            self.workspace = None  # another robot's workspace means nothing for this one
             self._rebuild_scene()
         return {
             "name": robot.name,
@@ -97,6 +104,39 @@ class PageSession:
             self.show_frames, self.show_ellipsoid = bool(frames), bool(ellipsoid)
             if self.scene is not None:
                 self.scene.set_view(self.show_frames, self.show_ellipsoid)
+
+    def show_workspace(self, samples: int, seed: int = 0) -> dict[str, Any] | None:
+        """Sample the robot's reachable workspace and draw it; the ``workspace`` reply body (None if the robot changed
+        meanwhile).  ValueError before a robot or for a bad sample count (checked by the route first)."""
+        with self._lock:
+            if self.arm is None:
+                raise ValueError("send a robot before a workspace")
+            arm = self.arm
+        sample = workspace_sample(arm, samples, seed)  # milliseconds of numpy, outside the lock
+        values = sample.manipulability
+        summary = {
+            "shown": True,
+            "samples": int(samples),
+            "seed": int(seed),
+            "points": int(sample.positions.shape[0]),
+            "manipulability": {"min": float(values.min()), "max": float(values.max())},
+            "bounds": {"min": sample.positions.min(axis=0).tolist(), "max": sample.positions.max(axis=0).tolist()},
+            "colormap": "viridis",
+        }
+        with self._lock:
+            if self.arm is not arm:
+                return None
+            self.workspace = {"positions": sample.positions, "manipulability": values, "summary": summary}
+            if self.scene is not None:
+                self.scene.show_workspace(sample.positions, values)
+        return summary
+
+    def clear_workspace(self) -> dict[str, Any]:
+        with self._lock:
+            self.workspace = None
+            if self.scene is not None:
+                self.scene.clear_workspace()
+        return {"shown": False, "points": 0}
 
     def set_singularity(self, robot: Robot, singularity: dict[str, Any]) -> dict[str, Any] | None:
         """Use the derivation's named singular sets (if ``robot`` is still current); a fresh numbers body."""
@@ -142,6 +182,8 @@ class PageSession:
             return
         self.scene = ArmScene(self.client.scene, self.arm, self.q, on_drag=self._dragged)
         self.scene.set_view(self.show_frames, self.show_ellipsoid)
+        if self.workspace is not None:
+            self.scene.show_workspace(self.workspace["positions"], self.workspace["manipulability"])
         point_camera(self.client, self.scene.length)
 
     # -- the 3D client ------------------------------------------------------------------------------
@@ -181,8 +223,9 @@ class PageSession:
             self.client = self.scene = None
         self.push({"type": "viewer", "connected": False})
 
-    def scene_state(self) -> dict[str, Any]:
-        """What the tab's 3D client holds now: its frame poses (for tests and debugging)."""
+    def scene_state(self, points: bool = False) -> dict[str, Any]:
+        """What the tab's 3D client holds now: its frame poses and the workspace cloud (with ``points``, its
+        positions and colours) (for tests and debugging)."""
         with self._lock:
             return {
                 "connected": self.client is not None,
@@ -191,6 +234,7 @@ class PageSession:
                 "frames": self.scene.poses() if self.scene is not None else {},
                 "gizmo": self.scene.gizmo_pose() if self.scene is not None else None,
                 "camera": camera_state(self.client) if self.client is not None else None,
+                "workspace": self.scene.workspace_state(points) if self.scene is not None else None,
             }
 
     def _dragged(self, T_target: np.ndarray, phase: str) -> None:

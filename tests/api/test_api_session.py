@@ -504,3 +504,87 @@ def test_camera_vectors_are_checked(client, field, value):
         send(ws, json.dumps({"type": "camera", field: value}))
         assert_problem(reply_to(ws), 422, [field])
         assert_alive(ws)
+
+
+# --------------------------------------------------------------------------------------------
+# the reachable workspace in the tab's 3D view
+# --------------------------------------------------------------------------------------------
+
+
+def test_a_workspace_message_samples_the_planar_2r_annulus(client):
+    """The reply describes what was drawn; the planar 2R's tool stays within |l1 − l2| ≤ r ≤ l1 + l2 (robot file)."""
+    parameters = load_robot("planar-2r").parameters
+    l1, l2 = float(parameters["l1"]), float(parameters["l2"])
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        set_robot(ws, "planar-2r")
+        send(ws, {"type": "workspace", "samples": 800, "seed": 3})
+        reply = reply_to(ws)
+        assert reply["type"] == "workspace" and reply["shown"] is True
+        assert reply["points"] == reply["samples"] == 800 and reply["seed"] == 3 and reply["colormap"] == "viridis"
+        low, high = np.array(reply["bounds"]["min"]), np.array(reply["bounds"]["max"])
+        assert np.all(np.abs(low[:2]) <= l1 + l2 + 1e-9) and np.all(np.abs(high[:2]) <= l1 + l2 + 1e-9)
+        assert low[2] == pytest.approx(0.0, abs=1e-12) and high[2] == pytest.approx(0.0, abs=1e-12)
+        assert 0.0 <= reply["manipulability"]["min"] <= reply["manipulability"]["max"] <= l1 * l2 + 1e-12
+        assert reply["manipulability"]["max"] > 0.99 * l1 * l2  # 800 samples come close to |sin q2| = 1
+        send(ws, {"type": "workspace", "clear": True})
+        assert reply_to(ws) == {"type": "workspace", "shown": False, "points": 0}
+        assert_alive(ws)
+
+
+def test_the_workspace_default_sample_count_is_the_rest_default(client):
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        set_robot(ws, "planar-2r")
+        send(ws, {"type": "workspace"})
+        reply = reply_to(ws)
+        default = client.post("/api/workspace", json={"robot": "planar-2r"}).json()
+        assert reply["points"] == default["samples"] and reply["seed"] == default["seed"]
+        assert reply["bounds"] == default["bounds"]  # the same seed, the same points as POST /api/workspace
+
+
+@pytest.mark.parametrize("fields, loc", [
+    ({"samples": 0}, ["samples"]), ({"samples": 20001}, ["samples"]), ({"samples": 1.5}, ["samples"]),
+    ({"samples": True}, ["samples"]), ({"samples": "100"}, ["samples"]), ({"samples": None}, ["samples"]),
+    ({"samples": [5]}, ["samples"]), ({"samples": 10**30}, ["samples"]),
+    ({"seed": -1}, ["seed"]), ({"seed": 2**63}, ["seed"]), ({"seed": 0.5}, ["seed"]),
+    ({"clear": "yes"}, ["clear"]), ({"clear": 1}, ["clear"]),
+])
+def test_bad_workspace_messages_are_located_422_problems(client, fields, loc):
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        set_robot(ws, "planar-2r")
+        send(ws, {"type": "workspace", **fields})
+        assert_problem(reply_to(ws), 422, loc)
+        assert_alive(ws)
+
+
+def test_a_workspace_before_a_robot_is_409(client):
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        send(ws, {"type": "workspace", "samples": 10})
+        assert_problem(receive(ws), 409, ["type"])
+
+
+def test_the_scene_endpoint_shows_the_cloud_with_its_points(client):
+    """Through the relay, as the browser's viewer: the scene read-back has the cloud, its positions on request."""
+    parameters = load_robot("planar-2r").parameters
+    reach = float(parameters["l1"]) + float(parameters["l2"])
+    with client.websocket_connect("/ws/session") as ws:
+        sid = hello(ws)["sid"]
+        set_robot(ws, "planar-2r")
+        with client.websocket_connect(f"/viser-ws/{sid}", subprotocols=[f"viser-v{viser.__version__}"]) as viewer:
+            viewer.send_bytes(msgspec.msgpack.encode({
+                "type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0], "position": [2.0, -2.0, 1.5], "fov": 1.0,
+                "near": 0.01, "far": 100.0, "image_height": 480, "image_width": 640, "look_at": [0.0, 0.0, 0.0],
+                "up_direction": [0.0, 0.0, 1.0]}))
+            receive_until(ws, lambda m: m["type"] == "viewer")
+            send(ws, {"type": "workspace", "samples": 250, "seed": 5})
+            assert reply_to(ws)["points"] == 250
+            brief = client.get(f"/api/sessions/{sid}/scene").json()["workspace"]
+            assert brief["points"] == 250 and "positions" not in brief
+            full = client.get(f"/api/sessions/{sid}/scene?points=true").json()["workspace"]
+            positions = np.array(full["positions"])
+            assert positions.shape == (250, 3) and np.linalg.norm(positions, axis=1).max() <= reach + 1e-6
+            set_robot(ws, "planar-2r", request=2)  # a robot message (even the same robot) clears the cloud
+            assert client.get(f"/api/sessions/{sid}/scene").json()["workspace"] is None

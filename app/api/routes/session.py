@@ -25,11 +25,13 @@ from app.api.problems import ProblemError, problem_body
 from app.api.robot_input import robot_from_request
 from app.api.routes.evaluate import value_problems
 from app.api.schemas import EvaluateRequest, problem_responses
+from app.numeric.plots import MAX_WORKSPACE_SAMPLES
 from app.viewer.session import PageSession
 
 router = APIRouter(tags=["page"])
 log = logging.getLogger("dhlab.session")
 VIEWER_PATH = "/viser/"
+DEFAULT_WORKSPACE_SAMPLES = 5000  # as POST /api/workspace
 
 
 @router.websocket("/ws/session")
@@ -68,8 +70,10 @@ async def session_socket(websocket: WebSocket) -> None:
                     session.set_view(bool(message.get("frames", True)), bool(message.get("ellipsoid", True)))
                 elif kind == "camera":
                     _set_camera(session, message)
+                elif kind == "workspace":
+                    reply = await _workspace(session, message)
                 else:
-                    raise ProblemError(422, "unknown message type; expected robot, state, view or camera", [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}])
+                    raise ProblemError(422, "unknown message type; expected robot, state, view, camera or workspace", [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}])
             except ProblemError as problem:
                 reply = {"type": "problem", "request": _request_id(text), "problem": problem_body(problem.status, problem.detail, problem.errors)}
             if reply is not None:
@@ -87,14 +91,15 @@ async def session_socket(websocket: WebSocket) -> None:
 
 @router.get("/api/sessions/{sid}/scene", tags=["page"], summary="What a page session's 3D view shows",
             responses=problem_responses(404))
-def scene_state(sid: str, request: Request) -> dict[str, Any]:
-    """The frame poses the session's viser client holds (and was sent), its robot and q.
+def scene_state(sid: str, request: Request, points: bool = False) -> dict[str, Any]:
+    """The frame poses the session's viser client holds (and was sent), its robot and q, and the workspace point
+    cloud (its size; with ``points=true`` its positions and colours).
 
     For tests and debugging; the session id is a random secret known to its page."""
     session = request.app.state.viewer.sessions.get(sid)
     if session is None:
         raise ProblemError(404, "no page session with this id", [{"loc": ["sid"], "msg": "unknown or closed session"}])
-    return session.scene_state()
+    return session.scene_state(points)
 
 
 async def receive_text(websocket: WebSocket) -> str | None:
@@ -118,6 +123,32 @@ def _set_camera(session: PageSession, message: dict[str, Any]) -> None:
             raise ProblemError(422, f"{name} must be 3 finite numbers", [{"loc": [name], "msg": "expected [x, y, z]"}])
         vectors[name] = [float(v) for v in value]
     session.set_camera(**vectors)
+
+
+async def _workspace(session: PageSession, message: dict[str, Any]) -> dict[str, Any] | None:
+    """Show the robot's sampled workspace in the tab's 3D view (``samples``, ``seed`` as /api/workspace), or remove
+    it (``clear: true``); the ``workspace`` reply, or None if the robot changed while sampling."""
+    if session.robot is None:
+        raise ProblemError(409, "send a robot before a workspace", [{"loc": ["type"], "msg": "no robot yet"}])
+    clear = message.get("clear", False)
+    if not isinstance(clear, bool):
+        raise ProblemError(422, "clear must be true or false", [{"loc": ["clear"], "msg": "expected a boolean"}])
+    if clear:
+        return {"type": "workspace", **session.clear_workspace()}
+    samples, seed = message.get("samples", DEFAULT_WORKSPACE_SAMPLES), message.get("seed", 0)
+    problems = []
+    if not _whole_number(samples) or not 1 <= samples <= MAX_WORKSPACE_SAMPLES:
+        problems.append({"loc": ["samples"], "msg": f"samples must be a whole number from 1 to {MAX_WORKSPACE_SAMPLES}"})
+    if not _whole_number(seed) or not 0 <= seed < 2**63:
+        problems.append({"loc": ["seed"], "msg": "seed must be a whole number from 0 to 2**63 - 1"})
+    if problems:
+        raise ProblemError(422, problems[0]["msg"] if len(problems) == 1 else f"{len(problems)} problems in the workspace request", problems)
+    summary = await run_in_threadpool(session.show_workspace, samples, seed)
+    return None if summary is None else {"type": "workspace", **summary}
+
+
+def _whole_number(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 def _finite_number(value: Any) -> bool:
