@@ -163,6 +163,13 @@ export function createDerivationPanel(root, progressElement) {
     step.classList.add("current");
   }
 
+  function show(step) {
+    step.open = true;
+    renderer.renderNow(step);
+    chooseStep(step);
+    step.scrollIntoView({block: "nearest"});
+  }
+
   return {
     request,
     currentStep: selectedStep,
@@ -170,11 +177,22 @@ export function createDerivationPanel(root, progressElement) {
     moveStep(offset) {
       const steps = [...root.querySelectorAll("details.step")];
       if (!steps.length) return;
-      const index = Math.min(steps.length - 1, Math.max(0, steps.indexOf(selectedStep()) + offset));
-      steps[index].open = true;
-      renderer.renderNow(steps[index]);
-      chooseStep(steps[index]);
-      steps[index].scrollIntoView({block: "nearest"});
+      show(steps[Math.min(steps.length - 1, Math.max(0, steps.indexOf(selectedStep()) + offset))]);
+    },
+    /** The current step as "kinematics:3" (section kind, 0-based index in it): what a room shares. */
+    stepKey() {
+      const step = userSelected ? currentStep : null;  // the automatic first step is nobody's choice
+      if (!step?.isConnected) return null;
+      const section = step.closest("section[data-kind]");
+      return `${section.dataset.kind}:${[...section.querySelectorAll("details.step")].indexOf(step)}`;
+    },
+    /** Open and highlight the step a stepKey names; false while that section's steps have not arrived. */
+    showStep(key) {
+      const [kind, index] = String(key).split(":");
+      const step = root.querySelectorAll(`section[data-kind="${CSS.escape(kind)}"] details.step`)[Number(index)];
+      if (!step) return false;
+      if (step !== currentStep || !userSelected) show(step);
+      return true;
     },
   };
 }

@@ -9,6 +9,7 @@ import {copyText, debounce, flashLabel, isTypingTarget} from "./dom.js";
 import {createNumbersPanel} from "./numbers.js";
 import {createPicker} from "./picker.js";
 import {createProjector} from "./projector.js";
+import {createRoom} from "./room.js";
 import {createSession} from "./session.js";
 import {createSliders} from "./sliders.js";
 import {createTabs} from "./tabs.js";
@@ -96,6 +97,13 @@ const page = {
     scheduleState();
     return true;
   },
+  /** Set the 3D view options ({frames, ellipsoid}) as the toggles would. */
+  setView(view) {
+    state.view = {...state.view, ...view};
+    viewer.syncToggles();
+    viewer.sendView();
+    persister.schedule();
+  },
   send: (message) => session.send(message),
   showNotice: (text) => showNotice(text),
 };
@@ -109,9 +117,22 @@ function start() {
   load(initial);
 }
 
-/** One load at a time; a failed first load (server down) is retried on the next hello. */
+/**
+ * One load at a time; a load asked for meanwhile (a room's robot while the page's own is loading) runs next.
+ * A failed first load (server down) is retried on the next hello.
+ */
+let queuedSource = null;
 function load(source) {
-  adopting ??= adopt(source).finally(() => { adopting = null; });
+  if (adopting) {
+    queuedSource = source;
+    return adopting;
+  }
+  adopting = adopt(source).finally(() => {
+    adopting = null;
+    const next = queuedSource;
+    queuedSource = null;
+    if (next) load(next);
+  });
   return adopting;
 }
 
@@ -406,5 +427,6 @@ window.dhlab = {
 };
 
 // ---- views built on the page API (one line each) ----
+window.dhlab.room = createRoom({controls: $("#room-controls"), bar: $("#room-bar")}, page);
 
 start();

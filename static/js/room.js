@@ -1,0 +1,369 @@
+// Classroom rooms on the page (README "Classroom rooms"): an instructor starts a room and gets a code, a join URL
+// and a QR code; students open /?room=CODE and their pages follow the room's state (robot, q, derivation step,
+// camera, view) through their own page session. A student can step out (the room's states are kept, not applied)
+// and step back in; the instructor can hand control to one student and take it back.
+
+import {ProblemError, getJSON, postJSON} from "./api.js";
+import {h} from "./dom.js";
+import {wsScheme} from "./session.js";
+import {canonicalJSON} from "./state.js";
+
+const STORAGE_KEY = "dhlab.room.v1";  // sessionStorage: {code, token} of the room this tab instructs
+const SEND_INTERVAL_MS = 33;           // a driver's changes go to the room at most ~30 times a second
+const CAMERA_QUIET_MS = 400;           // after applying a camera, this tab's own camera reports are its echo
+const RECONNECT_MS = [500, 1000, 2000, 4000, 8000];
+const ENDED_TEXT = {
+  expired: "The room has ended: it reached its time limit.",
+  idle: "The room has ended: the instructor was away too long.",
+  closed: "The instructor has ended the room.",
+  restart: "The room has ended: the server restarted.",
+  error: "The room has ended after a server error.",
+  gone: "This room has ended (or the server restarted since it was started).",
+};
+
+export function createRoom({controls, bar}, page) {
+  const query = new URLSearchParams(location.search);
+  let room = null;         // {code, role, token?, title, join_url}
+  let socket = null;
+  let me = null;           // this socket's member id (from welcome)
+  let delegate = null;     // {id, name} of the student who may drive, or null
+  let following = true;    // a student applies the room's states (stepped out: kept, not applied)
+  let latest = null;       // the room's latest merged state (robot filled in from robotByRev)
+  const robotByRev = new Map();
+  let shared = {};         // what this tab last sent or applied: its own changes are what differs from it
+  let pendingStep = null;  // a step to highlight once its derivation section has arrived
+  let pendingQ = null;     // joint values waiting for the room's robot to be accepted
+  let cameraQuietUntil = 0;
+  let sendTimer = null;
+  let attempts = 0;
+  let members = null;
+  let ended = null;
+
+  const startButton = h("button", {type: "button", class: "button", id: "room-start", title: "Start a room that students follow"}, "Start room");
+  startButton.addEventListener("click", startRoom);
+  controls.replaceChildren(startButton);
+
+  const drives = () => room && (room.role === "instructor" || (delegate?.id === me && following));
+  const applies = () => room && (room.role === "instructor" || following);
+
+  // ---- starting and joining ----
+
+  async function startRoom() {
+    startButton.disabled = true;
+    try {
+      const created = await postJSON("/api/rooms", {});
+      sessionStorage.setItem(STORAGE_KEY, JSON.stringify({code: created.code, token: created.token}));
+      enter({code: created.code, role: "instructor", token: created.token, title: created.title, join_url: created.join_url});
+      showCard(true);
+    } catch (error) {
+      page.showNotice(`The room could not be started: ${error.message}`);
+      startButton.disabled = false;
+    }
+  }
+
+  async function joinAsStudent(code) {
+    try {
+      const info = await getJSON(`/api/rooms/${encodeURIComponent(code)}`);
+      enter({code: info.code, role: "student", title: info.title, join_url: info.join_url});
+    } catch (error) {
+      if (error instanceof ProblemError && error.status === 404) showEnded("gone", code);
+      else page.showNotice(`The room could not be joined: ${error.message}`);
+    }
+  }
+
+  function enter(details) {
+    room = details;
+    ended = null;
+    controls.hidden = true;
+    document.body.dataset.room = room.role;
+    connect();
+    render();
+  }
+
+  function connect() {
+    socket = new WebSocket(`${wsScheme()}${location.host}/ws/room/${encodeURIComponent(room.code)}`);
+    socket.addEventListener("open", () => {
+      attempts = 0;
+      socket.send(JSON.stringify(room.role === "instructor" ? {type: "join", role: "instructor", token: room.token} : {type: "join", role: "student"}));
+    });
+    socket.addEventListener("message", (event) => receive(JSON.parse(event.data)));
+    socket.addEventListener("close", (event) => closed(event.code));
+  }
+
+  function closed(code) {
+    socket = null;
+    clearTimeout(sendTimer);
+    sendTimer = null;
+    if (ended || !room) return;
+    if (code === 4404) return showEnded("gone");
+    if (code === 4403) return showEnded("error", null, "The instructor token was refused.");
+    if (code === 1000) return;  // after an ended message, already shown
+    setTimeout(connect, RECONNECT_MS[Math.min(attempts++, RECONNECT_MS.length - 1)]);  // a network blip or restart: try again
+    render("reconnecting…");
+  }
+
+  function leave() {
+    if (room?.role === "instructor") sessionStorage.removeItem(STORAGE_KEY);
+    const open = socket;
+    room = null;
+    socket = null;
+    open?.close(1000);
+    delete document.body.dataset.room;
+    controls.hidden = false;
+    startButton.disabled = false;
+    showCard(false);
+    render();
+  }
+
+  // ---- the room's messages ----
+
+  function receive(message) {
+    switch (message.type) {
+      case "welcome":
+        me = message.member;
+        delegate = message.delegate ? {id: message.delegate, name: message.delegate_name} : null;
+        room.title = message.title;
+        shared = {};  // a new member: the room knows nothing of this tab's values yet
+        if (drives() && room.role === "instructor" && latest === null) scheduleSend();
+        return render();
+      case "state": return onState(message);
+      case "control":
+        delegate = message.delegate ? {id: message.delegate, name: message.delegate_name} : null;
+        if (drives()) scheduleSend();
+        return render();
+      case "members":
+        members = message;
+        return render();
+      case "problem": return page.showNotice(`Room: ${message.problem.detail ?? message.problem.title}`);
+      case "ended": return showEnded(message.reason);
+      default: return undefined;
+    }
+  }
+
+  function onState(message) {
+    if (message.robot !== undefined) robotByRev.set(message.robot_rev, message.robot);
+    latest = {...message, robot: robotByRev.get(message.robot_rev) ?? message.robot};
+    if (message.driver === me) return;  // the echo of this tab's own state
+    if (applies()) apply(latest);
+  }
+
+  /** Show the room's state through this page's own session, as a link or the sliders would. */
+  function apply(roomState) {
+    const {robot, q, step, camera, view} = roomState;
+    if (robot !== undefined && robot !== null && canonicalJSON(robot) !== canonicalJSON(shared.robot ?? null)) {
+      shared = {...shared, robot, q};
+      pendingQ = q ?? null;
+      page.load(typeof robot === "string" ? {base: robot, q: q ?? []} : {spec: robot, q: q ?? []});
+    } else if (q && canonicalJSON(q) !== canonicalJSON(shared.q ?? null)) {
+      shared.q = q;
+      if (!robotShown(robot)) pendingQ = q;
+      else page.setJointValues({q});
+    }
+    if (view && canonicalJSON(view) !== canonicalJSON(shared.view ?? null)) {
+      shared.view = view;
+      page.setView(view);
+    }
+    if (camera && canonicalJSON(camera) !== canonicalJSON(shared.camera ?? null)) {
+      shared.camera = camera;
+      cameraQuietUntil = performance.now() + CAMERA_QUIET_MS;
+      page.send({type: "camera", ...cameraMessage(camera)});
+    }
+    if (step !== undefined && step !== null) {
+      shared.step = step;
+      pendingStep = page.derivation.showStep(step) ? null : step;
+    }
+  }
+
+  /** The page has accepted the room's robot (not an earlier one, whose reply may come while the room's loads). */
+  function robotShown(robot) {
+    return page.robot() !== null && canonicalJSON(acceptedPayload) === canonicalJSON(robot ?? shared.robot ?? null);
+  }
+
+  function cameraMessage({position, look_at: lookAt, up}) {
+    return Object.fromEntries(Object.entries({position, look_at: lookAt, up}).filter(([, value]) => value));
+  }
+
+  let acceptedPayload = null;  // what the page sent as the robot the server accepted last
+  page.on("accepted", (robot, payload) => {
+    acceptedPayload = payload;
+    if (!room) return;
+    if (pendingQ && robotShown(shared.robot)) {
+      page.setJointValues({q: pendingQ});
+      pendingQ = null;
+    }
+    if (drives()) scheduleSend();
+  });
+  page.on("numbers", () => {
+    if (pendingStep !== null && page.derivation.showStep(pendingStep)) pendingStep = null;
+    if (drives()) scheduleSend();
+  });
+  page.on("message:camera", (camera) => {
+    if (!drives() || performance.now() < cameraQuietUntil) return;
+    const {position, look_at: lookAt, up} = camera;
+    sendChanges({camera: {position, look_at: lookAt, up}});
+  });
+
+  // a step opened, a toggle clicked: neither passes through the session, so a driver's page looks for them
+  document.addEventListener("click", () => { if (drives()) setTimeout(scheduleSend, 0); }, {capture: true});
+  document.addEventListener("keyup", () => { if (drives()) scheduleSend(); }, {capture: true});
+  setInterval(() => {
+    if (pendingStep !== null && applies() && page.derivation.showStep(pendingStep)) pendingStep = null;
+  }, 500);
+
+  // ---- a driver's changes ----
+
+  function scheduleSend() {
+    if (sendTimer !== null || socket?.readyState !== WebSocket.OPEN) return;
+    sendTimer = setTimeout(() => {
+      sendTimer = null;
+      if (drives()) sendChanges(localState());
+    }, SEND_INTERVAL_MS);
+  }
+
+  function localState() {
+    const state = {view: {...page.state.view}};
+    // robot and q only once the page's robot is accepted (while another loads, q may be for either)
+    const settled = page.robot() !== null && canonicalJSON(page.robotPayload()) === canonicalJSON(acceptedPayload);
+    if (settled) Object.assign(state, {robot: acceptedPayload, q: [...page.state.q]});
+    const step = page.derivation.stepKey();
+    if (step !== null) state.step = step;
+    return state;
+  }
+
+  /** Send the fields that differ from what this tab last sent or applied. */
+  function sendChanges(candidate) {
+    if (socket?.readyState !== WebSocket.OPEN) return;
+    const changes = {};
+    for (const [key, value] of Object.entries(candidate)) {
+      if (canonicalJSON(value) !== canonicalJSON(shared[key] ?? null)) changes[key] = value;
+    }
+    if (changes.robot !== undefined) changes.q = candidate.q;  // a new robot resets the room's q
+    if (!Object.keys(changes).length) return;
+    Object.assign(shared, changes);
+    socket.send(JSON.stringify({type: "state", ...changes}));
+  }
+
+  // ---- student: following ----
+
+  function setFollowing(on) {
+    following = on;
+    socket?.readyState === WebSocket.OPEN && socket.send(JSON.stringify({type: "follow", on}));
+    if (on && latest) {
+      shared = {};  // re-apply everything: this tab may have wandered anywhere
+      apply(latest);
+    }
+    render();
+  }
+
+  // ---- instructor: control and the end ----
+
+  function send(message) {
+    if (socket?.readyState === WebSocket.OPEN) socket.send(JSON.stringify(message));
+  }
+
+  function endRoom() {
+    if (!confirm("End the room for every student?")) return;
+    send({type: "end"});
+  }
+
+  // ---- rendering ----
+
+  function showEnded(reason, code = room?.code, detail = null) {
+    ended = reason;
+    const text = detail ?? ENDED_TEXT[reason] ?? ENDED_TEXT.gone;
+    if (room?.role === "instructor") sessionStorage.removeItem(STORAGE_KEY);
+    room = null;
+    socket?.close(1000);
+    socket = null;
+    delete document.body.dataset.room;
+    controls.hidden = false;
+    startButton.disabled = false;
+    showCard(false);
+    bar.hidden = false;
+    bar.dataset.mode = "ended";
+    bar.replaceChildren(h("span", {class: "room-ended"}, code ? `Room ${code}: ${text}` : text),
+      h("span", {class: "room-hint"}, " You can go on exploring on your own."),
+      h("button", {type: "button", class: "button button-small", onclick: () => { bar.hidden = true; }}, "Dismiss"));
+  }
+
+  function render(status = null) {
+    if (!room) {
+      if (!ended) bar.hidden = true;
+      return;
+    }
+    bar.hidden = false;
+    const code = h("strong", {class: "room-code"}, room.code);
+    const parts = [h("span", {class: "room-label"}, "Room "), code];
+    if (room.title) parts.push(h("span", {class: "room-title"}, ` · ${room.title}`));
+    if (status) parts.push(h("span", {class: "room-status"}, ` · ${status}`));
+    if (room.role === "instructor") renderInstructor(parts);
+    else renderStudent(parts);
+  }
+
+  function renderInstructor(parts) {
+    bar.dataset.mode = "instructor";
+    const students = members?.students ?? 0;
+    const followingCount = members?.following ?? 0;
+    parts.push(h("span", {class: "room-members-count"}, ` · ${students} student${students === 1 ? "" : "s"}, ${followingCount} following`));
+    if (delegate) {
+      parts.push(h("span", {class: "room-delegate"}, ` · ${delegate.name} has control`),
+        h("button", {type: "button", class: "button button-small", id: "room-take-back", onclick: () => send({type: "take_back"})}, "Take back control"));
+    }
+    const list = h("ul", {class: "room-member-list"}, ...(members?.members ?? []).filter((m) => m.role === "student").map((member) => h("li", {dataset: {member: member.id}},
+      h("span", {class: "room-member-name"}, member.name),
+      h("span", {class: `room-member-follow ${member.follow ? "on" : "off"}`}, member.follow ? "following" : "exploring"),
+      member.id === delegate?.id
+        ? h("span", {class: "room-member-control"}, "has control")
+        : h("button", {type: "button", class: "link-button room-hand", onclick: () => send({type: "hand", to: member.id})}, "hand control"))));
+    parts.push(
+      h("details", {class: "room-members"}, h("summary", {}, "Students"), list.children.length ? list : h("p", {class: "placeholder"}, "Nobody has joined yet.")),
+      h("button", {type: "button", class: "button button-small", id: "room-show-code", onclick: () => showCard(!card.isConnected)}, "Show join code"),
+      h("button", {type: "button", class: "button button-small room-end", id: "room-end", onclick: endRoom}, "End room"));
+    const open = bar.querySelector(".room-members")?.open;
+    bar.replaceChildren(...parts);
+    if (open) bar.querySelector(".room-members").open = true;
+  }
+
+  function renderStudent(parts) {
+    const inControl = delegate?.id === me;
+    bar.dataset.mode = following ? (inControl ? "driving" : "following") : "exploring";
+    const text = following
+      ? (inControl ? "You have control: the room follows your moves." : `Following the instructor${delegate ? ` (${delegate.name} has control)` : ""}.`)
+      : "Exploring on your own: the room goes on without you.";
+    parts.push(h("span", {class: "room-follow-text"}, ` · ${text}`),
+      following
+        ? h("button", {type: "button", class: "button button-small", id: "room-step-out", onclick: () => setFollowing(false)}, "Step out")
+        : h("button", {type: "button", class: "button button-small", id: "room-step-in", onclick: () => setFollowing(true)}, "Step back in"),
+      h("button", {type: "button", class: "link-button room-leave", onclick: leave}, "Leave room"));
+    bar.replaceChildren(...parts);
+  }
+
+  // the join card: what the projector shows so students can join
+  const card = h("div", {class: "room-card", id: "room-card", role: "dialog", "aria-label": "Join this room"});
+  function showCard(on) {
+    if (!on || !room) {
+      card.remove();
+      return;
+    }
+    const url = new URL(room.join_url, location.origin).href;
+    card.replaceChildren(
+      h("p", {class: "room-card-lead"}, "Join the room at"),
+      h("p", {class: "room-card-url"}, h("a", {href: url, target: "_blank", rel: "noopener"}, url)),
+      h("p", {class: "room-card-code", id: "room-card-code"}, room.code),
+      h("img", {class: "room-card-qr", alt: `QR code for ${url}`, src: `/api/rooms/${encodeURIComponent(room.code)}/qr.svg?base=${encodeURIComponent(location.origin)}`}),
+      h("button", {type: "button", class: "button", onclick: () => showCard(false)}, "Close"));
+    document.body.append(card);
+  }
+
+  // a reload keeps an instructor's room (the token is in this tab's sessionStorage); a ?room= link joins one
+  const stored = JSON.parse(sessionStorage.getItem(STORAGE_KEY) ?? "null");
+  if (stored?.code && stored?.token) enter({code: stored.code, role: "instructor", token: stored.token, title: null, join_url: `/?room=${stored.code}`});
+  else if (query.get("room")) joinAsStudent(query.get("room"));
+
+  return {
+    get code() { return room?.code ?? null; },
+    get role() { return room?.role ?? null; },
+    get following() { return following; },
+    get member() { return me; },
+  };
+}
