@@ -49,7 +49,7 @@ const numbers = createNumbersPanel($("#numbers"));
 createExports($("#export-bar"), {getRobot: () => (state.spec || state.base ? robotPayload(state) : null), hasDynamics: () => accepted?.has_dynamics ?? true});
 const banner = createBanner($("#banner"));
 const ikInfo = createIkInfo($("#ik-info"));
-const projector = createProjector($("#projector"), derivation);
+const projector = createProjector($("#projector"), derivation, {onEnter: () => tabs.show("derivation")});
 const viewer = createViewer(
   {iframe: $("#viewer"), placeholder: $("#viewer-placeholder"), frames: $("#show-frames"), ellipsoid: $("#show-ellipsoid")},
   {state, send: (message) => session.send(message), onToggle: () => persister.schedule()},

@@ -1,10 +1,11 @@
 // Projector mode: the 3D view and the current derivation step fill the screen in large,
 // high-contrast type; everything else is hidden. P toggles, Esc leaves, ← → change the step.
 
-export function createProjector(button, derivation) {
+export function createProjector(button, derivation, {onEnter = () => {}} = {}) {
   const body = document.body;
 
   function set(on) {
+    if (on) onEnter();
     body.classList.toggle("projector", on);
     button.setAttribute("aria-pressed", String(on));
     button.textContent = on ? "Leave projector" : "Projector";
