@@ -1,0 +1,529 @@
+// The drive-train lab (textbook problem 7): the planar 2R's three drives side by side — direct, remotely driven,
+// five-bar parallelogram — with their tables, D(q), the nonzero Christoffel symbols and τ, the coupling terms
+// highlighted, and D at the page's q. For the five-bar, sliders for m3, lc3, m4, lc4 with d12 and every c_ijk at
+// q (POST /api/evaluate with parameters and christoffel: true), a Decouple button that solves
+// m3·lc3·l2 = m4·lc4·l1 for one of them, a verdict, and "Show in 3D" to put that five-bar in the main view.
+
+import {getJSON, postJSON} from "./api.js";
+import {h} from "./dom.js";
+import {formatNumber} from "./format.js";
+import {renderDisplay, renderInline} from "./math.js";
+
+const FIVE_BAR = "five-bar-parallelogram";
+const DRIVES = [
+  {id: "planar-2r", key: "direct", title: "Direct drive",
+    note: "a motor at each joint; q2 is the angle of link 2 relative to link 1."},
+  {id: "planar-2r-remote", key: "remote", title: "Remotely driven",
+    note: "both motors at the base, a belt turns link 2; q2 is its absolute angle, so θ2 = q2 − q1."},
+  {id: FIVE_BAR, key: "five-bar", title: "Five-bar parallelogram",
+    note: "a closed chain, both motors at the base; q1, q2 are the absolute angles of links 1 and 2."},
+];
+// the sliders of the five-bar, and the order in which Decouple tries to solve the condition for one of them
+const KNOBS = [
+  {name: "m3", label: ["m", 3], unit: "kg", range: () => [0.1, 5], step: 0.01, what: "mass of link 3"},
+  {name: "lc3", label: ["l", "c3"], unit: "m", range: (p) => [0, p.l3], step: 0.001, what: "centre of mass of link 3, along it"},
+  {name: "m4", label: ["m", 4], unit: "kg", range: () => [0.1, 5], step: 0.01, what: "mass of link 4"},
+  {name: "lc4", label: ["l", "c4"], unit: "m", range: (p) => [0, 2 * p.l4], step: 0.001, what: "centre of mass of link 4, behind its joint"},
+];
+const SOLVE_ORDER = ["lc4", "lc3", "m4", "m3"];
+const FALLBACK_Q = [0.5, 1.2];  // when the main view's robot is not a 2-joint arm
+const PUSH_DELAY_MS = 250;
+const COUPLING_COLOUR = "#b45309";
+
+export function createLabView(root, page) {
+  let started = false;
+  const drives = new Map();  // key → {drive, spec, dynamics, column parts, numbers}
+  const params = {};         // the five-bar's parameters as the lab sets them
+  let baseSpec = null;       // the built-in five-bar spec
+  let shownInMain = false;   // "Show in 3D" put the lab's five-bar in the main view
+  let pushTimer = null;
+  let pushing = false;
+  let pushAgain = false;
+  const evaluator = latestOnly(evaluateAll);
+
+  const status = h("p", {class: "lab-status", role: "status", "aria-live": "polite"}, "Open the tab to load the three drives.");
+  const qLine = h("p", {class: "lab-q"});
+  const grid = h("div", {class: "lab-grid"});
+  const controls = h("section", {class: "lab-controls", "aria-label": "Five-bar: balance the linkage"});
+  root.replaceChildren(
+    h("div", {class: "panel-head"}, h("h2", {}, "Drive-train lab"), h("span", {class: "panel-hint"}, "one planar 2R, three ways to drive it")),
+    h("p", {class: "lab-intro"}, "Coupling terms — the off-diagonal entries of D, the Christoffel symbols c", h("sub", {}, "ijk"),
+      " and the terms of τ that mix the joints — are ", h("span", {class: "lab-coupling"}, "highlighted"), "."),
+    status, controls, qLine, grid);
+
+  page.on("tab", (name) => { if (name === "lab" && !started) start(); });
+  page.on("numbers", () => { if (started) evaluator(); });
+  page.on("accepted", (robot) => {
+    // the student picked another robot: the main view no longer shows the lab's five-bar
+    if (shownInMain && robot.name !== baseSpec?.name) shownInMain = false;
+    renderShowState();
+    if (started) evaluator();
+  });
+
+  async function start() {
+    started = true;
+    status.textContent = "Loading the three drives…";
+    try {
+      const specs = await Promise.all(DRIVES.map((d) => getJSON(`/api/robots/${encodeURIComponent(d.id)}`)));
+      DRIVES.forEach((drive, i) => drives.set(drive.key, {drive, spec: specs[i]}));
+    } catch (error) {
+      started = false;
+      status.textContent = `The drives could not be loaded: ${error.message}`;
+      return;
+    }
+    baseSpec = drives.get("five-bar").spec;
+    Object.assign(params, baseSpec.parameters);
+    const current = page.state.spec;
+    if (current?.name === baseSpec.name) {  // the main view already shows a five-bar: start from its values
+      for (const {name} of KNOBS) if (Number.isFinite(current.parameters?.[name])) params[name] = current.parameters[name];
+    }
+    buildControls();
+    for (const entry of drives.values()) buildColumn(entry);
+    status.textContent = "Deriving the dynamics…";
+    evaluator();
+    const results = await Promise.allSettled([...drives.values()].map(deriveInto));
+    const failed = results.filter((r) => r.status === "rejected").length;
+    status.textContent = failed ? `${failed} of the derivations failed (see the columns).` : "";
+    status.hidden = !failed;
+  }
+
+  // ---- the three columns ----
+
+  function buildColumn(entry) {
+    const {drive, spec} = entry;
+    const parts = {
+      symbolic: h("div", {class: "lab-symbolic"}, h("p", {class: "placeholder"}, "deriving D(q), c_ijk and τ…")),
+      numeric: h("div", {class: "lab-numeric"}),
+    };
+    entry.parts = parts;
+    const column = h("article", {class: "lab-drive", dataset: {drive: drive.key}},
+      h("h3", {}, drive.title),
+      h("p", {class: "lab-note"}, drive.note),
+      h("h4", {}, spec.bodies?.length ? "Serial joints (DH)" : "DH table"),
+      dhTable(spec),
+      spec.bodies?.length ? [h("h4", {}, "Extra bodies (closing links)"), bodiesList(spec)] : null,
+      parts.symbolic,
+      h("h4", {}, "D at q"),
+      parts.numeric);
+    entry.column = column;
+    grid.append(column);
+  }
+
+  async function deriveInto(entry) {
+    try {
+      entry.dynamics = await postJSON("/api/dynamics", {robot: entry.drive.id}, {
+        onRetry: (s) => { entry.parts.symbolic.replaceChildren(h("p", {class: "placeholder"}, `server busy, retrying in ${s} s…`)); },
+      });
+    } catch (error) {
+      entry.parts.symbolic.replaceChildren(h("p", {class: "lab-error"}, `The dynamics could not be derived: ${error.message}`));
+      throw error;
+    }
+    renderSymbolic(entry);
+    if (entry.numbers) entry.parts.numeric.replaceChildren(numericD(entry.numbers.D), numericChristoffel(entry.numbers.christoffel, entry));
+    renderVanished();
+  }
+
+  function renderSymbolic(entry) {
+    const {dynamics, spec} = entry;
+    const variables = spec.joints.map((joint, i) => joint.q ?? `q${i + 1}`);
+    const n = variables.length;
+    const entries = dynamics.D.entries;
+    const latexEntries = matrixCells(dynamics.D.latex);
+    const symbols = [];  // D written with d_kj, the coupling ones coloured
+    for (let k = 0; k < n; k += 1) {
+      symbols.push(entries[k].map((expr, j) => {
+        if (expr === "0") return "0";
+        const symbol = `d_{${k + 1}${j + 1}}`;
+        return j === k ? symbol : `\\textcolor{${COUPLING_COLOUR}}{${symbol}}`;
+      }).join(" & "));
+    }
+    const matrix = h("div", {class: "lab-math lab-matrix"});
+    renderDisplay(`D(q) = \\begin{bmatrix}${symbols.join(" \\\\ ")}\\end{bmatrix}`, matrix);
+
+    const dList = h("ul", {class: "lab-terms"});
+    for (let k = 0; k < n; k += 1) {
+      for (let j = k; j < n; j += 1) {
+        if (entries[k][j] === "0" && j !== k) continue;
+        const name = j === k ? `d_{${k + 1}${k + 1}}` : `d_{${k + 1}${j + 1}} = d_{${j + 1}${k + 1}}`;
+        const coupling = j !== k;
+        const varies = variables.filter((v) => dependsOn(entries[k][j], v));
+        const item = h("li", {class: coupling ? "lab-coupling" : varies.length ? "lab-varies" : "", dataset: {entry: `${k + 1},${j + 1}`},
+          title: coupling ? "coupling: the acceleration of one joint needs torque at the other" : varies.length ? `depends on ${varies.join(", ")}` : "constant"});
+        renderInline(`${name} = ${latexEntries?.[k]?.[j] ?? entries[k][j]}`, item);
+        dList.append(item);
+      }
+    }
+
+    const cList = h("ul", {class: "lab-terms"});
+    for (const c of dynamics.christoffel) {
+      const item = h("li", {class: "lab-coupling", dataset: {christoffel: `${c.i}${c.j}${c.k}`}});
+      renderInline(`c_{${c.i}${c.j}${c.k}} = ${c.latex}`, item);
+      cList.append(item);
+    }
+    if (!dynamics.christoffel.length) cList.append(h("li", {class: "placeholder"}, "none: every c_ijk is 0"));
+
+    const tauList = h("div", {class: "lab-tau"});
+    for (let k = 0; k < n; k += 1) tauList.append(tauRow(k, entries, dynamics, variables));
+    const full = h("details", {class: "lab-full"}, h("summary", {}, "τ in full"));
+    for (const [k, tau] of dynamics.tau.entries()) {
+      const block = h("div", {class: "lab-math"});
+      renderDisplay(`\\tau_{${k + 1}} = ${tau.latex}`, block);
+      full.append(block);
+    }
+
+    entry.parts.symbolic.replaceChildren(
+      h("h4", {}, "Inertia matrix"), matrix, dList,
+      h("h4", {}, "Christoffel symbols (nonzero)"), cList,
+      h("h4", {}, "Joint torques"), tauList, full);
+  }
+
+  /** τ_k = Σ_j d_kj q̈_j + Σ_ij c_ijk q̇_i q̇_j + φ_k with the terms present in this robot, the coupling ones boxed. */
+  function tauRow(k, entries, dynamics, variables) {
+    const n = variables.length;
+    const terms = [];
+    for (let j = 0; j < n; j += 1) {
+      if (entries[k][j] !== "0") terms.push({latex: `d_{${k + 1}${j + 1}}\\ddot{q}_{${j + 1}}`, coupling: j !== k});
+    }
+    const nonzero = new Set(dynamics.christoffel.filter((c) => c.k === k + 1).map((c) => `${c.i},${c.j}`));
+    for (let i = 1; i <= n; i += 1) {
+      for (let j = i; j <= n; j += 1) {
+        if (!nonzero.has(`${i},${j}`) && !nonzero.has(`${j},${i}`)) continue;
+        const latex = i === j ? `c_{${i}${i}${k + 1}}\\dot{q}_{${i}}^{2}` : `2c_{${i}${j}${k + 1}}\\dot{q}_{${i}}\\dot{q}_{${j}}`;
+        terms.push({latex, coupling: true, christoffel: true});
+      }
+    }
+    const phi = dynamics.phi[k];
+    if (phi && phi.expr !== "0") {
+      const on = variables.filter((v) => dependsOn(phi.expr, v));
+      const args = on.map((v) => v.replace(/^([A-Za-z]+)_?(\d+)$/, "$1_{$2}")).join(", ");
+      terms.push({latex: `\\phi_{${k + 1}}(${args})`, coupling: on.some((v) => v !== variables[k])});
+    }
+    const row = h("p", {class: "lab-tau-row", dataset: {tau: String(k + 1)}});
+    const lead = h("span", {class: "lab-term-lead"});
+    renderInline(`\\tau_{${k + 1}} =`, lead);
+    row.append(lead);
+    terms.forEach((term, index) => {
+      if (index) row.append(h("span", {class: "lab-plus"}, "+"));
+      const span = h("span", {class: term.coupling ? "lab-term lab-coupling" : "lab-term", dataset: term.christoffel ? {christoffel: "term"} : {}});
+      renderInline(term.latex, span);
+      row.append(span);
+    });
+    if (!terms.length) row.append(h("span", {class: "lab-term"}, "0"));
+    return row;
+  }
+
+  // ---- numbers at q ----
+
+  function labQ() {
+    const robot = page.robot();
+    const q = page.state.q;
+    if (robot?.dof === 2 && Array.isArray(q) && q.length === 2 && q.every(Number.isFinite)) return {q: q.slice(), fromPage: true};
+    return {q: FALLBACK_Q.slice(), fromPage: false};
+  }
+
+  async function evaluateAll() {
+    if (!drives.size) return;
+    const {q, fromPage} = labQ();
+    const requests = [...drives.values()].map(async (entry) => {
+      const body = {robot: entry.drive.id, q, christoffel: true};
+      if (entry.drive.key === "five-bar") body.parameters = knobParameters();
+      try {
+        return {entry, answer: await postJSON("/api/evaluate", body)};
+      } catch (error) {
+        return {entry, error};
+      }
+    });
+    const results = await Promise.all(requests);
+    qLine.replaceChildren(...qText(q, fromPage));
+    for (const {entry, answer, error} of results) {
+      if (error) {
+        entry.parts.numeric.replaceChildren(h("p", {class: "lab-error"}, error.message));
+        continue;
+      }
+      entry.numbers = answer;
+      entry.parts.numeric.replaceChildren(numericD(answer.D), numericChristoffel(answer.christoffel, entry));
+    }
+    renderFiveBarNumbers();
+  }
+
+  function qText(q, fromPage) {
+    const values = `q = (${q.map((v) => formatNumber(v)).join(", ")}) rad`;
+    return fromPage
+      ? ["Numbers at the main view's ", h("strong", {}, values), " (its sliders move them; q2 is relative in the direct drive, absolute in the other two)."]
+      : ["The main view's robot is not a 2-joint arm: numbers at ", h("strong", {}, values), "."];
+  }
+
+  function numericD(D) {
+    const table = h("table", {class: "lab-d"});
+    D.forEach((row, k) => table.append(h("tr", {}, row.map((value, j) => h("td", {
+      class: j !== k ? "lab-coupling" : "", dataset: {d: `${k + 1},${j + 1}`, value: String(value)},
+      title: `d${k + 1}${j + 1} = ${value}`,
+    }, formatNumber(value))))));
+    return table;
+  }
+
+  /** The c_ijk that are not identically zero for this robot (the five-bar's controls list all eight). */
+  function numericChristoffel(values, entry) {
+    const symbolic = new Set((entry.dynamics?.christoffel ?? []).map((c) => `${c.i}${c.j}${c.k}`));
+    const shown = values.filter((c) => symbolic.has(`${c.i}${c.j}${c.k}`) || c.value !== 0);
+    if (!shown.length) return h("p", {class: "lab-small"}, "every c_ijk = 0 here");
+    return h("p", {class: "lab-small"}, shown.flatMap((c, index) => [index ? ", " : "",
+      h("span", {class: "lab-num"}, "c", h("sub", {}, `${c.i}${c.j}${c.k}`), ` = ${formatNumber(c.value)}`)]));
+  }
+
+  // ---- the five-bar's controls ----
+
+  const knobParts = new Map();
+  const condition = h("p", {class: "lab-condition"});
+  const verdict = h("p", {class: "lab-verdict", role: "status", "aria-live": "polite"});
+  const fiveNumbers = h("div", {class: "lab-five-numbers"});
+  const solveNote = h("p", {class: "lab-small lab-solve-note", role: "status", "aria-live": "polite"});
+  const showNote = h("p", {class: "lab-small lab-show-note"});
+  const decoupleButton = h("button", {type: "button", class: "button lab-decouple", onclick: decouple,
+    title: "Solve m3·lc3·l2 = m4·lc4·l1 for one parameter"}, "Decouple");
+  const showButton = h("button", {type: "button", class: "button lab-show", onclick: showInMain,
+    title: "Load this five-bar, with these parameters, in the main view: its sliders animate the parallelogram"}, "Show in 3D");
+
+  function buildControls() {
+    const sliders = h("div", {class: "lab-knobs"});
+    for (const knob of KNOBS) {
+      const [low, high] = knob.range(params);
+      const input = h("input", {type: "range", class: "slider", min: String(low), max: String(high), step: String(knob.step),
+        value: String(params[knob.name]), id: `lab-${knob.name}`, "aria-label": `${knob.name}, ${knob.what}`,
+        // numbers follow every move; the main view's robot (a new spec: a new derivation) when the slider is let go
+        oninput: () => { params[knob.name] = Number(input.value); knobChanged(); },
+        onchange: () => schedulePush()});
+      const readout = h("output", {class: "lab-readout", for: `lab-${knob.name}`, dataset: {knob: knob.name}});
+      knobParts.set(knob.name, {input, readout});
+      sliders.append(h("label", {class: "lab-knob", title: knob.what}, h("span", {class: "lab-knob-name"}, knob.label[0], h("sub", {}, String(knob.label[1]))), input, readout));
+    }
+    controls.replaceChildren(
+      h("h3", {}, "Five-bar: balance the linkage"),
+      h("p", {class: "lab-small"}, math("d_{12} = (m_3 l_{c3} l_2 - m_4 l_{c4} l_1)\\cos(q_2 - q_1)"), ": when ",
+        math("m_3 l_{c3} l_2 = m_4 l_{c4} l_1"), ", D is diagonal and constant, every ", math("c_{ijk}"), " vanishes and ",
+        math("\\tau_1, \\tau_2"), " each involve one joint only."),
+      sliders, condition,
+      h("div", {class: "lab-actions"}, decoupleButton, showButton, verdict),
+      solveNote, fiveNumbers, showNote);
+    renderKnobs();
+    renderShowState();
+  }
+
+  function renderKnobs() {
+    for (const knob of KNOBS) {
+      const {input, readout} = knobParts.get(knob.name);
+      if (Number(input.value) !== params[knob.name]) input.value = String(params[knob.name]);
+      readout.dataset.value = String(params[knob.name]);
+      readout.textContent = `${formatNumber(params[knob.name])} ${knob.unit}`;
+    }
+    const left = params.m3 * params.lc3 * params.l2;
+    const right = params.m4 * params.lc4 * params.l1;
+    condition.replaceChildren(math("m_3 l_{c3} l_2 ="), " ", h("strong", {dataset: {product: "3"}}, formatNumber(left)),
+      " kg m², ", math("m_4 l_{c4} l_1 ="), " ", h("strong", {dataset: {product: "4"}}, formatNumber(right)), " kg m²",
+      ` (l1 = ${formatNumber(params.l1)} m, l2 = ${formatNumber(params.l2)} m)`);
+  }
+
+  function knobParameters() {
+    return Object.fromEntries(KNOBS.map(({name}) => [name, params[name]]));
+  }
+
+  function knobChanged() {
+    solveNote.textContent = "";
+    renderKnobs();
+    evaluator();
+  }
+
+  /** Solve m3·lc3·l2 = m4·lc4·l1 for the first of lc4, lc3, m4, m3 whose solution lies within its slider's range. */
+  function decouple() {
+    const p = params;
+    const solutions = {
+      lc4: p.m3 * p.lc3 * p.l2 / (p.m4 * p.l1),
+      lc3: p.m4 * p.lc4 * p.l1 / (p.m3 * p.l2),
+      m4: p.lc4 > 0 ? p.m3 * p.lc3 * p.l2 / (p.lc4 * p.l1) : NaN,
+      m3: p.lc3 > 0 ? p.m4 * p.lc4 * p.l1 / (p.lc3 * p.l2) : NaN,
+    };
+    for (const name of SOLVE_ORDER) {
+      const knob = KNOBS.find((k) => k.name === name);
+      const [low, high] = knob.range(p);
+      const value = solutions[name];
+      if (!Number.isFinite(value) || value < low || value > high) continue;
+      const before = p[name];
+      p[name] = value;
+      renderKnobs();
+      solveNote.dataset.changed = name;
+      solveNote.textContent = `Decouple changed ${name}: ${formatNumber(before)} → ${formatNumber(value)} ${knob.unit} (${name} = ${solveFormula(name)}).`;
+      evaluator();
+      schedulePush();
+      return;
+    }
+    solveNote.dataset.changed = "";
+    solveNote.textContent = "No single parameter within its slider's range satisfies m3·lc3·l2 = m4·lc4·l1; move one closer first.";
+  }
+
+  function solveFormula(name) {
+    return {lc4: "m3·lc3·l2 / (m4·l1)", lc3: "m4·lc4·l1 / (m3·l2)", m4: "m3·lc3·l2 / (lc4·l1)", m3: "m4·lc4·l1 / (lc3·l2)"}[name];
+  }
+
+  function renderFiveBarNumbers() {
+    const entry = drives.get("five-bar");
+    const answer = entry?.numbers;
+    if (!answer) return;
+    const d12 = answer.D[0][1];
+    const cells = [h("span", {class: "lab-num lab-coupling", dataset: {five: "d12", value: String(d12)}}, "d", h("sub", {}, "12"), ` = ${formatNumber(d12)}`)];
+    for (const c of answer.christoffel) {
+      cells.push(h("span", {class: "lab-num", dataset: {five: `c${c.i}${c.j}${c.k}`, value: String(c.value)}},
+        "c", h("sub", {}, `${c.i}${c.j}${c.k}`), ` = ${formatNumber(c.value)}`));
+    }
+    fiveNumbers.replaceChildren(...cells);
+    const decoupled = d12 === 0 && answer.christoffel.every((c) => c.value === 0);
+    verdict.dataset.verdict = decoupled ? "decoupled" : "coupled";
+    const largest = Math.max(...answer.christoffel.map((c) => Math.abs(c.value)));
+    verdict.replaceChildren(...(decoupled
+      ? ["decoupled: D is diagonal and constant, every c", h("sub", {}, "ijk"), " = 0"]
+      : ["coupled: d", h("sub", {}, "12"), ` = ${formatNumber(d12)}, max |c`, h("sub", {}, "ijk"), `| = ${formatNumber(largest)}`]));
+    entry.decoupled = decoupled;
+    renderVanished();
+  }
+
+  /** In the five-bar's column the coupling terms turn green, marked "→ 0", while the parameters make them vanish. */
+  function renderVanished() {
+    const entry = drives.get("five-bar");
+    entry?.column?.classList.toggle("lab-vanished", Boolean(entry.decoupled));
+  }
+
+  // ---- the main view ----
+
+  function fiveBarSpec() {
+    const spec = structuredClone(baseSpec);
+    spec.parameters = {...spec.parameters, ...knobParameters()};
+    return spec;
+  }
+
+  async function showInMain() {
+    shownInMain = true;
+    renderShowState();
+    await pushSpec(true);
+  }
+
+  function schedulePush() {
+    if (!shownInMain) return;
+    clearTimeout(pushTimer);
+    pushTimer = setTimeout(() => pushSpec(false), PUSH_DELAY_MS);
+  }
+
+  /** page.load keeps one load at a time, so a change during a load is pushed after it. */
+  async function pushSpec(fromButton) {
+    if (pushing) {
+      pushAgain = true;
+      return;
+    }
+    pushing = true;
+    try {
+      do {
+        pushAgain = false;
+        const onFiveBar = page.robot()?.name === baseSpec.name && page.robot()?.dof === 2;
+        const q = onFiveBar || fromButton ? labQ().q : undefined;
+        const state = page.state;
+        await page.load({base: FIVE_BAR, spec: fiveBarSpec(), q, qd: onFiveBar ? state.qd : undefined, qdd: onFiveBar ? state.qdd : undefined});
+        fromButton = false;
+      } while (pushAgain && shownInMain);
+    } finally {
+      pushing = false;
+    }
+    renderShowState();
+  }
+
+  function renderShowState() {
+    if (!baseSpec) return;
+    showButton.setAttribute("aria-pressed", String(shownInMain));
+    showNote.textContent = shownInMain
+      ? "The main view shows this five-bar with these parameters: its joint sliders animate the parallelogram, and the sliders here update its numbers."
+      : "";
+  }
+
+  return {start: () => { if (!started) start(); }, parameters: () => ({...params}), get shownInMain() { return shownInMain; }};
+}
+
+// ---- helpers ----
+
+function math(latex) {
+  const span = h("span", {class: "lab-inline-math"});
+  renderInline(latex, span);
+  return span;
+}
+
+/** Run `task` with at most one call in flight; calls meanwhile collapse into one more run after it. */
+function latestOnly(task) {
+  let running = false;
+  let again = false;
+  return async function run() {
+    if (running) {
+      again = true;
+      return;
+    }
+    running = true;
+    try {
+      do {
+        again = false;
+        await task();
+      } while (again);
+    } finally {
+      running = false;
+    }
+  };
+}
+
+/** True when an expression (in the spec's expression language) mentions the name as a whole word. */
+function dependsOn(expr, name) {
+  return new RegExp(`(^|[^A-Za-z0-9_])${name.replace(/[^A-Za-z0-9_]/g, "")}($|[^A-Za-z0-9_])`).test(expr);
+}
+
+/** The cells of a served \begin{bmatrix}…\end{bmatrix}: rows split at top-level \\, cells at top-level &; null if not one. */
+function matrixCells(latex) {
+  const match = /^\s*\\begin\{bmatrix\}([\s\S]*)\\end\{bmatrix\}\s*$/.exec(latex ?? "");
+  if (!match) return null;
+  const rows = [[]];
+  let depth = 0;
+  let cell = "";
+  const body = match[1];
+  for (let i = 0; i < body.length; i += 1) {
+    const ch = body[i];
+    if (ch === "\\" && body[i + 1] === "\\" && depth === 0) {
+      rows.at(-1).push(cell.trim());
+      rows.push([]);
+      cell = "";
+      i += 1;
+    } else if (ch === "\\") {
+      cell += ch + (body[i + 1] ?? "");  // an escaped character (\{, \&) stays in the cell
+      i += 1;
+    } else if (ch === "&" && depth === 0) {
+      rows.at(-1).push(cell.trim());
+      cell = "";
+    } else {
+      if (ch === "{") depth += 1;
+      if (ch === "}") depth -= 1;
+      cell += ch;
+    }
+  }
+  rows.at(-1).push(cell.trim());
+  return rows;
+}
+
+/** The serial DH table of a spec as an HTML table (cells as written, in the expression language). */
+function dhTable(spec) {
+  const modified = spec.convention === "modified";
+  const heads = modified ? ["i", "αᵢ₋₁", "aᵢ₋₁", "θᵢ", "dᵢ"] : ["i", "θᵢ", "dᵢ", "aᵢ", "αᵢ"];
+  const keys = modified ? ["alpha", "a", "theta", "d"] : ["theta", "d", "a", "alpha"];
+  return h("table", {class: "lab-dh"},
+    h("thead", {}, h("tr", {}, heads.map((head) => h("th", {}, head)))),
+    h("tbody", {}, spec.joints.map((joint, i) => h("tr", {},
+      h("td", {}, `${i + 1} ${joint.type}`),
+      keys.map((key) => h("td", {class: key === (joint.type === "P" ? "d" : "theta") ? "lab-variable" : ""}, String(joint[key] ?? "0")))))));
+}
+
+function bodiesList(spec) {
+  return h("ul", {class: "lab-bodies"}, spec.bodies.map((body) => h("li", {},
+    h("strong", {}, body.name), ` from frame ${body.frame}: `,
+    body.chain.flatMap((row, index) => [index ? " · " : "", h("code", {}, `θ = ${row.theta}, a = ${row.a}`)]),
+    ` (mass ${body.mass})`)));
+}
