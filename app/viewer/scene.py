@@ -43,7 +43,7 @@ VIRIDIS = np.array([(68, 1, 84), (71, 13, 96), (72, 24, 106), (72, 35, 116), (71
                     (34, 167, 133), (40, 174, 128), (50, 182, 122), (63, 188, 115), (78, 195, 107), (94, 201, 98),
                     (112, 207, 87), (132, 212, 75), (152, 216, 62), (173, 220, 48), (194, 223, 35), (216, 226, 25),
                     (236, 229, 27), (253, 231, 37)], dtype=float)
-WORKSPACE_POINT_SIZE = 0.012  # × the arm's characteristic length
+WORKSPACE_POINT_SIZE = 0.009  # × the arm's characteristic length
 
 
 def quaternion_wxyz(R: np.ndarray) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 import {getJSON} from "./api.js";
 import {createBanner, createIkInfo} from "./banner.js";
+import {createConventionsView} from "./conventions.js";
 import {createDerivationPanel} from "./derivation.js";
 import {createEditor} from "./dh-editor.js";
 import {createExports} from "./exports.js";
@@ -12,6 +13,7 @@ import {createPicker} from "./picker.js";
 import {createProjector} from "./projector.js";
 import {createRoom} from "./room.js";
 import {createSession} from "./session.js";
+import {createSimulationPanel} from "./simulation.js";
 import {createSliders} from "./sliders.js";
 import {createTabs} from "./tabs.js";
 import {
@@ -429,6 +431,8 @@ window.dhlab = {
 
 // ---- views built on the page API (one line each) ----
 window.dhlab.lab = createLabView($("#view-lab"), page);
+window.dhlab.conventions = createConventionsView($("#view-conventions"), page);
 window.dhlab.room = createRoom({controls: $("#room-controls"), bar: $("#room-bar")}, page);
+window.dhlab.simulation = createSimulationPanel($("#simulation"), page);
 
 start();
