@@ -9,6 +9,7 @@ import {wsScheme} from "./session.js";
 import {canonicalJSON} from "./state.js";
 
 const STORAGE_KEY = "dhlab.room.v1";  // sessionStorage: {code, token} of the room this tab instructs
+const NAME_KEY = "dhlab.name";        // localStorage: the name a student joins rooms with
 const SEND_INTERVAL_MS = 33;           // a driver's changes go to the room at most ~30 times a second
 const CAMERA_QUIET_MS = 400;           // after applying a camera, this tab's own camera reports are its echo
 const RECONNECT_MS = [500, 1000, 2000, 4000, 8000];
@@ -26,6 +27,7 @@ export function createRoom({controls, bar}, page) {
   let room = null;         // {code, role, token?, title, join_url}
   let socket = null;
   let me = null;           // this socket's member id (from welcome)
+  let myName = null;
   let delegate = null;     // {id, name} of the student who may drive, or null
   let following = true;    // a student applies the room's states (stepped out: kept, not applied)
   let latest = null;       // the room's latest merged state (robot filled in from robotByRev)
@@ -84,10 +86,23 @@ export function createRoom({controls, bar}, page) {
     socket = new WebSocket(`${wsScheme()}${location.host}/ws/room/${encodeURIComponent(room.code)}`);
     socket.addEventListener("open", () => {
       attempts = 0;
-      socket.send(JSON.stringify(room.role === "instructor" ? {type: "join", role: "instructor", token: room.token} : {type: "join", role: "student"}));
+      socket.send(JSON.stringify(room.role === "instructor" ? {type: "join", role: "instructor", token: room.token} : studentJoin()));
     });
     socket.addEventListener("message", (event) => receive(JSON.parse(event.data)));
     socket.addEventListener("close", (event) => closed(event.code));
+  }
+
+  function studentJoin() {
+    const name = (query.get("name") ?? localStorage.getItem(NAME_KEY) ?? "").trim();
+    return name ? {type: "join", role: "student", name} : {type: "join", role: "student"};
+  }
+
+  /** A new name takes a new join (the protocol names members when they join). */
+  function rename(name) {
+    query.delete("name");
+    if (name.trim()) localStorage.setItem(NAME_KEY, name.trim());
+    else localStorage.removeItem(NAME_KEY);
+    socket?.close(4000);  // not a code that ends the room: closed() reconnects at once
   }
 
   function closed(code) {
@@ -98,7 +113,7 @@ export function createRoom({controls, bar}, page) {
     if (code === 4404) return showEnded("gone");
     if (code === 4403) return showEnded("error", null, "The instructor token was refused.");
     if (code === 1000) return;  // after an ended message, already shown
-    setTimeout(connect, RECONNECT_MS[Math.min(attempts++, RECONNECT_MS.length - 1)]);  // a network blip or restart: try again
+    setTimeout(connect, code === 4000 ? 0 : RECONNECT_MS[Math.min(attempts++, RECONNECT_MS.length - 1)]);  // a network blip or restart: try again
     render("reconnecting…");
   }
 
@@ -121,9 +136,9 @@ export function createRoom({controls, bar}, page) {
     switch (message.type) {
       case "welcome":
         me = message.member;
+        myName = message.name;
         delegate = message.delegate ? {id: message.delegate, name: message.delegate_name} : null;
         room.title = message.title;
-        shared = {};  // a new member: the room knows nothing of this tab's values yet
         if (drives() && room.role === "instructor" && latest === null) scheduleSend();
         return render();
       case "state": return onState(message);
@@ -334,6 +349,8 @@ export function createRoom({controls, bar}, page) {
       following
         ? h("button", {type: "button", class: "button button-small", id: "room-step-out", onclick: () => setFollowing(false)}, "Step out")
         : h("button", {type: "button", class: "button button-small", id: "room-step-in", onclick: () => setFollowing(true)}, "Step back in"),
+      h("label", {class: "room-name"}, "Your name ",
+        h("input", {type: "text", id: "room-name", maxlength: 40, value: myName ?? "", placeholder: "Student", onchange: (event) => rename(event.target.value)})),
       h("button", {type: "button", class: "link-button room-leave", onclick: leave}, "Leave room"));
     bar.replaceChildren(...parts);
   }

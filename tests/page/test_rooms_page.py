@@ -76,6 +76,12 @@ def test_a_student_follows_the_instructor_and_explores_alone(page, student_conte
     open_page(student, f"?room={code}")
     student.wait_for_selector("#room-bar[data-mode=following]")
     page.wait_for_function("document.querySelector('.room-members-count').textContent.includes('1 student, 1 following')")
+    student.fill("#room-name", "Ada")
+    student.dispatch_event("#room-name", "change")
+    page.click(".room-members > summary")
+    page.wait_for_selector(".room-member-list li:has-text('Ada')")
+    page.wait_for_function("document.querySelector('.room-members-count').textContent.includes('1 student, 1 following')")
+    page.click(".room-members > summary")
 
     # the instructor picks a robot and moves a joint: the student's own session computes the same arm
     page.select_option("#robot-picker", "planar-3r")
