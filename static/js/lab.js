@@ -51,13 +51,19 @@ export function createLabView(root, page) {
       " and the terms of τ that mix the joints — are ", h("span", {class: "lab-coupling"}, "highlighted"), "."),
     status, controls, qLine, grid);
 
-  page.on("tab", (name) => { if (name === "lab" && !started) start(); });
-  page.on("numbers", () => { if (started) evaluator(); });
+  // numbers only while the tab is shown (each round is three evaluations); catching up when it is shown again
+  const visible = () => started && !root.hidden;
+  page.on("tab", (name) => {
+    if (name !== "lab") return;
+    if (!started) start();
+    else evaluator();
+  });
+  page.on("numbers", () => { if (visible()) evaluator(); });
   page.on("accepted", (robot) => {
     // the student picked another robot: the main view no longer shows the lab's five-bar
     if (shownInMain && robot.name !== baseSpec?.name) shownInMain = false;
     renderShowState();
-    if (started) evaluator();
+    if (visible()) evaluator();
   });
 
   async function start() {

@@ -117,7 +117,11 @@ def test_lab_three_drives_decouple_and_show_in_3d(page):
     assert knob(page, "m3") == 3.2
     wait_for_closed_form(page, q)
     q = [-0.3, 0.8]
+    page.click("#tab-derivation")  # moved while the lab is hidden: it catches up when shown again
     assert page.evaluate(f"window.dhlab.page.setJointValues({{q: {q}}})")
+    # the main view has the new q (planar-2r: T0^1 has x = l1 c1, l1 = 1)
+    page.wait_for_function(f"Math.abs(window.dhlab.lastNumbers.numbers.frames[0][0][3] - Math.cos({q[0]})) < 1e-12", timeout=TIMEOUT)
+    page.click("#tab-lab")
     wait_for_closed_form(page, q)
 
     # Decouple: lc4 = m3 lc3 l2 / (m4 l1), then d12 and every c_ijk read 0 and the verdict says so
