@@ -139,6 +139,21 @@ def test_lab_three_drives_decouple_and_show_in_3d(page):
     assert page.locator(".lab-drive[data-drive=five-bar].lab-vanished").count() == 1
     page.locator("#view-lab").screenshot(path=str(SCREENSHOTS / "lab-decoupled.png"))
 
+    # when lc4 would leave its slider's range (0 … 2 l4), Decouple solves for lc3 instead
+    set_knob(page, "m4", 0.1)
+    page.wait_for_function("document.querySelector('.lab-verdict').dataset.verdict === 'coupled'", timeout=TIMEOUT)
+    p = lab_parameters(page)
+    assert p["m3"] * p["lc3"] * p["l2"] / (p["m4"] * p["l1"]) > 2 * p["l4"]
+    page.click(".lab-decouple")
+    page.wait_for_function("document.querySelector('.lab-verdict').dataset.verdict === 'decoupled'", timeout=TIMEOUT)
+    assert page.get_attribute(".lab-solve-note", "data-changed") == "lc3" and "lc3" in page.inner_text(".lab-solve-note")
+    assert math.isclose(knob(page, "lc3"), p["m4"] * p["lc4"] * p["l1"] / (p["m3"] * p["l2"]), rel_tol=1e-12)
+    assert knob(page, "lc4") == p["lc4"]
+    wait_for_closed_form(page, q)
+    set_knob(page, "m4", 1.5)
+    set_knob(page, "lc3", 0.3)  # back to the decoupled set of the first Decouple (lc4 unchanged)
+    page.wait_for_function("document.querySelector('.lab-verdict').dataset.verdict === 'decoupled'", timeout=TIMEOUT)
+
     # Show in 3D: the main view loads this five-bar, with the lab's parameters
     page.click(".lab-show")
     wait_for_robot(page, load_robot(FIVE_BAR).name, 2)
