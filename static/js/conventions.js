@@ -9,6 +9,7 @@ import {postJSON} from "./api.js";
 import {h} from "./dom.js";
 import {formatNumber} from "./format.js";
 import {renderDisplay, renderInline} from "./math.js";
+import {canonicalJSON} from "./state.js";
 
 const REFRESH_MS = 250;    // edits accepted in a burst convert once
 const SAME_T_TOLERANCE = 1e-9;
@@ -36,6 +37,10 @@ export function createConventionsView(root, page) {
   let timer = null;
 
   page.on("accepted", (robot, payload) => {
+    if (source && canonicalJSON(payload) === canonicalJSON(source.payload)) {  // the same robot again (a reconnect)
+      source.robot = robot;
+      return;
+    }
     revision += 1;
     source = {revision, robot, payload: structuredClone(payload)};
     if (shown) schedule();
@@ -59,7 +64,7 @@ export function createConventionsView(root, page) {
 
   async function refresh() {
     clearTimeout(timer);
-    if (!source) return;
+    if (!source || !shown) return;  // only while the tab is shown; showing it converts what was accepted meanwhile
     job?.controller.abort();
     conversion?.check.stop();
     const current = {revision: source.revision, controller: new AbortController()};
