@@ -315,7 +315,9 @@ def _steps(robot, converted, notation, base, tool, G, explanation, link_steps, s
         steps.append(_step(
             "Craig's A_i moves the twist and offset of row i to the next row",
             r"A_1 \cdots A_n = " + chain + r"\quad\text{(Trans}_x\text{ and Rot}_x\text{ commute): modified row } i = "
-            r"(a_{i-1}, \alpha_{i-1}, d_i, \theta_i),\; a_0 = \alpha_0 = 0\text{; the last bracket is the tool transform}",
+            r"(a_{i-1}, \alpha_{i-1}, d_i, \theta_i),\; a_0 = \alpha_0 = 0"
+            + (r"\text{; the last bracket is the tool transform}" if tool is not None
+               else rf"\text{{; here }}a_{{{n}}} = \alpha_{{{n}}} = 0\text{{, so the last bracket is the identity: no tool transform}}"),
         ))
     else:
         steps.append(_step(
@@ -323,7 +325,8 @@ def _steps(robot, converted, notation, base, tool, G, explanation, link_steps, s
             r"A_1 \cdots A_n = [\mathrm{Rot}_{x,\alpha_0}\,\mathrm{Trans}_{x,a_0}]\,[\mathrm{Rot}_{z,\theta_1}\,\mathrm{Trans}_{z,d_1}\,"
             r"\mathrm{Trans}_{x,a_1}\,\mathrm{Rot}_{x,\alpha_1}] \cdots [\mathrm{Rot}_{z,\theta_n}\,\mathrm{Trans}_{z,d_n}]"
             r"\quad\text{: standard row } i = (a_i, \alpha_i, d_i, \theta_i) \text{ from modified rows } i \text{ and } i+1"
-            r"\text{; the first bracket is the base transform}",
+            + (r"\text{; the first bracket is the base transform}" if base is not None
+               else r"\text{; here }a_0 = \alpha_0 = 0\text{, so the first bracket is the identity: no base transform}"),
         ))
     steps.append(_step(f"DH table ({to} convention)", dh_table_latex(converted, notation)))
     for i, (A, B) in enumerate(zip(link_transforms(robot), link_transforms(converted)), start=1):
