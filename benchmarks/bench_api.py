@@ -524,11 +524,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--identical", type=int, default=30, help="identical cold derivations at once (default 30)")
     parser.add_argument("--app", metavar="MODULE:ATTR", help="serve this ASGI app with uvicorn instead of 'dhlab serve' (to A/B a change)")
     parser.add_argument("--workers", type=int, help="DHLAB_WORKERS for the server (default: the environment's, else 2)")
-    args = parser.parse_args(argv)
+    return run_and_write(run, parser.parse_args(argv), "bench_api", (threading.BrokenBarrierError,))
+
+
+def run_and_write(run, args, name: str, failures: tuple[type[BaseException], ...] = ()) -> int:
+    """A benchmark's main: run(args), a one-line message and exit 1 on a server failure, the figures as JSON with --json."""
     try:
         result = run(args)
-    except (RuntimeError, OSError, threading.BrokenBarrierError) as error:
-        print(f"bench_api: {error}", file=sys.stderr)
+    except (RuntimeError, OSError, *failures) as error:
+        print(f"{name}: {error}", file=sys.stderr)
         return 1
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2, default=float))

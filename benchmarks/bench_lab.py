@@ -48,7 +48,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_api  # noqa: E402
-from bench_api import Client, Report, Server, fetch_spec, free_port, percentile, post_json, renamed, tiny_spec  # noqa: E402
+from bench_api import Client, Report, Server, fetch_spec, free_port, percentile, post_json, renamed, run_and_write, tiny_spec  # noqa: E402
 
 bench_api.REQUEST_TIMEOUT_S = 300.0  # the direct-path simulation and the PUMA's dynamics derivation take minutes when loaded
 
@@ -211,16 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=3, help="rounds of the cached 6R checks (each 5 right + 5 wrong)")
     parser.add_argument("--simulations", type=int, default=4, help="generated-path simulations after the direct one")
     parser.add_argument("--workers", type=int, help="DHLAB_WORKERS for the server (default: the environment's, else 2)")
-    args = parser.parse_args(argv)
-    try:
-        result = run(args)
-    except (RuntimeError, OSError) as error:
-        print(f"bench_lab: {error}", file=sys.stderr)
-        return 1
-    if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=2, default=float))
-        print(f"\nwrote {args.json}")
-    return 0
+    return run_and_write(run, parser.parse_args(argv), "bench_lab")
 
 
 if __name__ == "__main__":
