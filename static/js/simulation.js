@@ -61,7 +61,7 @@ export function createSimulationPanel(root, page) {
   controls.reset = h("button", {type: "button", class: "button sim-reset", disabled: true, title: "Back to the state at Play"}, "↺ Reset");
   controls.clock = h("span", {class: "sim-clock", role: "timer", "aria-live": "off"}, "t = 0.00 s");
   controls.targetRow = h("div", {class: "sim-target"});
-  controls.omegaField = h("label", {class: "sim-field"}, "ω", h("sub", {}, "n"), controls.omega, h("span", {class: "unit"}, "rad/s"));
+  controls.omegaField = h("label", {class: "sim-field"}, h("span", {}, "ω", h("sub", {}, "n")), controls.omega, h("span", {class: "unit"}, "rad/s"));
   controls.status = h("div", {class: "sim-status", role: "status", "aria-live": "polite"});
   controls.warnings = h("ul", {class: "sim-warnings", hidden: true});
   controls.needsDynamics = h("p", {class: "sim-needs-dynamics", hidden: true},
@@ -151,7 +151,7 @@ export function createSimulationPanel(root, page) {
     }));
     controls.targetRow.replaceChildren(
       h("span", {class: "sim-target-label"}, "Target q*"),
-      ...accepted.joints.map((joint, i) => h("label", {class: "sim-target-joint"}, variableLabel(joint.name), controls.target[i])),
+      ...accepted.joints.map((joint, i) => h("label", {class: "sim-target-joint"}, h("span", {}, variableLabel(joint.name)), controls.target[i])),
       h("button", {type: "button", class: "button button-small sim-target-sliders", onclick: () => setTarget(page.state.q)}, "= sliders"),
       h("button", {type: "button", class: "button button-small sim-target-home", onclick: () => setTarget(home)}, "= home"),
     );
@@ -411,8 +411,7 @@ export function createSimulationPanel(root, page) {
       sweepQ = q;
       sweepPlot.setData([answer.values, answer.manipulability, answer.smallest_singular_value]);
       sweepPlot.setMarker(page.state.q[sweepJoint]);
-      const worst = answer.values[indexOfMin(answer.smallest_singular_value)];
-      controls.sweepStatus.textContent = `smallest σ at ${answer.variable} = ${formatNumber(worst)}`;
+      controls.sweepStatus.textContent = sweepSummary(answer);
       controls.sweepStatus.classList.remove("sim-error");
     } catch (error) {
       if (error.name === "AbortError" || job !== sweepController) return;
@@ -517,10 +516,15 @@ function unitsLabel(accepted, kind) {
   return types.size > 1 ? "τ (N·m, N)" : types.has("P") ? "f (N)" : "τ (N·m)";
 }
 
-function indexOfMin(values) {
-  let best = 0;
-  values.forEach((value, i) => { if (value < values[best]) best = i; });
-  return best;
+/** Where the sweep comes near a singularity: the local minima of σ_min below 5 % of its largest value. */
+function sweepSummary(answer) {
+  const sigma = answer.smallest_singular_value;
+  const top = Math.max(...sigma);
+  const dips = answer.values.filter((_, i) => sigma[i] <= (sigma[i - 1] ?? Infinity) && sigma[i] <= (sigma[i + 1] ?? Infinity)
+    && sigma[i] < 0.05 * top);
+  if (!(top > 0)) return `singular all along ${answer.variable}'s range (σ_min = 0)`;
+  if (!dips.length) return `σ_min stays above ${formatBrief(0.05 * top)} (5 % of its largest value): no singularity along ${answer.variable}`;
+  return `near singular (σ_min dips toward 0) at ${answer.variable} ≈ ${dips.map((v) => formatBrief(v)).join(", ")}`;
 }
 
 function roundTo(value, decimals) {

@@ -106,10 +106,12 @@ def wait_status(page, *statuses: str, timeout: float = TIMEOUT) -> None:
 
 def dismiss_viser_notice(page) -> None:
     """viser's "software WebGL" notice covers part of the 3D view in headless Chromium; close it for screenshots."""
+    close = page.frame_locator("#viewer").locator(".mantine-Notification-closeButton").first
     try:
-        frame = page.frame_locator("#viewer")
-        frame.locator(".mantine-Notification-closeButton, button[aria-label='Close'], .mantine-CloseButton-root").first.click(timeout=3000)
-    except Exception:  # noqa: BLE001 - the notice may not be there (or already gone)
+        close.wait_for(timeout=10_000)
+        close.click(timeout=10_000)
+        close.wait_for(state="detached", timeout=10_000)
+    except Exception:  # noqa: BLE001 - the notice may not be shown (a GPU), or already gone
         pass
 
 
@@ -303,6 +305,7 @@ def test_plots_resize_with_the_panel(page):
 
 
 def test_the_workspace_cloud_is_drawn_in_the_3d_view(page):
+    page.set_viewport_size({"width": 1440, "height": 1400})  # tall enough for the 3D view and the plots (the README figure)
     open_planar(page)
     page.locator("#viewer").wait_for()
     wait_until(lambda: scene_of(page.base_url, sid_of(page))["connected"], timeout=60)
@@ -322,6 +325,21 @@ def test_the_workspace_cloud_is_drawn_in_the_3d_view(page):
     dismiss_viser_notice(page)
     page.wait_for_timeout(2500)  # software WebGL draws 5000 points
     page.locator(".viewer-frame").screenshot(path=str(SCREENSHOTS / "simulation-workspace.png"))
+
+    # the arm falls through its workspace: pause mid-motion for the whole-page figure
+    set_field(page, "#simulation .sim-duration", FALL_SECONDS)
+    page.select_option("#simulation .sim-speed", "0.25")  # slow motion: the software-rendered cloud holds the main thread
+    page.click("#simulation .sim-play")
+    wait_status(page, "playing")
+    page.wait_for_function("window.dhlab.simulation.time > 1.2", polling=20, timeout=TIMEOUT)
+    page.click("#simulation .sim-pause")
+    wait_status(page, "paused", "ended")
+    wait_for_scene(page, NumericRobot.from_robot(PLANAR), page.evaluate("window.dhlab.state.q.slice()"))
+    assert get_json(f"{page.base_url}/api/sessions/{sid_of(page)}/scene")["workspace"]["points"] == 5000  # playing keeps the cloud
+    # the lower part of the 3D view (the arm and its workspace) above the whole panel, plots included
+    page.evaluate("""(() => { const column = document.querySelector('.column-centre');
+      column.scrollTop = document.querySelector('#simulation .sim-plots').getBoundingClientRect().bottom - column.getBoundingClientRect().bottom + column.scrollTop + 12; })()""")
+    page.wait_for_timeout(2500)
     page.screenshot(path=str(SCREENSHOTS / "simulation-page.png"))
     button.click()
     page.wait_for_function("document.querySelector('#simulation .workspace-toggle').textContent === 'Show workspace'")
