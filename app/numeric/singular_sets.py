@@ -9,7 +9,11 @@ set,
 
 tells how far the configuration is from that singular set: for f = s5 at
 θ5 = 2° it is tan 2° ≈ 2.0°.  The nearest set within :data:`WARNING_DISTANCE`
-is the one the page's banner names.
+is the one the page's banner names.  A prismatic coordinate d enters as d/L
+(L the robot's length scale, as in the dimensionless Jacobian of
+:mod:`app.numeric.metrics`), so one threshold serves both kinds of joint: a
+set moved only by prismatic joints is named within 10° · L ≈ 0.17 L metres,
+and the distance is reported in metres (the scaled distance times L).
 
 >>> from app.model import load_robot
 >>> robot = load_robot("planar-2r")
@@ -49,11 +53,13 @@ class SingularSet:
     value: Callable[..., float]
     gradient: Callable[..., list[float]]
     unit: str  # "°" when only revolute joints move it, "m" when only prismatic, "" for a mix
+    scale: tuple[float, ...]  # per joint: 1 for revolute, L for prismatic (∂f/∂(d/L) = L ∂f/∂d)
 
     def distance(self, q: Sequence[float]) -> tuple[float, float]:
-        """(f(q), |f(q)| / ‖∇f(q)‖); the distance is inf where the gradient vanishes away from the set."""
+        """(f(q), |f(q)| / ‖∇f(q)‖) in the scaled joint space (radians and d/L); inf where the gradient vanishes
+        away from the set."""
         f = float(self.value(*q))
-        norm = math.sqrt(sum(float(g) ** 2 for g in self.gradient(*q)))
+        norm = math.sqrt(sum((float(g) * k) ** 2 for g, k in zip(self.gradient(*q), self.scale)))
         if f == 0.0:
             return f, 0.0
         return f, abs(f) / norm if norm > 0.0 else math.inf
@@ -74,15 +80,19 @@ def split_description(description: str) -> tuple[str, str]:
 class SingularSets:
     """The singular sets of one robot with numeric parameter values."""
 
-    def __init__(self, sets: list[SingularSet]):
+    def __init__(self, sets: list[SingularSet], length: float = 1.0):
         self.sets = sets
+        self.length = length
 
     @classmethod
-    def from_derivation(cls, robot: Robot, singularity: Mapping[str, Any], parameters: Mapping[str, float] | None = None) -> "SingularSets":
-        """From the ``singularity`` part of a /api/kinematics answer (factors and conditions, in order)."""
+    def from_derivation(cls, robot: Robot, singularity: Mapping[str, Any], parameters: Mapping[str, float] | None = None,
+                        length: float = 1.0) -> "SingularSets":
+        """From the ``singularity`` part of a /api/kinematics answer (factors and conditions, in order);
+        ``length`` is the L that scales prismatic coordinates (the robot's characteristic length)."""
         values = {**robot.parameters, **(parameters or {})}
         q = robot.joint_variables
         kinds = {variable: joint.type for variable, joint in zip(q, robot.joints)}
+        scale = tuple(length if joint.type == "P" else 1.0 for joint in robot.joints)
         sets = []
         for factor, condition in zip(singularity.get("factors", []), singularity.get("conditions", [])):
             expression = parse_expression(factor["expr"], max_length=_READ_BACK_LENGTH)
@@ -101,8 +111,9 @@ class SingularSets:
                 value=sympy.lambdify(q, expression, "math"),
                 gradient=sympy.lambdify(q, [sympy.diff(expression, v) for v in q], "math"),
                 unit=unit,
+                scale=scale,
             ))
-        return cls(sets)
+        return cls(sets, length)
 
     def nearest(self, q: Sequence[float], within: float = WARNING_DISTANCE) -> dict[str, Any] | None:
         """The nearest singular set within ``within`` (joint-space distance), for the banner; None if none."""
@@ -120,7 +131,7 @@ class SingularSets:
             "condition_latex": singular_set.condition_latex,
             "factor_latex": singular_set.factor_latex,
             "factor_value": value,
-            "distance": math.degrees(distance) if singular_set.unit == "°" else distance,
+            "distance": {"°": math.degrees(distance), "m": distance * self.length}.get(singular_set.unit, distance),
             "distance_unit": singular_set.unit,
             "severity": max(0.0, 1.0 - distance / within),
         }

@@ -140,7 +140,11 @@ class PageSession:
 
     def set_singularity(self, robot: Robot, singularity: dict[str, Any]) -> dict[str, Any] | None:
         """Use the derivation's named singular sets (if ``robot`` is still current); a fresh numbers body."""
-        sets = SingularSets.from_derivation(robot, singularity)
+        with self._lock:
+            arm = self.arm if robot is self.robot else None
+        if arm is None:
+            return None
+        sets = SingularSets.from_derivation(robot, singularity, length=arm.characteristic_length(home_configuration(arm.compiled)))
         with self._lock:
             if robot is not self.robot:
                 return None

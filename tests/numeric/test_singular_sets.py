@@ -212,3 +212,21 @@ def test_a_factor_whose_parameter_has_no_value_is_left_out():
     near = sets.nearest([math.pi / 2 - 0.01, 1.0])
     assert near["factor_latex"] == "k c_{1}"
     assert near["distance"] == pytest.approx(math.degrees(math.tan(0.01)), rel=1e-9)
+
+
+@pytest.mark.parametrize("length", [1.0, 0.25, 1000.0])
+def test_a_prismatic_set_is_named_within_the_same_scaled_distance_at_any_length_scale(length):
+    """Metres or millimetres: the prismatic coordinate enters as q3/L, so the set q3 = 0 is named when
+    |q3| < 10° · L (in radians) and its distance is reported in metres either way."""
+    robot, singularity, _ = robot_and_sets("stanford")
+    sets = SingularSets.from_derivation(robot, singularity, length=length)
+    q = list(generic("stanford"))
+    for fraction, named in ((0.5, True), (1.5, False)):
+        q[2] = fraction * WARNING_DISTANCE * length
+        near = sets.nearest(q)
+        found = near is not None and "q_{3}" in near["factor_latex"]
+        assert found is named, (fraction, near)
+        if named:
+            assert near["distance_unit"] == "m"
+            assert near["distance"] == pytest.approx(abs(q[2]))  # |q3| / |∂f/∂q3|, for f = q3
+            assert near["severity"] == pytest.approx(1 - fraction)
