@@ -44,6 +44,7 @@ VIRIDIS = np.array([(68, 1, 84), (71, 13, 96), (72, 24, 106), (72, 35, 116), (71
                     (112, 207, 87), (132, 212, 75), (152, 216, 62), (173, 220, 48), (194, 223, 35), (216, 226, 25),
                     (236, 229, 27), (253, 231, 37)], dtype=float)
 WORKSPACE_POINT_SIZE = 0.009  # × the arm's characteristic length
+WORKSPACE_COLOR_PERCENTILE = 95  # μ at this percentile of the samples is yellow (a 6-axis μ is skewed: a few large values)
 
 
 def quaternion_wxyz(R: np.ndarray) -> np.ndarray:
@@ -97,6 +98,12 @@ def viridis(values: np.ndarray, low: float, high: float) -> np.ndarray:
     lower = np.minimum(position.astype(int), len(VIRIDIS) - 2)
     weight = (position - lower)[:, None]
     return np.round((1.0 - weight) * VIRIDIS[lower] + weight * VIRIDIS[lower + 1]).astype(np.uint8)
+
+
+def workspace_color_top(manipulability: np.ndarray) -> float:
+    """The manipulability drawn yellow: the :data:`WORKSPACE_COLOR_PERCENTILE` th percentile of the samples (0 for none)."""
+    values = np.asarray(manipulability, dtype=float)
+    return float(np.percentile(values, WORKSPACE_COLOR_PERCENTILE)) if values.size else 0.0
 
 
 def warning_color(severity: float) -> tuple[int, int, int]:
@@ -215,12 +222,12 @@ class ArmScene:
 
     # -- the reachable workspace ---------------------------------------------------------------
     def show_workspace(self, positions: np.ndarray, manipulability: np.ndarray) -> None:
-        """Tool positions of sampled configurations as points coloured by manipulability (viridis, 0 → the largest)."""
+        """Tool positions of sampled configurations as points coloured by manipulability (viridis from 0, dark purple, to
+        :func:`workspace_color_top`, yellow, and above)."""
         self.clear_workspace()
         positions = np.asarray(positions, dtype=float).reshape(-1, 3)
         manipulability = np.asarray(manipulability, dtype=float).reshape(-1)
-        top = float(manipulability.max()) if manipulability.size else 0.0
-        colors = viridis(manipulability, 0.0, top)
+        colors = viridis(manipulability, 0.0, workspace_color_top(manipulability))
         self.workspace = self.scene.add_point_cloud("/workspace", points=positions, colors=colors,
                                                     point_size=WORKSPACE_POINT_SIZE * self.length, point_shape="circle",
                                                     precision="float32", point_shading="flat")

@@ -42,7 +42,7 @@ from app.numeric.ik import solve_toward
 from app.numeric.metrics import NEAR_SINGULAR_DISTANCE, home_configuration
 from app.numeric.plots import workspace_sample
 from app.numeric.singular_sets import WARNING_DISTANCE, SingularSets
-from app.viewer.scene import ArmScene
+from app.viewer.scene import ArmScene, workspace_color_top
 
 Push = Callable[[dict[str, Any]], None]
 CAMERA_REPORT_INTERVAL = 0.1  # s: camera reports to the page at most 10 a second
@@ -120,6 +120,7 @@ class PageSession:
             "seed": int(seed),
             "points": int(sample.positions.shape[0]),
             "manipulability": {"min": float(values.min()), "max": float(values.max())},
+            "color_range": [0.0, workspace_color_top(values)],  # viridis: dark purple at 0, yellow at and above the top
             "bounds": {"min": sample.positions.min(axis=0).tolist(), "max": sample.positions.max(axis=0).tolist()},
             "colormap": "viridis",
         }

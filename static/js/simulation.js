@@ -63,7 +63,7 @@ export function createSimulationPanel(root, page) {
   controls.targetRow = h("div", {class: "sim-target"});
   controls.omegaField = h("label", {class: "sim-field"}, h("span", {}, "ω", h("sub", {}, "n")), controls.omega, h("span", {class: "unit"}, "rad/s"));
   controls.status = h("div", {class: "sim-status", role: "status", "aria-live": "polite"});
-  controls.warnings = h("ul", {class: "sim-warnings", hidden: true});
+  controls.warnings = h("div", {class: "sim-warnings", role: "note", hidden: true});
   controls.needsDynamics = h("p", {class: "sim-needs-dynamics", hidden: true},
     "Simulation needs dynamics: this robot has no links (masses, centres of mass and inertias). Add them in the DH table's "
     + "inertial section to simulate it; the sweep and the workspace below work without them.");
@@ -331,10 +331,18 @@ export function createSimulationPanel(root, page) {
     const drift = energyDrift(result);
     controls.drift.textContent = result.mode === "free"
       ? `τ = 0, no friction: K + V should stay constant. Largest drift ${drift.text}.`
-      : `τ ≠ 0: the controller does work on the arm, so K + V changes (largest change ${drift.text}).`;
+      : `τ ≠ 0: the controller does work on the arm, so K + V changes (by up to ${formatNumber(drift.absolute)} J).`;
     controls.drift.dataset.relative = String(drift.relative);
-    const warnings = result.warnings ?? [];
-    controls.warnings.replaceChildren(...warnings.map((text) => h("li", {}, text)));
+    showWarnings(result.warnings ?? []);
+  }
+
+  /** The simulation's warnings; more than two fold into one line (a 6-axis fall leaves most joint limits). */
+  function showWarnings(warnings) {
+    const list = h("ul", {}, warnings.map((text) => h("li", {}, text)));
+    const limits = warnings.every((text) => text.includes("outside its limits"));
+    const title = limits ? `${warnings.length} joints leave their limits (joint limits are not enforced in the simulation)`
+      : `${warnings.length} warnings`;
+    controls.warnings.replaceChildren(warnings.length > 2 ? h("details", {}, h("summary", {}, title), list) : list);
     controls.warnings.hidden = warnings.length === 0;
   }
 
@@ -472,7 +480,8 @@ export function createSimulationPanel(root, page) {
       controls.workspaceInfo.textContent = "";
       return;
     }
-    controls.legend.querySelector(".legend-high").textContent = `μ = ${formatNumber(message.manipulability.max)}`;
+    controls.legend.querySelector(".legend-high").textContent = `μ ≥ ${formatNumber(message.color_range[1])}`;
+    controls.legend.title = `yellow from the 95th percentile of the samples' manipulability up; the largest is ${formatNumber(message.manipulability.max)}`;
     controls.workspaceInfo.textContent = `${message.points.toLocaleString("en")} tool positions of random joint values within the limits, `
       + "coloured by manipulability (dark: near a singularity)";
   });

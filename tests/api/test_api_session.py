@@ -527,6 +527,7 @@ def test_a_workspace_message_samples_the_planar_2r_annulus(client):
         assert low[2] == pytest.approx(0.0, abs=1e-12) and high[2] == pytest.approx(0.0, abs=1e-12)
         assert 0.0 <= reply["manipulability"]["min"] <= reply["manipulability"]["max"] <= l1 * l2 + 1e-12
         assert reply["manipulability"]["max"] > 0.99 * l1 * l2  # 800 samples come close to |sin q2| = 1
+        assert reply["color_range"][0] == 0.0 and 0.0 < reply["color_range"][1] <= reply["manipulability"]["max"]
         send(ws, {"type": "workspace", "clear": True})
         assert reply_to(ws) == {"type": "workspace", "shown": False, "points": 0}
         assert_alive(ws)
