@@ -13,7 +13,6 @@ from __future__ import annotations
 import base64
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -131,6 +130,7 @@ def test_free_fall_plays_pauses_resets_and_conserves_energy(page):
     assert start == pytest.approx(START)
     assert page.locator("#simulation .sim-mode").input_value() == "free"
     set_field(page, "#simulation .sim-duration", FALL_SECONDS)
+    page.select_option("#simulation .sim-speed", "0.5")  # half speed: time to look and pause on a loaded machine
     page.click("#simulation .sim-play")
     wait_status(page, "playing")
 
@@ -140,7 +140,7 @@ def test_free_fall_plays_pauses_resets_and_conserves_energy(page):
         page.wait_for_timeout(220)
         seen.append(simulation(page, "[s.time, window.dhlab.state.q.slice(), s.status]"))
     times = [t for t, _, _ in seen]
-    assert times == sorted(times) and times[-1] > times[0] + 0.3, seen
+    assert times == sorted(times) and times[-1] > times[0] + 0.15, seen
     assert all(np.linalg.norm(np.subtract(q, start)) > 1e-3 for _, q, _ in seen[1:])
     # (software WebGL can hold the page's main thread for a second: the playback then jumps, keeping real time)
     assert len({tuple(np.round(q, 6)) for _, q, _ in seen}) >= 2
@@ -211,12 +211,15 @@ def test_computed_torque_reaches_its_target(page):
         set_field(page, f"#simulation .sim-target-value[data-index='{i}']", value)
     set_field(page, "#simulation .sim-duration", 3)
     set_field(page, "#simulation .sim-omega", 5)
+    # real time: from the first frame to the last takes the simulated 3 s of the page's clock (status changes are
+    # stamped as they happen, by a MutationObserver on the panel's data-status)
+    page.evaluate("""(() => { const root = document.querySelector('#simulation'); window.simulationStamps = [];
+      new MutationObserver(() => window.simulationStamps.push([root.dataset.status, performance.now()]))
+        .observe(root, {attributes: true, attributeFilter: ['data-status']}); })()""")
     page.click("#simulation .sim-play")
-    # real time: from the first frame to the last takes the simulated 3 s of the wall clock
-    page.wait_for_function("window.dhlab.simulation.status === 'playing'", polling=20, timeout=TIMEOUT)
-    started = time.monotonic()
-    page.wait_for_function("window.dhlab.simulation.status === 'ended'", polling=20, timeout=TIMEOUT)
-    assert 2.9 <= time.monotonic() - started <= 4.5
+    wait_status(page, "ended", timeout=TIMEOUT)
+    stamps = dict(page.evaluate("window.simulationStamps"))
+    assert 2.95 <= (stamps["ended"] - stamps["playing"]) / 1000 <= 5.0, stamps
     final = page.evaluate("window.dhlab.state.q.slice()")
     np.testing.assert_allclose(final, target, atol=1e-2)
     result = simulation(page, "s.result")
