@@ -22,7 +22,7 @@ from app.model import load_robot
 from app.numeric.model import NumericRobot
 
 from .support import SCREENSHOTS, get_json, scene_of, wait_until
-from .test_page import open_page, sid_of, slider_values, wait_for_robot, wait_for_scene
+from .test_page import open_page, set_joint, sid_of, slider_values, wait_for_robot, wait_for_scene
 
 TIMEOUT = 60_000
 PLANAR = load_robot("planar-2r")
@@ -289,6 +289,12 @@ def test_the_joint_sweep_plots_manipulability_and_the_smallest_singular_value(pa
     page.wait_for_timeout(200)
     values, mu, _ = (np.array(series) for series in simulation(page, "s.plotData().sweep"))
     np.testing.assert_allclose(mu, P["l1"] * P["l2"] * abs(math.sin(START[1])), atol=1e-9)
+
+    # the sweep follows the other joints once they settle: q2 = 1.5 gives l1 l2 sin 1.5 all along
+    set_joint(page, 1, 1.5)
+    expected = P["l1"] * P["l2"] * math.sin(1.5)
+    page.wait_for_function("(mu) => Math.abs(window.dhlab.simulation.plotData().sweep[1][0] - mu) < 1e-9", arg=expected, timeout=TIMEOUT)
+    np.testing.assert_allclose(simulation(page, "s.plotData().sweep")[1], expected, atol=1e-9)
     assert page.errors == []
 
 
@@ -346,5 +352,14 @@ def test_the_workspace_cloud_is_drawn_in_the_3d_view(page):
     page.screenshot(path=str(SCREENSHOTS / "simulation-page.png"))
     button.click()
     page.wait_for_function("document.querySelector('#simulation .workspace-toggle').textContent === 'Show workspace'")
+    assert scene_of(page.base_url, sid_of(page))["workspace"] is None
+
+    # shown again, then another robot: the server drops the cloud and the button says so
+    button.click()
+    page.wait_for_function("document.querySelector('#simulation .workspace-toggle').textContent === 'Hide workspace'", timeout=TIMEOUT)
+    page.select_option("#robot-picker", "scara")
+    wait_for_robot(page, "SCARA", 4)
+    page.wait_for_function("document.querySelector('#simulation .workspace-toggle').textContent === 'Show workspace'")
+    wait_until(lambda: scene_of(page.base_url, sid_of(page))["robot"] == "SCARA", timeout=30)
     assert scene_of(page.base_url, sid_of(page))["workspace"] is None
     assert page.errors == []
