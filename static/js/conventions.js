@@ -53,7 +53,8 @@ export function createConventionsView(root, page) {
   page.on("numbers", (message) => {
     const T = message.numbers?.T;
     if (!T || !source) return;
-    numbers = {revision: source.revision, T, q: (message.q ?? page.state.q).slice()};
+    if (!message.q) return;  // the q of every numbers message is known to the page (main.js); without it, no check
+    numbers = {revision: source.revision, T, q: message.q.slice()};
     if (shown && conversion?.revision === source.revision) conversion.check.run();
   });
 

@@ -36,6 +36,7 @@ let counter = 0;             // numbers robot requests and state seqs alike: a p
 let sentRobot = null;        // {request, payload} of the latest robot message
 const unansweredRobots = new Set();  // request numbers of robot messages awaiting a reply
 let accepted = null;         // the server's description of the robot this session accepted last
+let acceptedPayload = null;  // what the page sent for it (state.q belongs to it, the draft may be ahead)
 let firstCurrentSeq = 0;     // numbers for states sent before the current robot are stale
 let lastNumbers = null;      // the latest numbers (or ik) message
 let stateTimer = null;
@@ -80,7 +81,8 @@ const page = {
   derivation,
   tabs,
   robot: () => accepted,
-  robotPayload: () => robotPayload(state),
+  /** The robot the server accepted, as the page sent it (a built-in id or a spec); null while none is. */
+  robotPayload: () => (accepted ? acceptedPayload : null),
   /** accepted(robot, payload) after the server accepts a robot; numbers(message); tab(name); message:<type>(message). */
   on,
   /** Show a robot as if loaded from a link: {base} for a built-in, {spec} for a draft, with optional q, qd, qdd. */
@@ -150,6 +152,7 @@ async function loadRobotList() {
 
 /** Take over a state from the URL or localStorage; an unknown built-in falls back to the default robot. */
 async function adopt(source) {
+  accepted = null;  // the draft and q are being replaced: no states, and nothing for the views, until accepted
   state.base = source.base ?? null;
   state.spec = source.spec ?? null;
   state.q = source.q ?? [];
@@ -273,6 +276,7 @@ function onRobot(message) {
   if (message.request !== sentRobot?.request) return;  // a reply to an edit since superseded
   editor.showErrors([]);
   accepted = message.robot;
+  acceptedPayload = sentRobot.payload;
   fitJointValues(accepted);
   sliders.setJoints(accepted.joints, accepted.has_dynamics, state);
   firstCurrentSeq = counter + 1;
@@ -311,6 +315,8 @@ function onIk(message) {
 }
 
 function showNumbers(message) {
+  // the q these numbers are for: an ik message carries it, a numbers message answers the state with its seq
+  message.q ??= sentStates.get(message.seq);
   lastNumbers = message;
   emit("numbers", message);
   numbers.render(message.numbers);
@@ -353,10 +359,15 @@ function scheduleState() {
   else stateTimer = setTimeout(() => { stateTimer = null; sendState(); }, wait);
 }
 
+const sentStates = new Map();  // seq → the q sent with it (the latest few), for the numbers that answer it
+const SENT_STATES_KEPT = 64;
+
 function sendState() {
   if (!accepted) return;
   lastStateSent = performance.now();
   counter += 1;
+  sentStates.set(counter, state.q.slice());
+  if (sentStates.size > SENT_STATES_KEPT) sentStates.delete(sentStates.keys().next().value);
   session.send({type: "state", seq: counter, q: state.q, qd: state.qd, qdd: state.qdd});
 }
 

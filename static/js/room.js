@@ -191,16 +191,14 @@ export function createRoom({controls, bar}, page) {
 
   /** The page has accepted the room's robot (not an earlier one, whose reply may come while the room's loads). */
   function robotShown(robot) {
-    return page.robot() !== null && canonicalJSON(acceptedPayload) === canonicalJSON(robot ?? shared.robot ?? null);
+    return page.robot() !== null && canonicalJSON(page.robotPayload()) === canonicalJSON(robot ?? shared.robot ?? null);
   }
 
   function cameraMessage({position, look_at: lookAt, up}) {
     return Object.fromEntries(Object.entries({position, look_at: lookAt, up}).filter(([, value]) => value));
   }
 
-  let acceptedPayload = null;  // what the page sent as the robot the server accepted last
-  page.on("accepted", (robot, payload) => {
-    acceptedPayload = payload;
+  page.on("accepted", () => {
     if (!room) return;
     if (pendingQ && robotShown(shared.robot)) {
       page.setJointValues({q: pendingQ});
@@ -237,9 +235,8 @@ export function createRoom({controls, bar}, page) {
 
   function localState() {
     const state = {view: {...page.state.view}};
-    // robot and q only once the page's robot is accepted (while another loads, q may be for either)
-    const settled = page.robot() !== null && canonicalJSON(page.robotPayload()) === canonicalJSON(acceptedPayload);
-    if (settled) Object.assign(state, {robot: acceptedPayload, q: [...page.state.q]});
+    // robot and q only while the page has an accepted robot (q is then that robot's)
+    if (page.robot() !== null) Object.assign(state, {robot: page.robotPayload(), q: [...page.state.q]});
     const step = page.derivation.stepKey();
     if (step !== null) state.step = step;
     return state;

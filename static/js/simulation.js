@@ -212,6 +212,7 @@ export function createSimulationPanel(root, page) {
       return;
     }
     const {body, problems} = readRequest();
+    if (!body.robot) problems.push("the robot is still loading");
     if (problems.length) {
       setStatus("failed", problems.join("; "));
       return;
@@ -408,7 +409,7 @@ export function createSimulationPanel(root, page) {
 
   // ---- joint sweep ----
   async function runSweep() {
-    if (!robot) return;
+    if (!robot || !page.robot()) return;  // no robot accepted (one is loading): q may not be its
     const q = page.state.q.slice();
     sweepController?.abort();
     const job = sweepController = new AbortController();
