@@ -1,7 +1,6 @@
 """One arm in one viser scene: links, joint axes, DH frames, the manipulability ellipsoid, the tool gizmo.
 
-What is drawn (all in the base frame; "up" on screen is against gravity, so the
-planar arms whose gravity is −y hang in a vertical plane; +z without gravity):
+What is drawn (all in the base frame, z up):
 
 * the links: every translation of the DH chain and of the extra bodies
   (:mod:`app.numeric.skeleton`), so a row's d and a show as the two legs of an L;
@@ -85,34 +84,6 @@ def rotation_taking_z_to(u: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(u, x), u])
 
 
-def up_direction(gravity: np.ndarray) -> np.ndarray:
-    """The unit vector against gravity (the screen's up), +z when there is no gravity.
-
-    >>> up_direction(np.array([0.0, -9.81, 0.0])).tolist(), up_direction(np.zeros(3)).tolist()
-    ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
-    """
-    g = np.asarray(gravity, dtype=float)
-    norm = np.linalg.norm(g)
-    return -g / norm + 0.0 if norm > 0 else np.array([0.0, 0.0, 1.0])  # + 0.0: no negative zeros
-
-
-def rotation_from_z_to(u: np.ndarray) -> np.ndarray:
-    """The smallest rotation taking +z to the unit vector u (Rodrigues; a half turn about x for u = −z): it turns
-    the z-up floor and camera of a z-up robot into those of any other up.
-
-    >>> np.round(rotation_from_z_to(np.array([0.0, 1.0, 0.0])) @ [0.0, -1.0, 0.0], 12).tolist()   # −y ends along +z
-    [0.0, 0.0, 1.0]
-    """
-    z = np.array([0.0, 0.0, 1.0])
-    axis, cosine = np.cross(z, u), float(np.dot(z, u))
-    sine = np.linalg.norm(axis)
-    if sine < 1e-12:
-        return np.eye(3) if cosine > 0 else np.diag([1.0, -1.0, -1.0])
-    k = axis / sine
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + sine * K + (1.0 - cosine) * K @ K
-
-
 def viridis(values: np.ndarray, low: float, high: float) -> np.ndarray:
     """RGB (uint8, one row per value) of viridis with ``low`` dark purple and ``high`` yellow (clipped outside).
 
@@ -163,15 +134,13 @@ class ArmScene:
     def _build(self, q: np.ndarray) -> None:
         scene = self.scene
         scene.reset()
-        self.up = up_direction(self.arm.compiled.gravity)
-        self.turn = rotation_from_z_to(self.up)  # z-up floor → this robot's floor
-        scene.set_up_direction(tuple(self.up))
+        scene.set_up_direction("+z")
         frames = self.arm.frames(q)
         length = max(self.arm.characteristic_length(q), 0.1)
         self.length = length
         triad = 0.12 * length
         scene.add_grid("/floor", width=4 * length, height=4 * length, cell_size=length / 10, section_size=length / 2,
-                       position=self._floor_height(q) * self.up, wxyz=quaternion_wxyz(self.turn))
+                       position=(0.0, 0.0, self._floor_height(q)))
         scene.add_frame("/base", axes_length=1.6 * triad, axes_radius=triad / 14)
         scene.add_label("/base/label", "0", position=(0.0, 0.0, -triad * 0.4))
         self.frames = []
@@ -200,9 +169,9 @@ class ArmScene:
         self.update(q, severity=0.0)
 
     def _floor_height(self, q: np.ndarray) -> float:
-        """Along ``up``: just below the lowest point of the arm at its first pose, and never above the base."""
+        """Just below the lowest point of the arm at its first pose, and never above the base."""
         points = self.skeleton.points(q)
-        return float(min(0.0, (points @ self.up).min())) - 0.002
+        return float(min(0.0, points[:, 2].min())) - 0.002
 
     # -- updates ------------------------------------------------------------------------------
     def update(self, q: Any, severity: float, move_gizmo: bool = True) -> None:

@@ -189,7 +189,7 @@ class PageSession:
         self.scene.set_view(self.show_frames, self.show_ellipsoid)
         if self.workspace is not None:
             self.scene.show_workspace(self.workspace["positions"], self.workspace["manipulability"])
-        point_camera(self.client, self.scene)
+        point_camera(self.client, self.scene.length)
 
     # -- the 3D client ------------------------------------------------------------------------------
     def attach(self, client: Any) -> None:
@@ -268,9 +268,8 @@ def camera_state(client: Any) -> dict[str, Any]:
             "image_width": int(camera.image_width), "image_height": int(camera.image_height)}
 
 
-def point_camera(client: Any, scene: ArmScene) -> None:
-    """Look at the arm from the front-right, a little above (against gravity), at a distance that fits it."""
-    length, turn = scene.length, scene.turn
-    client.camera.up_direction = tuple(float(v) for v in scene.up)
-    client.camera.position = tuple(float(v) for v in turn @ (1.0 * length, -1.25 * length, 0.8 * length))
-    client.camera.look_at = tuple(float(v) for v in turn @ (0.0, 0.0, 0.15 * length))
+def point_camera(client: Any, length: float) -> None:
+    """Look at the arm from the front-right, a little above, at a distance that fits it."""
+    client.camera.up_direction = (0.0, 0.0, 1.0)
+    client.camera.position = (1.0 * length, -1.25 * length, 0.8 * length)
+    client.camera.look_at = (0.0, 0.0, 0.15 * length)

@@ -85,31 +85,3 @@ def test_warning_color_blends_and_clamps():
     reds = [warning_color(s)[0] for s in np.linspace(0, 1, 11)]
     assert reds == sorted(reds)  # monotone toward red
     assert all(isinstance(c, int) and 0 <= c <= 255 for c in warning_color(0.37))
-
-
-@SETTINGS
-@given(seed=st.integers(0, 2**32 - 1))
-def test_the_up_rotation_is_the_smallest_one_taking_z_to_up(seed):
-    """rotation_from_z_to(u): a proper rotation, z ↦ u, about the axis z × u by the angle between them (scipy's
-    align_vectors finds the same smallest rotation), so the floor and camera turn exactly as gravity does."""
-    from app.viewer.scene import rotation_from_z_to, up_direction
-
-    rng = np.random.default_rng(seed)
-    gravity = rng.normal(size=3) * rng.uniform(0.1, 20.0)
-    u = up_direction(gravity)
-    np.testing.assert_allclose(u, -gravity / np.linalg.norm(gravity), atol=1e-15)
-    R = rotation_from_z_to(u)
-    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
-    assert np.linalg.det(R) == pytest.approx(1.0)
-    np.testing.assert_allclose(R[:, 2], u, atol=1e-12)
-    expected, _ = Rotation.align_vectors([u], [[0.0, 0.0, 1.0]])
-    np.testing.assert_allclose(R, expected.as_matrix(), atol=1e-9)
-
-
-@pytest.mark.parametrize("u", [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-def test_the_up_rotation_at_the_axes(u):
-    from app.viewer.scene import rotation_from_z_to
-
-    R = rotation_from_z_to(np.array(u))
-    np.testing.assert_allclose(R[:, 2], u, atol=1e-12)
-    assert np.linalg.det(R) == pytest.approx(1.0)
