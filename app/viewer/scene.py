@@ -1,6 +1,8 @@
 """One arm in one viser scene: links, joint axes, DH frames, the manipulability ellipsoid, the tool gizmo.
 
-What is drawn (all in the base frame, z up):
+What is drawn, in the base frame, under one node (:data:`ARM`) turned so that
+gravity points down on screen (the planar arms, gravity −y, hang in a vertical
+plane; a robot without gravity keeps its z up), above a floor grid:
 
 * the links: every translation of the DH chain and of the extra bodies
   (:mod:`app.numeric.skeleton`), so a row's d and a show as the two legs of an L;
@@ -30,6 +32,7 @@ from app.numeric.kinematics import ChainKinematics, chain_kinematics, frames_to_
 from app.numeric.model import NumericRobot
 from app.numeric.skeleton import Skeleton
 
+ARM = "/arm"  # the robot's nodes hang under this frame: base coordinates, turned by ArmScene.display
 ELLIPSOID_SECONDS = 0.25  # the ellipsoid shows the tool velocities reachable in this time at unit joint speed
 SAFE = np.array([59, 111, 216])  # link colour far from a singularity
 WARNING = np.array([220, 38, 38])  # link colour at a singularity
@@ -84,6 +87,36 @@ def rotation_taking_z_to(u: np.ndarray) -> np.ndarray:
     return np.column_stack([x, np.cross(u, x), u])
 
 
+def up_direction(gravity: np.ndarray) -> np.ndarray:
+    """The unit vector against gravity (up on screen), +z when there is no gravity.
+
+    >>> up_direction(np.array([0.0, -9.81, 0.0])).tolist(), up_direction(np.zeros(3)).tolist()
+    ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0])
+    """
+    g = np.asarray(gravity, dtype=float)
+    norm = np.linalg.norm(g)
+    return -g / norm + 0.0 if norm > 0 else np.array([0.0, 0.0, 1.0])  # + 0.0: no negative zeros
+
+
+def smallest_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The rotation matrix taking the unit vector a to the unit vector b about the axis a × b (Rodrigues); a half turn
+    about an axis normal to a when b = −a.
+
+    >>> np.round(smallest_rotation(np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])) @ [1.0, 1.0, 0.0], 12).tolist()
+    [1.0, 0.0, 1.0]
+    """
+    axis, cosine = np.cross(a, b), float(np.dot(a, b))
+    sine = float(np.linalg.norm(axis))
+    if sine < 1e-12:
+        if cosine > 0:
+            return np.eye(3)
+        normal = rotation_taking_z_to(a)[:, 0]  # any unit vector normal to a
+        return 2.0 * np.outer(normal, normal) - np.eye(3)
+    k = axis / sine
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + sine * K + (1.0 - cosine) * K @ K
+
+
 def viridis(values: np.ndarray, low: float, high: float) -> np.ndarray:
     """RGB (uint8, one row per value) of viridis with ``low`` dark purple and ``high`` yellow (clipped outside).
 
@@ -135,43 +168,53 @@ class ArmScene:
         scene = self.scene
         scene.reset()
         scene.set_up_direction("+z")
+        # base coordinates → the screen's: the smallest turn taking "up" (against gravity) to +z
+        self.display = smallest_rotation(up_direction(self.arm.compiled.gravity), np.array([0.0, 0.0, 1.0]))
+        scene.add_frame(ARM, show_axes=False, wxyz=quaternion_wxyz(self.display))
         frames = self.arm.frames(q)
         length = max(self.arm.characteristic_length(q), 0.1)
         self.length = length
         triad = 0.12 * length
         scene.add_grid("/floor", width=4 * length, height=4 * length, cell_size=length / 10, section_size=length / 2,
                        position=(0.0, 0.0, self._floor_height(q)))
-        scene.add_frame("/base", axes_length=1.6 * triad, axes_radius=triad / 14)
-        scene.add_label("/base/label", "0", position=(0.0, 0.0, -triad * 0.4))
+        scene.add_frame(f"{ARM}/base", axes_length=1.6 * triad, axes_radius=triad / 14)
+        scene.add_label(f"{ARM}/base/label", "0", position=(0.0, 0.0, -triad * 0.4))
         self.frames = []
         for k in range(1, self.arm.n + 1):
             last = k == self.arm.n
-            handle = scene.add_frame(f"/frames/{k}", axes_length=(1.6 if last else 1.0) * triad, axes_radius=triad / (14 if last else 20),
+            handle = scene.add_frame(f"{ARM}/frames/{k}", axes_length=(1.6 if last else 1.0) * triad, axes_radius=triad / (14 if last else 20),
                                      origin_radius=triad / 8)
-            scene.add_label(f"/frames/{k}/label", str(k), position=(triad * 0.15, triad * 0.15, triad * 0.15))
+            scene.add_label(f"{ARM}/frames/{k}/label", str(k), position=(triad * 0.15, triad * 0.15, triad * 0.15))
             self.frames.append(handle)
         segments = self.skeleton.segments(q)
-        self.links = scene.add_line_segments("/links", points=segments, colors=SAFE.astype(np.uint8), thickness=0.02 * length,
+        self.links = scene.add_line_segments(f"{ARM}/links", points=segments, colors=SAFE.astype(np.uint8), thickness=0.02 * length,
                                              thickness_units="world")
         radius = 0.035 * length
         self.axes = []
         for m, rotation in enumerate(self.arm.compiled.main_rotation):
             if rotation:
-                handle = scene.add_cylinder(f"/axes/{m + 1}", radius=radius, height=4 * radius, color=AXIS_COLOR)
+                handle = scene.add_cylinder(f"{ARM}/axes/{m + 1}", radius=radius, height=4 * radius, color=AXIS_COLOR)
             else:
-                handle = scene.add_box(f"/axes/{m + 1}", dimensions=(1.4 * radius, 1.4 * radius, 1.0), color=PRISM_COLOR)
+                handle = scene.add_box(f"{ARM}/axes/{m + 1}", dimensions=(1.4 * radius, 1.4 * radius, 1.0), color=PRISM_COLOR)
             self.axes.append(handle)
-        self.ellipsoid = scene.add_icosphere("/ellipsoid", radius=1.0, color=ELLIPSOID_COLOR, opacity=0.35, subdivisions=3,
+        self.ellipsoid = scene.add_icosphere(f"{ARM}/ellipsoid", radius=1.0, color=ELLIPSOID_COLOR, opacity=0.35, subdivisions=3,
                                              cast_shadow=False, receive_shadow=False)
-        self.gizmo = scene.add_transform_controls("/tool_gizmo", scale=0.45 * length, depth_test=False,
+        self.gizmo = scene.add_transform_controls(f"{ARM}/tool_gizmo", scale=0.45 * length, depth_test=False,
                                                   position=frames[-1][:3, 3], wxyz=quaternion_wxyz(frames[-1][:3, :3]))
         self.gizmo.on_update(self._gizmo_moved)
         self.update(q, severity=0.0)
 
+    @property
+    def hangs(self) -> bool:
+        """Turned on screen (gravity is not the base's −z): such an arm swings about its base and may hang below it."""
+        return not np.allclose(self.display, np.eye(3))
+
     def _floor_height(self, q: np.ndarray) -> float:
-        """Just below the lowest point of the arm at its first pose, and never above the base."""
-        points = self.skeleton.points(q)
-        return float(min(0.0, points[:, 2].min())) - 0.002
+        """On screen: just below the lowest point of the arm at its first pose, never above the base, and below its
+        reach when it hangs."""
+        points = self.skeleton.points(q) @ self.display.T
+        lowest = min(0.0, points[:, 2].min(), -self.length if self.hangs else 0.0)
+        return float(lowest) - 0.002
 
     # -- updates ------------------------------------------------------------------------------
     def update(self, q: Any, severity: float, move_gizmo: bool = True) -> None:
@@ -228,7 +271,7 @@ class ArmScene:
         positions = np.asarray(positions, dtype=float).reshape(-1, 3)
         manipulability = np.asarray(manipulability, dtype=float).reshape(-1)
         colors = viridis(manipulability, 0.0, workspace_color_top(manipulability))
-        self.workspace = self.scene.add_point_cloud("/workspace", points=positions, colors=colors,
+        self.workspace = self.scene.add_point_cloud(f"{ARM}/workspace", points=positions, colors=colors,
                                                     point_size=WORKSPACE_POINT_SIZE * self.length, point_shape="circle",
                                                     precision="float32", point_shading="flat")
 
@@ -266,8 +309,9 @@ class ArmScene:
                 for k, h in enumerate(self.frames, start=1)}
 
     def gizmo_pose(self) -> dict[str, Any]:
+        """The tool gizmo in the base frame, and the turn of the base frame on screen (``display_wxyz``)."""
         return {"position": [float(v) for v in self.gizmo.position], "wxyz": [float(v) for v in self.gizmo.wxyz],
-                "scale": float(self.gizmo.scale)}
+                "scale": float(self.gizmo.scale), "display_wxyz": [float(v) for v in quaternion_wxyz(self.display)]}
 
 
 def rotation_from_wxyz(wxyz: np.ndarray) -> np.ndarray:

@@ -189,7 +189,7 @@ class PageSession:
         self.scene.set_view(self.show_frames, self.show_ellipsoid)
         if self.workspace is not None:
             self.scene.show_workspace(self.workspace["positions"], self.workspace["manipulability"])
-        point_camera(self.client, self.scene.length)
+        point_camera(self.client, self.scene)
 
     # -- the 3D client ------------------------------------------------------------------------------
     def attach(self, client: Any) -> None:
@@ -268,8 +268,14 @@ def camera_state(client: Any) -> dict[str, Any]:
             "image_width": int(camera.image_width), "image_height": int(camera.image_height)}
 
 
-def point_camera(client: Any, length: float) -> None:
-    """Look at the arm from the front-right, a little above, at a distance that fits it."""
+def point_camera(client: Any, scene: ArmScene) -> None:
+    """Look at the arm from the front-right, a little above, at a distance that fits it (an arm that hangs, at the
+    middle of its swing)."""
+    length = scene.length
     client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = (1.0 * length, -1.25 * length, 0.8 * length)
-    client.camera.look_at = (0.0, 0.0, 0.15 * length)
+    if scene.hangs:
+        client.camera.position = (0.9 * length, -1.9 * length, 0.55 * length)
+        client.camera.look_at = (0.0, 0.0, -0.1 * length)
+    else:
+        client.camera.position = (1.0 * length, -1.25 * length, 0.8 * length)
+        client.camera.look_at = (0.0, 0.0, 0.15 * length)

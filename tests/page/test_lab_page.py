@@ -189,10 +189,11 @@ def test_lab_three_drives_decouple_and_show_in_3d(page):
 
 
 def figure(page, corner) -> None:
-    """The README's figure: a wider window, the 3D camera facing the x–y plane of the arm (y up, as in the book)."""
+    """The README's figure: a wider window, the 3D camera facing the x–y plane of the arm (y up, as in the book: the
+    view turns the base frame so that gravity, −y, points down, i.e. base (x, y, z) is drawn at (x, −z, y))."""
     page.set_viewport_size({"width": 1920, "height": 1080})
-    centre = [corner[0] / 2 + 0.1, corner[1] / 2 + 0.1, 0.0]
-    page.evaluate("c => window.dhlab.send({type: 'camera', position: [c[0] + 0.35, c[1] - 0.45, 1.5], look_at: c, up: [0, 1, 0]})", centre)
+    centre = [corner[0] / 2 + 0.1, 0.0, corner[1] / 2 + 0.1]
+    page.evaluate("c => window.dhlab.send({type: 'camera', position: [c[0] + 0.35, c[1] - 1.5, c[2] + 0.45], look_at: c, up: [0, 0, 1]})", centre)
     try:  # viser's notice about software WebGL (headless Chromium) covers part of the view
         page.frame_locator("#viewer").locator(".mantine-Notification-closeButton").first.evaluate("button => button.click()", timeout=3000)
     except Exception:

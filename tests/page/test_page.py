@@ -171,7 +171,7 @@ def test_dragging_the_tool_gizmo_moves_the_sliders(page):
     box = page.locator("#viewer").bounding_box()
     gizmo = scene["gizmo"]
     handle = np.asarray(gizmo["position"]) + 0.7 * gizmo["scale"] * rotation_of(gizmo["wxyz"])[:, 0]  # on its x arrow
-    x, y = project(scene["camera"], handle)
+    x, y = project(scene["camera"], rotation_of(gizmo["display_wxyz"]) @ handle)  # base frame → the screen's world
     before = slider_values(page)
     page.mouse.move(box["x"] + x, box["y"] + y)
     page.mouse.down()

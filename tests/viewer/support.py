@@ -46,7 +46,7 @@ class FakeViserClient:
     def send(self, message: dict[str, Any]) -> None:
         self.ws.send(msgspec.msgpack.encode(message))
 
-    def drag_gizmo(self, client_id: int, position, wxyz, name: str = "/tool_gizmo") -> None:
+    def drag_gizmo(self, client_id: int, position, wxyz, name: str = "/arm/tool_gizmo") -> None:
         owner = str(client_id)
         self.send({"type": "TransformControlsDragStartMessage", "name": name, "owner": owner})
         self.send({"type": "TransformControlsUpdateMessage", "name": name, "wxyz": [float(v) for v in wxyz],

@@ -172,12 +172,12 @@ def test_a_closed_session_is_forgotten_and_its_client_let_go(hub):
     with FakeViserClient(url(hub, session.sid)):
         client = attached(session)
         wait_for(lambda: session.scene is not None, what="the scene")
-        assert "/frames/1" in client.scene._handle_from_node_name
+        assert "/arm/frames/1" in client.scene._handle_from_node_name
         hub.close_session(session)
         assert session.sid not in hub.sessions
         assert session.client is None and session.scene is None
         assert session.scene_state()["frames"] == {}
-        assert "/frames/1" not in client.scene._handle_from_node_name  # the client's scene was reset
+        assert "/arm/frames/1" not in client.scene._handle_from_node_name  # the client's scene was reset
 
 
 def test_closing_a_session_while_its_viewer_attaches_leaves_no_scene(hub):
@@ -196,7 +196,7 @@ def test_closing_a_session_while_its_viewer_attaches_leaves_no_scene(hub):
             hub.close_session(session)
             time.sleep(0.2)  # let an attach in progress on viser's thread finish
             assert session.scene is None and session.client is None
-            assert "/frames/1" not in client.scene._handle_from_node_name
+            assert "/arm/frames/1" not in client.scene._handle_from_node_name
 
 
 def test_dragging_the_gizmo_runs_ik_and_tells_the_page(hub):

@@ -85,3 +85,33 @@ def test_warning_color_blends_and_clamps():
     reds = [warning_color(s)[0] for s in np.linspace(0, 1, 11)]
     assert reds == sorted(reds)  # monotone toward red
     assert all(isinstance(c, int) and 0 <= c <= 255 for c in warning_color(0.37))
+
+
+@SETTINGS
+@given(seed=st.integers(0, 2**32 - 1))
+def test_the_display_turn_is_the_smallest_rotation_taking_up_to_z(seed):
+    """smallest_rotation(u, z): proper, u ↦ z, the same rotation scipy's align_vectors finds, so gravity points
+    straight down on screen whatever direction a robot's spec gives it."""
+    from app.viewer.scene import smallest_rotation, up_direction
+
+    rng = np.random.default_rng(seed)
+    gravity = rng.normal(size=3) * rng.uniform(0.1, 20.0)
+    u = up_direction(gravity)
+    np.testing.assert_allclose(u, -gravity / np.linalg.norm(gravity), atol=1e-15)
+    z = np.array([0.0, 0.0, 1.0])
+    R = smallest_rotation(u, z)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    np.testing.assert_allclose(R @ u, z, atol=1e-12)
+    expected, _ = Rotation.align_vectors([z], [u])
+    np.testing.assert_allclose(R, expected.as_matrix(), atol=1e-9)
+
+
+@pytest.mark.parametrize("u", [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+def test_the_display_turn_at_the_axes(u):
+    from app.viewer.scene import smallest_rotation
+
+    R = smallest_rotation(np.array(u), np.array([0.0, 0.0, 1.0]))
+    np.testing.assert_allclose(R @ u, [0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.linalg.det(R) == pytest.approx(1.0)
