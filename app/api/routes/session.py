@@ -90,7 +90,7 @@ async def session_socket(websocket: WebSocket) -> None:
 
 
 @router.get("/api/sessions/{sid}/scene", tags=["page"], summary="What a page session's 3D view shows",
-            responses=problem_responses(404))
+            responses=problem_responses(404, 422))
 def scene_state(sid: str, request: Request, points: bool = False) -> dict[str, Any]:
     """The frame poses the session's viser client holds (and was sent), its robot and q, and the workspace point
     cloud (its size; with ``points=true`` its positions and colours).
