@@ -202,6 +202,42 @@ def test_free_fall_plays_pauses_resets_and_conserves_energy(page):
     assert [e for e in page.errors] == []
 
 
+def pd_motion(q0, target, omega, times):
+    """q(t) under Spong's PD with gravity compensation, τ = K_p e − K_d q̇ + φ(q), e = q* − q, with the gains the
+    README documents (K_p,j = d_jj(q*) ω², K_d,j = 2 d_jj(q*) ω), integrated by scipy from rest."""
+    d = np.diag(inertia_matrix(target))
+    kp, kd = d * omega ** 2, 2 * d * omega
+
+    def rhs(_, x):
+        q, qd = x[:2], x[2:]
+        tau = kp * (np.asarray(target) - q) - kd * qd + gravity(q)
+        qdd = np.linalg.solve(inertia_matrix(q), tau - coriolis_times_qd(q, qd) - gravity(q))
+        return np.concatenate([qd, qdd])
+
+    solution = solve_ivp(rhs, (0.0, max(times)), [*q0, 0.0, 0.0], method="DOP853", rtol=1e-11, atol=1e-12, t_eval=times)
+    assert solution.success
+    return solution.y[:2].T
+
+
+def test_pd_with_gravity_compensation_follows_the_textbook_law(page):
+    open_planar(page)
+    page.select_option("#simulation .sim-mode", "pd")
+    target = [0.8, -0.4]
+    for i, value in enumerate(target):
+        set_field(page, f"#simulation .sim-target-value[data-index='{i}']", value)
+    set_field(page, "#simulation .sim-duration", 4)
+    set_field(page, "#simulation .sim-omega", 5)
+    page.click("#simulation .sim-play")
+    wait_status(page, "ended", timeout=TIMEOUT)
+    result = simulation(page, "s.result")
+    times = [0.25, 0.5, 1.0, 2.0, 4.0]
+    expected = pd_motion(START, target, 5.0, times)
+    for t, q in zip(times, expected):
+        np.testing.assert_allclose(result["q"][sample_index(result, t)], q, atol=1e-5)
+    np.testing.assert_allclose(page.evaluate("window.dhlab.state.q.slice()"), target, atol=1e-2)  # the sliders end there
+    assert page.errors == []
+
+
 def test_computed_torque_reaches_its_target(page):
     open_planar(page)
     page.select_option("#simulation .sim-mode", "computed_torque")
