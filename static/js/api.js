@@ -12,6 +12,16 @@ export class ProblemError extends Error {
   }
 }
 
+/** The RFC 9457 problem behind a failed call; any other error as a problem with status 0. */
+export function problemOf(error) {
+  return error.problem ?? {status: 0, detail: String(error.message ?? error)};
+}
+
+/** A problem's located errors as "loc.path: message" lines. */
+export function locatedErrors(problem) {
+  return (problem.errors ?? []).map((error) => `${(error.loc ?? []).join(".")}: ${error.msg}`);
+}
+
 export async function getJSON(path, {signal} = {}) {
   const response = await fetchOrProblem(path, {signal});
   if (!response.ok) throw new ProblemError(await readProblem(response));

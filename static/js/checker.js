@@ -2,7 +2,7 @@
 // c_ijk, V, φ, τ), clicks one of its entries and types an answer in textbook shorthand; POST /api/check
 // says at once whether it is right, with the hint and, when wrong, a counterexample.
 
-import {postJSON} from "./api.js";
+import {locatedErrors, postJSON, problemOf} from "./api.js";
 import {h} from "./dom.js";
 import {renderInline} from "./math.js";
 
@@ -195,14 +195,14 @@ function verdict(reply) {
 }
 
 function problemElement(error) {
-  const problem = error.problem ?? {status: 0, detail: String(error.message ?? error)};
+  const problem = problemOf(error);
   const headline = {
     422: "The answer cannot be read:",
     503: "The server is busy; try again in a moment.",
     504: "Checking took longer than the server's limit.",
     0: "The server cannot be reached.",
   }[problem.status] ?? `The check failed (${problem.status}).`;
-  const details = (problem.errors ?? []).map((e) => h("li", {}, `${(e.loc ?? []).join(".")}: ${e.msg}`));
+  const details = locatedErrors(problem).map((line) => h("li", {}, line));
   return h("div", {class: "checker-verdict problem", role: "alert"},
     h("p", {class: "checker-verdict-title"}, headline),
     problem.detail ? h("p", {class: "checker-detail"}, problem.detail) : "",

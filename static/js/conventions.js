@@ -5,7 +5,7 @@
 // the converted robot (and of its fixed transform), compared with the T0^n the page's numbers already show.
 // No kinematics here: the only arithmetic is T_base · T0^n · T_tool of numbers the server computed.
 
-import {postJSON} from "./api.js";
+import {locatedErrors, postJSON, problemOf} from "./api.js";
 import {h} from "./dom.js";
 import {formatNumber} from "./format.js";
 import {renderDisplay, renderInline} from "./math.js";
@@ -452,12 +452,12 @@ function matrixBlock(latex, values, role, note) {
 function problemText(error) {
   const problem = error.problem;
   if (!problem) return String(error.message ?? error);
-  const located = (problem.errors ?? []).map((e) => `${(e.loc ?? []).join(".")}: ${e.msg}`);
+  const located = locatedErrors(problem);
   return located.length ? located.join("; ") : problem.detail ?? problem.title ?? `HTTP ${problem.status}`;
 }
 
 function problemElement(error, to, retry) {
-  const problem = error.problem ?? {status: 0, detail: String(error.message ?? error)};
+  const problem = problemOf(error);
   const headline = {
     504: "The conversion took longer than the server's time limit.",
     503: "The server is busy with other derivations and asked to try again later.",
@@ -465,7 +465,7 @@ function problemElement(error, to, retry) {
     404: "The server does not know this robot.",
     0: "The server cannot be reached.",
   }[problem.status] ?? `The conversion failed (${problem.status} ${problem.title ?? ""}).`;
-  const details = (problem.errors ?? []).map((e) => h("li", {}, `${(e.loc ?? []).join(".")}: ${e.msg}`));
+  const details = locatedErrors(problem).map((line) => h("li", {}, line));
   return h("div", {class: "conv-error", role: "alert", dataset: {status: String(problem.status)}},
     h("p", {class: "conv-error-title"}, headline),
     problem.detail ? h("p", {}, problem.detail) : "",

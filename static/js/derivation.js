@@ -1,7 +1,7 @@
 // The derivation panel: POST /api/kinematics (and /api/dynamics) for the accepted robot, every step
 // as a collapsible section rendered with KaTeX in idle time, a progress indicator, and clear errors.
 
-import {postJSON} from "./api.js";
+import {locatedErrors, postJSON, problemOf} from "./api.js";
 import {createChecker} from "./checker.js";
 import {copyText, debounce, flashLabel, h} from "./dom.js";
 import {canonicalJSON} from "./state.js";
@@ -288,14 +288,14 @@ function createProgress(element) {
 }
 
 function errorElement(error, kind, retry) {
-  const problem = error.problem ?? {status: 0, detail: String(error.message ?? error)};
+  const problem = problemOf(error);
   const headline = {
     504: "The derivation took longer than the server's limit.",
     503: "The server is busy with other derivations and asked to try again later.",
     422: `The server cannot derive the ${kind} of this robot.`,
     0: "The server cannot be reached.",
   }[problem.status] ?? `The ${kind} derivation failed (${problem.status} ${problem.title ?? ""}).`;
-  const details = (problem.errors ?? []).map((e) => h("li", {}, `${(e.loc ?? []).join(".")}: ${e.msg}`));
+  const details = locatedErrors(problem).map((line) => h("li", {}, line));
   return h("div", {class: "derivation-error", role: "alert"},
     h("p", {class: "derivation-error-title"}, headline),
     problem.detail ? h("p", {}, problem.detail) : "",

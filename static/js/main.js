@@ -1,6 +1,6 @@
 // Wiring: page state ↔ editor, sliders, session websocket, REST derivations, numbers, banner, projector.
 
-import {getJSON} from "./api.js";
+import {getJSON, locatedErrors} from "./api.js";
 import {createBanner, createIkInfo} from "./banner.js";
 import {createConventionsView} from "./conventions.js";
 import {createDerivationPanel} from "./derivation.js";
@@ -392,7 +392,7 @@ function showNotice(text) {
 }
 
 function problemText(problem) {
-  const located = (problem.errors ?? []).map((error) => `${(error.loc ?? []).join(".")}: ${error.msg}`);
+  const located = locatedErrors(problem);
   return located.length ? located.join("; ") : problem.detail ?? problem.title;
 }
 

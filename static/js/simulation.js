@@ -4,7 +4,7 @@
 // and the reachable workspace drawn in the 3D view (a session `workspace` message). README: "Simulation,
 // sweeps and workspace".
 
-import {postJSON} from "./api.js";
+import {locatedErrors, postJSON, problemOf} from "./api.js";
 import {debounce, h, variableLabel} from "./dom.js";
 import {formatBrief, formatNumber, parseNumber} from "./format.js";
 import {JOINT_COLORS, createPlot} from "./plot.js";
@@ -542,14 +542,14 @@ function roundTo(value, decimals) {
 }
 
 function problemText(error) {
-  const problem = error.problem ?? {status: 0, detail: String(error.message ?? error)};
+  const problem = problemOf(error);
   const lead = {
     0: "The server cannot be reached.",
     503: "The server is busy (too many derivations and simulations waiting); try again in a moment.",
     504: "The simulation took longer than the server's time limit; try a shorter duration or a larger step.",
     422: "The simulation cannot be run:",
   }[problem.status] ?? `The request failed (${problem.status}).`;
-  const located = (problem.errors ?? []).map((e) => `${(e.loc ?? []).join(".")}: ${e.msg}`);
+  const located = locatedErrors(problem);
   const detail = located.length ? located.join("; ") : problem.detail ?? "";
   return problem.status === 503 || problem.status === 0 ? lead : `${lead} ${detail}`.trim();
 }
