@@ -37,8 +37,6 @@ export function createLabView(root, page) {
   let baseSpec = null;       // the built-in five-bar spec
   let shownInMain = false;   // "Show in 3D" put the lab's five-bar in the main view
   let pushTimer = null;
-  let pushing = false;
-  let pushAgain = false;
   const evaluator = latestOnly(evaluateAll);
 
   const status = h("p", {class: "lab-status", role: "status", "aria-live": "polite"}, "Open the tab to load the three drives.");
@@ -417,25 +415,23 @@ export function createLabView(root, page) {
     pushTimer = setTimeout(() => pushSpec(false), PUSH_DELAY_MS);
   }
 
-  /** page.load keeps one load at a time, so a change during a load is pushed after it. */
+  /**
+   * The main view's q while it shows the lab's five-bar, or is loading it (no robot accepted yet: the q of the load in
+   * flight is already in the page's state); null otherwise.
+   */
+  function mainFiveBarQ() {
+    const robot = page.robot();
+    const showing = robot ? robot.name === baseSpec.name && robot.dof === 2 : shownInMain;
+    const q = page.state.q;
+    return showing && q.length === 2 && q.every(Number.isFinite) ? q.slice() : null;
+  }
+
+  /** Load the lab's five-bar into the main view; page.load runs a load asked for during another one after it. */
   async function pushSpec(fromButton) {
-    if (pushing) {
-      pushAgain = true;
-      return;
-    }
-    pushing = true;
-    try {
-      do {
-        pushAgain = false;
-        const onFiveBar = page.robot()?.name === baseSpec.name && page.robot()?.dof === 2;
-        const q = onFiveBar || fromButton ? labQ().q : undefined;
-        const state = page.state;
-        await page.load({base: FIVE_BAR, spec: fiveBarSpec(), q, qd: onFiveBar ? state.qd : undefined, qdd: onFiveBar ? state.qdd : undefined});
-        fromButton = false;
-      } while (pushAgain && shownInMain);
-    } finally {
-      pushing = false;
-    }
+    const own = mainFiveBarQ();
+    const q = own ?? (fromButton ? labQ().q : undefined);
+    const {qd, qdd} = page.state;
+    await page.load({base: FIVE_BAR, spec: fiveBarSpec(), q, qd: own ? qd : undefined, qdd: own ? qdd : undefined});
     renderShowState();
   }
 
