@@ -506,10 +506,7 @@ def run(args: argparse.Namespace) -> dict:
         finally:
             server.stop()
 
-    print(f"dhlab REST benchmark: server on {HOST}, {info['cpus']} CPUs, load average before "
-          f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_before', ()))}, after "
-          f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_after', ()))}; server start {info['startup_s']:.1f} s; "
-          f"run {info['elapsed_s']:.0f} s\n")
+    print_header("REST", info)
     report.print()
     print("\nLatencies are client-side (request written to answer read) on loopback; client and server share the CPUs, "
           "so on a loaded machine every figure is pessimistic.")
@@ -525,6 +522,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--app", metavar="MODULE:ATTR", help="serve this ASGI app with uvicorn instead of 'dhlab serve' (to A/B a change)")
     parser.add_argument("--workers", type=int, help="DHLAB_WORKERS for the server (default: the environment's, else 2)")
     return run_and_write(run, parser.parse_args(argv), "bench_api", (threading.BrokenBarrierError,))
+
+
+def print_header(kind: str, info: dict) -> None:
+    """The line above a benchmark's table: the machine, its load before and after, the server's start-up and the run."""
+    print(f"dhlab {kind} benchmark: server on {HOST}, {info['cpus']} CPUs, load average before "
+          f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_before', ()))}, after "
+          f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_after', ()))}; server start {info['startup_s']:.1f} s; "
+          f"run {info['elapsed_s']:.0f} s\n")
 
 
 def run_and_write(run, args, name: str, failures: tuple[type[BaseException], ...] = ()) -> int:

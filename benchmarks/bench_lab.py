@@ -48,7 +48,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_api  # noqa: E402
-from bench_api import Client, Report, Server, fetch_spec, free_port, percentile, post_json, renamed, run_and_write, tiny_spec  # noqa: E402
+from bench_api import Client, Report, Server, fetch_spec, free_port, percentile, post_json, print_header, renamed, run_and_write, tiny_spec  # noqa: E402
 
 bench_api.REQUEST_TIMEOUT_S = 300.0  # the direct-path simulation and the PUMA's dynamics derivation take minutes when loaded
 
@@ -197,10 +197,7 @@ def run(args: argparse.Namespace) -> dict:
         finally:
             server.stop()
 
-    print(f"dhlab lab benchmark: server on 127.0.0.1, {info['cpus']} CPUs, load average before "
-          f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_before', ()))}, after "
-          f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_after', ()))}; server start {info['startup_s']:.1f} s; "
-          f"run {info['elapsed_s']:.0f} s\n")
+    print_header("lab", info)
     report.print()
     return {"info": info, "figures": report.rows, "raw": results}
 
