@@ -141,22 +141,23 @@ def _format_table(rows: list[list[str]]) -> str:
     return "\n".join("  " + "  ".join(cell.rjust(widths[c]) for c, cell in enumerate(row)) for row in rows)
 
 
-def _shorthand(text: str, joint_variables) -> str:
-    """An entry of a result in textbook shorthand (c1, s23); the plain entry if it is too long to re-parse."""
+def _shorthand(text: str, robot) -> str:
+    """An entry of a result in textbook shorthand (c1, s23) and the robot's numbers; the plain entry if it is too
+    long to re-parse."""
     from app.symbolic.notation import textbook_text
 
     try:
-        return textbook_text(parse_expression(text, max_length=TRUSTED_LENGTH), joint_variables)
+        return textbook_text(parse_expression(text, max_length=TRUSTED_LENGTH), robot.joint_variables, robot.numbers)
     except ExpressionError:
         return text
 
 
-def _matrix_text(matrix: dict, joint_variables) -> str:
-    return _format_table([[_shorthand(e, joint_variables) for e in row] for row in matrix["entries"]])
+def _matrix_text(matrix: dict, robot) -> str:
+    return _format_table([[_shorthand(e, robot) for e in row] for row in matrix["entries"]])
 
 
-def _expression_text(expression: dict, joint_variables) -> str:
-    return _shorthand(expression["expr"], joint_variables)
+def _expression_text(expression: dict, robot) -> str:
+    return _shorthand(expression["expr"], robot)
 
 
 def _numbers_text(matrix: Sequence[Sequence[float]]) -> str:
@@ -216,35 +217,34 @@ def command_derive(robot_source: str, dynamics: bool, output_format: str, budget
     if output_format == "latex":
         steps = result["kinematics"]["steps"] + (result["dynamics"]["steps"] if dynamics else [])
         return "\n\n".join(f"% {step['title']}\n\\[ {step['latex']} \\]" for step in steps)
-    q = robot.joint_variables
     kin = result["kinematics"]
     out = [f"{robot.name} ({robot.convention} DH, {robot.dof} joints: {', '.join(kin['joint_variables'])})"]
     for i, A in enumerate(kin["A"], start=1):
-        out += [f"\nA{i} =", _matrix_text(A, q)]
-    out += [f"\nT0^{robot.dof} =", _matrix_text(kin["T"], q)]
-    out += ["\nJ (base frame, [v; w]) =", _matrix_text(kin["jacobian"], q)]
+        out += [f"\nA{i} =", _matrix_text(A, robot)]
+    out += [f"\nT0^{robot.dof} =", _matrix_text(kin["T"], robot)]
+    out += ["\nJ (base frame, [v; w]) =", _matrix_text(kin["jacobian"], robot)]
     singular = kin["singularity"]
     if singular["expression"]["expr"]:
-        out += [f"\ndet = {_expression_text(singular['expression'], q)}"]
+        out += [f"\ndet = {_expression_text(singular['expression'], robot)}"]
         if singular["status"] == "complete" or singular["factors"]:
-            out += ["factors: " + ", ".join(_expression_text(f, q) for f in singular["factors"]) if singular["factors"] else "factors: none (never singular)"]
+            out += ["factors: " + ", ".join(_expression_text(f, robot) for f in singular["factors"]) if singular["factors"] else "factors: none (never singular)"]
     for condition in singular["conditions"]:
         out.append(f"  - {condition['description']}")
     if dynamics:
         dyn = result["dynamics"]
-        out += ["\nD(q) =", _matrix_text(dyn["D"], q)]
+        out += ["\nD(q) =", _matrix_text(dyn["D"], robot)]
         if dyn["christoffel"] is not None:
             out.append("\nChristoffel symbols (nonzero):" if dyn["christoffel"] else "\nAll Christoffel symbols are zero.")
             for c in dyn["christoffel"]:
-                out.append(f"  c{c['i']}{c['j']}{c['k']} = {_expression_text(c, q)}")
+                out.append(f"  c{c['i']}{c['j']}{c['k']} = {_expression_text(c, robot)}")
         if dyn["C"] is not None:
-            out += ["\nC(q, qd) =", _matrix_text(dyn["C"], q)]
+            out += ["\nC(q, qd) =", _matrix_text(dyn["C"], robot)]
         if dyn["V"] is not None:
-            out.append(f"\nV = {_expression_text(dyn['V'], q)}")
+            out.append(f"\nV = {_expression_text(dyn['V'], robot)}")
             for k, phi in enumerate(dyn["phi"], start=1):
-                out.append(f"phi{k} = {_expression_text(phi, q)}")
+                out.append(f"phi{k} = {_expression_text(phi, robot)}")
         for k, tau in enumerate(dyn["tau"] or [], start=1):
-            out.append(f"tau{k} = {_expression_text(tau, q)}")
+            out.append(f"tau{k} = {_expression_text(tau, robot)}")
     notes = [note for answer in result.values() for part in answer["parts"] for note in part["unfinished"]]
     if notes:
         out += ["\nNot finished:"] + [f"  - {note}" for note in notes]
@@ -282,10 +282,9 @@ def command_check(robot_source: str, target: str, answer: str, output_format: st
         raise UsageError(str(error)) from None
     if output_format == "json":
         return json.dumps(result, indent=2)
-    q = robot.joint_variables
     if result["correct"]:
-        return f"correct: {target} = {_expression_text(result['expected'], q)}"
-    lines = [f"not correct: {result['hint']}", f"  expected: {_expression_text(result['expected'], q)}", f"  yours:    {_expression_text(result['answer'], q)}"]
+        return f"correct: {target} = {_expression_text(result['expected'], robot)}"
+    lines = [f"not correct: {result['hint']}", f"  expected: {_expression_text(result['expected'], robot)}", f"  yours:    {_expression_text(result['answer'], robot)}"]
     example = result["counterexample"]
     if example:
         at = ", ".join(f"{k} = {v:.4g}" for k, v in example["q"].items())
@@ -338,7 +337,6 @@ def command_convert(robot_source: str, to: str, output_format: str) -> str:
         conversion = convert_convention(robot, to)
     except ConversionError as error:
         raise UsageError(str(error)) from None
-    q = robot.joint_variables
     fixed = [("tool", conversion.tool, "T0^n(original) = T0^n(converted) * T_tool"),
              ("base", conversion.base, "T0^n(original) = T_base * T0^n(converted)")]
     if output_format == "yaml":
@@ -346,23 +344,23 @@ def command_convert(robot_source: str, to: str, output_format: str) -> str:
         for name, matrix, meaning in fixed:
             if matrix is not None:
                 lines.append(f"# The spec has no {name} field: {meaning}, T_{name} =")
-                lines += ["#   " + row for row in _matrix_text(_matrix_answer(matrix), q).splitlines()]
+                lines += ["#   " + row for row in _matrix_text(_matrix_answer(matrix, robot), robot).splitlines()]
         lines.append(f"# Same T0^n: {'yes' if conversion.same_T else 'NO'} (numeric max error {conversion.numeric_error:.2g}).")
         return "\n".join(lines) + "\n" + write_yaml(conversion.spec).rstrip()
     out = [f"{robot.name}: {robot.convention} DH -> {to} DH", "", conversion.explanation]
     for title, table_robot in ((f"\n{robot.convention} DH table:", robot), (f"\n{to} DH table:", conversion.converted)):
         header = ["i", "a", "alpha", "d", "theta"] if table_robot.convention == "standard" else ["i", "a(i-1)", "alpha(i-1)", "d", "theta"]
-        rows = [header] + [[str(j.index)] + [_shorthand(str(cell), q) for cell in j.row.cells()] for j in table_robot.joints]
+        rows = [header] + [[str(j.index)] + [_shorthand(str(cell), robot) for cell in j.row.cells()] for j in table_robot.joints]
         out += [title, _format_table(rows)]
     for name, matrix, meaning in fixed:
         if matrix is not None:
-            out += [f"\nfixed {name} transform ({meaning}):", _matrix_text(_matrix_answer(matrix), q)]
+            out += [f"\nfixed {name} transform ({meaning}):", _matrix_text(_matrix_answer(matrix, robot), robot)]
     if conversion.tool is None and conversion.base is None:
         out.append("\nno fixed tool or base transform is needed")
     out.append("\nframes (original frame k = base * converted frame k * G_k):")
     for k, G in enumerate(conversion.frame_transforms[1:], start=1):
         out.append(f"  frame {k}: " + ("the same" if G == G.eye(4) else "G_k = " + "; ".join(
-            ", ".join(_shorthand(str(G[r, c]), q) for c in range(4)) for r in range(3))))
+            ", ".join(_shorthand(str(G[r, c]), robot) for c in range(4)) for r in range(3))))
     if robot.links is not None:
         out.append("links: com and inertia re-expressed in the new frames (see --format yaml or json)")
     proof = "proved symbolically" if conversion.symbolic_proof else "checked numerically only"
@@ -393,10 +391,10 @@ def command_import(path: str, tip: str | None, convention: str, output_format: s
     return "\n".join(lines) + "\n" + yaml.safe_dump(answer["robot"], sort_keys=False, allow_unicode=True, width=120).rstrip()
 
 
-def _matrix_answer(matrix) -> dict:
+def _matrix_answer(matrix, robot) -> dict:
     from app.symbolic.notation import expression_text
 
-    return {"entries": [[expression_text(matrix[r, c]) for c in range(matrix.cols)] for r in range(matrix.rows)]}
+    return {"entries": [[expression_text(matrix[r, c], robot.numbers) for c in range(matrix.cols)] for r in range(matrix.rows)]}
 
 
 def command_serve(host: str, port: int) -> None:

@@ -270,7 +270,7 @@ def _robot_section(robot: Robot, notation: Notation) -> list[str]:
 
 def latex_document(robot: Robot, kinematics: dict, dynamics: dict | None = None, robot_id: str = "robot") -> str:
     """The standalone LaTeX document of the kinematics (and dynamics) derivation of ``robot``."""
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     title = escape_text(robot.name) + (": kinematics and dynamics" if dynamics is not None else ": kinematics")
     lines = [
         "% " + escape_text(provenance(robot, robot_id)).replace("%", ""),

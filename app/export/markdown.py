@@ -49,7 +49,7 @@ def _title(title: str) -> str:
 
 def markdown_document(robot: Robot, kinematics: dict, dynamics: dict | None = None, robot_id: str = "robot") -> str:
     """The Markdown document of the kinematics (and dynamics) derivation of ``robot``."""
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     lines = [f"# {escape_markdown(robot.name)}: {'kinematics and dynamics' if dynamics is not None else 'kinematics'}", ""]
     lines += [f"*{escape_markdown(provenance(robot, robot_id))}*", ""]
     if robot.description:

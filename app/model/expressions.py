@@ -373,3 +373,25 @@ def parse_expression(
     if expression.has(sympy.zoo, sympy.nan, sympy.oo, -sympy.oo):
         raise ExpressionError("the expression is not a finite number")
     return expression
+
+
+def typed_forms(value: str | int | float) -> tuple[bool, bool]:
+    """How a cell (already accepted by :func:`parse_expression`) writes its numbers: (it has a decimal
+    literal, it divides by a whole number).  :mod:`app.model.numbers` prints the robot's results the same way.
+
+    >>> typed_forms("0.4318"), typed_forms("l1/2"), typed_forms("q2 - pi/2"), typed_forms(0.5), typed_forms(3)
+    ((True, False), (False, True), (False, True), (True, False), (False, False))
+    """
+    if isinstance(value, float):
+        return True, False
+    if not isinstance(value, str):
+        return False, False
+    tree = ast.parse(value.strip().replace("^", "**"), mode="eval")  # accepted already: bounded and whitelisted
+    decimal_typed = divided = False
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, float):
+            decimal_typed = True
+        elif (isinstance(node, ast.BinOp) and isinstance(node.op, ast.Div) and isinstance(node.right, ast.Constant)
+              and isinstance(node.right.value, int)):
+            divided = True
+    return decimal_typed, divided

@@ -27,6 +27,8 @@ from typing import Any
 
 import sympy
 
+from app.model.numbers import AS_DECIMALS, NumberStyle
+
 STANDARD = "standard"
 MODIFIED = "modified"
 CONVENTIONS = (STANDARD, MODIFIED)
@@ -108,6 +110,7 @@ class Robot:
     gravity: tuple[sympy.Expr, sympy.Expr, sympy.Expr]
     spec: dict[str, Any] = field(compare=False, repr=False)
     home: tuple[float, ...] | None = None  # the spec's home configuration, if it gives one
+    numbers: NumberStyle = AS_DECIMALS  # how its cells write numbers, and so how its results print
 
     @property
     def dof(self) -> int:

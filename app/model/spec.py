@@ -32,7 +32,8 @@ from typing import Any
 
 import sympy
 
-from app.model.expressions import ExpressionError, check_name, parse_expression, symbol
+from app.model.expressions import ExpressionError, check_name, parse_expression, symbol, typed_forms
+from app.model.numbers import cell_text, typed_style
 from app.model.robot import CONVENTIONS, STANDARD, Body, DHRow, Inertial, Joint, Robot
 from app.model.yaml_io import YAMLError, read_yaml
 
@@ -157,6 +158,7 @@ def load_robot(source: str | dict[str, Any] | Path) -> Robot:
 class _Collector:
     def __init__(self) -> None:
         self.problems: list[Problem] = []
+        self.cells: list[tuple[bool, bool, sympy.Expr]] = []  # how each cell was typed, for the robot's NumberStyle
 
     def add(self, loc: tuple, msg: str) -> None:
         self.problems.append(Problem(tuple(loc), msg))
@@ -171,10 +173,12 @@ class _Collector:
             self.add(loc, "must be an expression (a string or a number)")
             return None
         try:
-            return parse_expression(value)
+            result = parse_expression(value)
         except ExpressionError as error:
             self.add(loc, str(error))
             return None
+        self.cells.append((*typed_forms(value), result))
+        return result
 
     def finite_number(self, value: Any, loc: tuple) -> float | None:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -352,6 +356,7 @@ def robot_from_spec(spec: Any) -> Robot:
     robot = Robot(
         name=name, description=description, convention=convention, joints=tuple(joints),
         parameters=parameters, links=links, bodies=bodies, gravity=gravity, spec={}, home=home,
+        numbers=typed_style(collector.cells),
     )
     if symbol("g") in robot.symbols() and "g" not in parameters:
         parameters["g"] = STANDARD_GRAVITY
@@ -478,15 +483,15 @@ def _bodies(raw: Any, dof: int, collector: _Collector) -> tuple[Body, ...]:
     return tuple(bodies)
 
 
-def _cell_text(expr: sympy.Expr) -> str:
-    return str(expr)
-
-
 def canonical_spec(raw: dict[str, Any], robot: Robot) -> dict[str, Any]:
-    """The spec with every default filled in, cells as parsed expressions.
+    """The spec with every default filled in, cells as parsed expressions written in the robot's number style
+    (:mod:`app.model.numbers`: ``0.4318`` stays a decimal, ``1/2`` a fraction).
 
     Its sorted JSON is the content address of the robot (cache keys).
     """
+    def _cell_text(expr: sympy.Expr) -> str:
+        return cell_text(expr, robot.numbers)
+
     def inertial(item: Inertial) -> dict[str, Any]:
         return {
             "mass": _cell_text(item.mass),

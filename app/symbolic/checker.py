@@ -286,7 +286,7 @@ def _constant_ratio(robot: Robot, expected: sympy.Expr, answer: sympy.Expr) -> s
 
 def _hint(robot: Robot, expected: sympy.Expr, answer: sympy.Expr, difference: sympy.Expr) -> str:
     q = robot.joint_variables
-    text = lambda e: textbook_text(e, q)  # noqa: E731
+    text = lambda e: textbook_text(e, q, robot.numbers)  # noqa: E731
     if expected == 0:
         return f"the right value is 0; yours is {text(answer)}"
     if canonical_polynomial(expected + answer) == 0:
@@ -353,7 +353,7 @@ def check_answer(robot: Robot, target: str, answer_text: str, cached_expected: s
     if unknown:
         raise CheckError(f"unknown name{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} in the answer; "
                          f"this robot's symbols are {', '.join(sorted(s.name for s in known))} (and c1, s23, … for cos/sin)")
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     difference = sympy.expand(answer - expected)
     symbols = expected.free_symbols | answer.free_symbols
     proved = canonical_polynomial(difference)

@@ -41,6 +41,7 @@ import numpy
 import sympy
 
 from app.model.expressions import MAX_CELL_LENGTH
+from app.model.numbers import NumberStyle
 from app.model.robot import MODIFIED, STANDARD, DHRow, Motion, Robot
 from app.model.spec import SpecError, robot_from_spec
 from app.symbolic.derivation import dh_table_latex
@@ -141,17 +142,18 @@ def _plan(robot: Robot, to: str):
     return new_rows, base, tool, G
 
 
-def _cell(expr: sympy.Expr) -> str:
+def _cell(expr: sympy.Expr, style: NumberStyle) -> str:
     """A spec cell: exact, unless that is too long for a cell (then with 17-digit decimals, e.g. cos(0.3)² = 0.9126…)."""
     expr = sympy.sympify(expr)
-    text = expression_text(expr)
+    text = expression_text(expr, style)
     if len(text) <= MAX_CELL_LENGTH and not (expr.is_number and len(text) > 40):
         return text
-    return expression_text(expr.evalf(17))
+    return expression_text(expr.evalf(17), style)
 
 
-def _inertial_spec(mass: sympy.Expr, com, inertia) -> dict:
-    return {"mass": _cell(mass), "com": [_cell(c) for c in com], "inertia": [[_cell(inertia[i, j]) for j in range(3)] for i in range(3)]}
+def _inertial_spec(mass: sympy.Expr, com, inertia, style: NumberStyle) -> dict:
+    return {"mass": _cell(mass, style), "com": [_cell(c, style) for c in com],
+            "inertia": [[_cell(inertia[i, j], style) for j in range(3)] for i in range(3)]}
 
 
 def _re_express(G: sympy.Matrix, com, inertia) -> tuple[list[sympy.Expr], sympy.Matrix]:
@@ -167,7 +169,7 @@ def convert_convention(robot: Robot, to: str) -> Conversion:
     if to not in (STANDARD, MODIFIED):
         raise ConversionError(f"convention must be 'standard' or 'modified', not {to!r}")
     q = set(robot.joint_variables)
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     n = robot.dof
     if robot.convention == to:
         new_rows, base, tool, G = [j.row for j in robot.joints], [], [], [[] for _ in range(n + 1)]
@@ -181,9 +183,9 @@ def convert_convention(robot: Robot, to: str) -> Conversion:
     if robot.convention != to:
         note = f"[{to} DH, converted by dhlab from the {robot.convention} DH table] "
         spec["description"] = (note + robot.description)[:2000]
-    spec["joints"] = [{**raw, **_row_spec(row)} for raw, row in zip(robot.spec["joints"], new_rows)]
+    spec["joints"] = [{**raw, **_row_spec(row, robot.numbers)} for raw, row in zip(robot.spec["joints"], new_rows)]
     g = base_matrix[:3, :3].T * sympy.Matrix(robot.gravity)
-    spec["gravity"] = [_cell(textbook_form(c)) for c in g]
+    spec["gravity"] = [_cell(textbook_form(c), robot.numbers) for c in g]
     link_steps = []
     bodies = []
     if robot.links is not None:
@@ -191,10 +193,10 @@ def convert_convention(robot: Robot, to: str) -> Conversion:
         for k, link in enumerate(robot.links, start=1):
             Gk = G_matrices[k]
             if Gk == sympy.eye(4):
-                links.append(_inertial_spec(link.mass, link.com, link.inertia))
+                links.append(_inertial_spec(link.mass, link.com, link.inertia, robot.numbers))
             elif not Gk.free_symbols & q:
                 com, inertia = _re_express(Gk, link.com, link.inertia)
-                links.append(_inertial_spec(link.mass, com, inertia))
+                links.append(_inertial_spec(link.mass, com, inertia, robot.numbers))
                 link_steps.append(_step(
                     f"Link {k} in its new frame",
                     rf"r'_{{c{k}}} = R\, r_{{c{k}}} + p = {notation.matrix_latex(sympy.Matrix(com))},\quad "
@@ -203,10 +205,10 @@ def convert_convention(robot: Robot, to: str) -> Conversion:
                 ))
             else:  # G_k moves with the joints (a coupled a or α): the link's mass rides on an extra body instead
                 zero = sympy.zeros(3, 3)
-                links.append(_inertial_spec(sympy.Integer(0), [0, 0, 0], zero))
+                links.append(_inertial_spec(sympy.Integer(0), [0, 0, 0], zero, robot.numbers))
                 chain = regroup(G[k], to)
-                bodies.append({"name": f"link {k}", "frame": k, "chain": [_row_spec(r) for r in chain],
-                               **_inertial_spec(link.mass, link.com, link.inertia)})
+                bodies.append({"name": f"link {k}", "frame": k, "chain": [_row_spec(r, robot.numbers) for r in chain],
+                               **_inertial_spec(link.mass, link.com, link.inertia, robot.numbers)})
                 link_steps.append(_step(
                     f"Link {k} rides on an extra body",
                     rf"G_{{{k}}} = {notation.matrix_latex(Gk)} \text{{ depends on the joint variables, so link {k}'s mass and inertia "
@@ -215,8 +217,8 @@ def convert_convention(robot: Robot, to: str) -> Conversion:
         spec["links"] = links
     for body in robot.bodies:
         chain = regroup(G[body.frame] + [m for row in body.chain for m in row.motions(robot.convention)], to)
-        bodies.append({"name": body.name, "frame": body.frame, "chain": [_row_spec(r) for r in chain],
-                       **_inertial_spec(body.inertial.mass, body.inertial.com, body.inertial.inertia)})
+        bodies.append({"name": body.name, "frame": body.frame, "chain": [_row_spec(r, robot.numbers) for r in chain],
+                       **_inertial_spec(body.inertial.mass, body.inertial.com, body.inertial.inertia, robot.numbers)})
     spec["bodies"] = bodies
     try:
         converted = robot_from_spec(spec)
@@ -240,8 +242,8 @@ def convert_convention(robot: Robot, to: str) -> Conversion:
     )
 
 
-def _row_spec(row: DHRow) -> dict:
-    return {"a": _cell(row.a), "alpha": _cell(row.alpha), "d": _cell(row.d), "theta": _cell(row.theta)}
+def _row_spec(row: DHRow, style: NumberStyle) -> dict:
+    return {key: _cell(getattr(row, key), style) for key in ("a", "alpha", "d", "theta")}
 
 
 def _frames(robot: Robot) -> list[sympy.Matrix]:
@@ -366,7 +368,7 @@ def _steps(robot, converted, notation, base, tool, G, explanation, link_steps, s
 def conversion_answer(robot: Robot, to: str) -> dict:
     """The /api/convert answer: {"robot": converted spec, "tool", "base" (Matrix or null), "steps", "same_T"}."""
     conversion = convert_convention(robot, to)
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     return {
         "robot": conversion.spec,
         "tool": notation.matrix(conversion.tool) if conversion.tool is not None else None,

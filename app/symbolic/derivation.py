@@ -89,7 +89,7 @@ def _is_uncoupled(robot: Robot) -> bool:
 
 def kinematics_stage(robot: Robot, state=None, deadline=None) -> tuple[dict, tuple]:
     """Stage 1 of /api/kinematics: the table, A_i, T_0^i, the entries of T_0^n and J, with their steps."""
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     n = robot.dof
     steps = [_step(f"DH table ({robot.convention} convention)", dh_table_latex(robot, notation))]
     if robot.convention == STANDARD:
@@ -127,7 +127,7 @@ def singularity_stage(robot: Robot, state: tuple, deadline: float | None = None)
     """Stage 2 of /api/kinematics: det J, its factors and the singular configurations, until ``deadline``
     (a ``time.monotonic()`` value) when the analysis can stop early and say what it did not reach."""
     kinematics, J = state
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     singularity = jacobian_singularity(robot, kinematics, J, deadline=deadline)
     fields = {"singularity": {
         "expression": notation.expression(singularity.determinant),
@@ -197,7 +197,7 @@ def inertia_stage(robot: Robot, state=None, deadline=None) -> tuple[dict, tuple]
     """Stage 1 of /api/dynamics: J_vc and J_ω of every body and the inertia matrix D(q) (Spong eq. 7.57)."""
     if not robot.has_dynamics:
         raise ValueError("this robot has no links (masses and inertias), so it has no dynamics")
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     n = robot.dof
     steps = []
     bodies = body_jacobians(robot)
@@ -224,7 +224,7 @@ def inertia_stage(robot: Robot, state=None, deadline=None) -> tuple[dict, tuple]
 def christoffel_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, tuple]:
     """The nonzero Christoffel symbols c_ijk of D, each from its formula (Spong eq. 7.66)."""
     bodies, D = state
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     q = robot.joint_variables
     christoffel = christoffel_symbols(D, q)
     steps = [_step(
@@ -251,7 +251,7 @@ def christoffel_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, 
 def coriolis_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, tuple]:
     """C with C_kj = Σ_i c_ijk q̇_i (Spong eq. 7.68)."""
     bodies, D, christoffel = state
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     C = coriolis_matrix(christoffel, velocity_symbols(robot.joint_variables))
     steps = [_step("Coriolis and centrifugal matrix", r"C_{kj} = \sum_i c_{ijk}\dot q_i,\quad C = " + notation.matrix_latex(C))]
     return _part({"C": notation.matrix(C)}, steps), (bodies, D, C)
@@ -260,7 +260,7 @@ def coriolis_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, tup
 def gravity_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, tuple]:
     """The potential energy V and the gravity terms φ_k = ∂V/∂q_k (Spong eq. 7.67)."""
     bodies, D, C = state
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     q = robot.joint_variables
     V = potential_energy(robot, bodies)
     g = sympy.Matrix(robot.gravity)
@@ -274,7 +274,7 @@ def gravity_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, tupl
 def torque_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, None]:
     """τ_k = Σ_j d_kj q̈_j + Σ_ij c_ijk q̇_i q̇_j + φ_k, the Euler–Lagrange equations (Spong eq. 7.65)."""
     D, C, phi = state
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     q = robot.joint_variables
     tau = joint_torques(D, C, phi, velocity_symbols(q), acceleration_symbols(q))
     steps = [_step(

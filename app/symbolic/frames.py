@@ -389,7 +389,7 @@ def assignment_steps(assignment: Assignment, spec: dict, error: float) -> list[d
                       "latex": rf"a_{{{i}}} = {_num(a)} \text{{ (along }} x_{{{i}}}\text{{)}},\; \alpha_{{{i}}} = {_num(alpha)} \text{{ (}} z_{{{i - 1}}} \to z_{{{i}}} \text{{ about }} x_{{{i}}}\text{{)}},\; "
                                rf"d_{{{i}}} = {_num(d)} \text{{ (along }} z_{{{i - 1}}}\text{{)}},\; \theta_{{{i}}} = {_num(theta)} \text{{ at }} q = 0 \text{{ (}} x_{{{i - 1}}} \to x_{{{i}}} \text{{ about }} z_{{{i - 1}}}\text{{)}}"})
     robot = robot_from_spec(spec)
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     steps.append({"title": "The DH table (standard)", "latex": dh_table_latex(robot, notation)})
     steps.append({"title": "Base and tool: what the table cannot hold",
                   "latex": rf"T_{{\mathrm{{URDF}}}}(q) = T_{{\mathrm{{base}}}}\, T_0^{{{n}}}(q)\, T_{{\mathrm{{tool}}}},\; T_{{\mathrm{{base}}}} = {matrix_latex(assignment.base)},\; "

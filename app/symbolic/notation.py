@@ -1,12 +1,14 @@
 """The textbook's notation: ``c_{1}``, ``s_{23}``, ``c_{234}``, ``\\dot{q}_{1}``, ``l_{c1}``, and numbers as typed.
 
-Numbers are exact rationals in the arithmetic; printed, a rational whose
-denominator divides a power of ten is its exact decimal (``0.4318``, never
-rounded), any other rational a fraction (``1/3``), and a rational multiple of π
-keeps its fraction (``\\frac{\\pi}{2}``).  The rule reads the value alone, so
-``1/2`` typed prints ``0.5`` (a derivation is cached by the values of its
-robot, not by how they were typed).  Every printed number reads back, with
-:func:`app.model.expressions.parse_expression`, as the exact value.
+Numbers are exact rationals in the arithmetic; printed, they follow how the
+robot's cells were typed (:mod:`app.model.numbers`): in a robot typed with
+decimals a rational whose denominator divides a power of ten is its exact
+decimal (``0.4318``, never rounded) unless the user typed it as a fraction; in
+a robot typed without decimals every rational is a fraction (``\\frac{l_{1}}{2}``);
+any other rational is a fraction (``1/3``) and a rational multiple of π keeps
+its fraction (``\\frac{\\pi}{2}``).  Without a robot, decimals print.  Every
+printed number reads back, with :func:`app.model.expressions.parse_expression`,
+as the exact value.
 
 >>> from sympy import Rational, pi
 >>> decimal_text(Rational(2159, 5000)), decimal_text(Rational(-1, 3))
@@ -28,11 +30,12 @@ import re
 
 import sympy
 from sympy.printing.latex import LatexPrinter
-from sympy.printing.precedence import PRECEDENCE
-from sympy.printing.str import StrPrinter
+
+from app.model.numbers import AS_DECIMALS, DecimalTextPrinter, NumberStyle, decimal_coefficient, decimal_text
+from app.model.robot import Robot
 
 # Bumped whenever printed derivations change, so cached answers printed the old way are not served.
-NOTATION_VERSION = 2
+NOTATION_VERSION = 3
 
 _INDEXED_NAME = re.compile(r"([A-Za-z]+?)(c?)(\d+)\Z")
 _GREEK = {
@@ -67,23 +70,6 @@ def _base_latex(base: str) -> str:
     return base if len(base) == 1 else rf"\mathrm{{{base}}}"
 
 
-def decimal_text(number: sympy.Expr) -> str | None:
-    """The exact decimal of a rational whose denominator divides a power of ten (``-0.00876554``); None for any
-    other number (1/3, π, an integer stays an integer: ``decimal_text(2)`` is None)."""
-    if not isinstance(number, sympy.Rational) or number.q == 1:
-        return None
-    q, twos, fives = number.q, 0, 0
-    while q % 2 == 0:
-        q, twos = q // 2, twos + 1
-    while q % 5 == 0:
-        q, fives = q // 5, fives + 1
-    if q != 1:
-        return None
-    places = max(twos, fives)
-    digits = str(abs(number.p) * 10**places // number.q).rjust(places + 1, "0")
-    return ("-" if number.p < 0 else "") + digits[:-places] + "." + digits[-places:]
-
-
 def float_text(value: float) -> str:
     """A float typed by the user (a parameter value, a joint limit) as the shortest decimal that is that float:
     ``9.81``, ``-2.792527``, ``3``, ``0.00001``, never rounded to a few digits as ``:g`` would."""
@@ -92,20 +78,11 @@ def float_text(value: float) -> str:
     return decimal_text(sympy.Rational(repr(value))) or repr(value)
 
 
-def _decimal_coefficient(expr: sympy.Expr) -> tuple[str, list[sympy.Expr]] | None:
-    """(the decimal, the other factors) of a product whose coefficient prints as a decimal; None for any other
-    product, and for a multiple of π, which keeps its fraction (π/2)."""
-    coefficient, factors = expr.as_coeff_mul()
-    text = decimal_text(coefficient)
-    if text is None or any(f.as_base_exp()[0] is sympy.pi for f in factors):
-        return None
-    return text, list(factors)
-
-
 class _TextbookPrinter(LatexPrinter):
-    def __init__(self, joint_indices: dict[sympy.Symbol, int]):
+    def __init__(self, joint_indices: dict[sympy.Symbol, int], style: NumberStyle = AS_DECIMALS):
         super().__init__({"mul_symbol": None})
         self.joint_indices = joint_indices
+        self.style = style
         self.verbatim: dict[sympy.Expr, str] = {}  # subexpressions shown as given (a ratio of typed decimals)
 
     def _print(self, expr, **kwargs) -> str:
@@ -114,7 +91,7 @@ class _TextbookPrinter(LatexPrinter):
         return super()._print(expr, **kwargs)
 
     def _print_Rational(self, expr: sympy.Rational) -> str:
-        return decimal_text(expr) or super()._print_Rational(expr)
+        return self.style.decimal(expr) or super()._print_Rational(expr)
 
     def _factor_key(self, factor: sympy.Expr) -> tuple:
         """Numbers, then parameters, then c/s by joint index, shorter angles first: a_{2} c_{1} s_{6} c_{234}."""
@@ -135,7 +112,7 @@ class _TextbookPrinter(LatexPrinter):
             return super()._print_Mul(expr)
         coefficient, factors = expr.as_coeff_mul()
         ordered = sorted(factors, key=self._factor_key)
-        decimal = _decimal_coefficient(expr)
+        decimal = decimal_coefficient(expr, self.style)
         if decimal is None and coefficient != 1:
             ordered.insert(0, coefficient)
         saved, self._settings["order"] = self._settings["order"], "none"
@@ -196,10 +173,17 @@ class _TextbookPrinter(LatexPrinter):
 
 
 class Notation:
-    """Prints expressions of one robot in its textbook shorthand (joint i's variable gives index i)."""
+    """Prints expressions of one robot in its textbook shorthand (joint i's variable gives index i) and its
+    numbers as its cells write them (:class:`~app.model.numbers.NumberStyle`)."""
 
-    def __init__(self, joint_variables: list[sympy.Symbol]):
-        self.printer = _TextbookPrinter({q: i for i, q in enumerate(joint_variables, start=1)})
+    def __init__(self, joint_variables: list[sympy.Symbol], style: NumberStyle = AS_DECIMALS):
+        self.style = style
+        self.printer = _TextbookPrinter({q: i for i, q in enumerate(joint_variables, start=1)}, style)
+
+    @classmethod
+    def of(cls, robot: Robot) -> Notation:
+        """The notation of ``robot``: its joint variables and its number style."""
+        return cls(robot.joint_variables, robot.numbers)
 
     def latex(self, expr: sympy.Expr, verbatim: dict[sympy.Expr, str] | None = None) -> str:
         """The LaTeX of ``expr``; ``verbatim`` shows some subexpressions as given LaTeX (``\\operatorname{atan}``
@@ -219,51 +203,35 @@ class Notation:
         return {
             "rows": matrix.rows,
             "cols": matrix.cols,
-            "entries": [[expression_text(matrix[i, j]) for j in range(matrix.cols)] for i in range(matrix.rows)],
+            "entries": [[expression_text(matrix[i, j], self.style) for j in range(matrix.cols)] for i in range(matrix.rows)],
             "latex": self.matrix_latex(matrix),
         }
 
     def expression(self, expr: sympy.Expr) -> dict:
         """The contract's Expression: {"expr", "latex"}."""
-        return {"expr": expression_text(expr), "latex": self.latex(expr)}
+        return {"expr": expression_text(expr, self.style), "latex": self.latex(expr)}
 
 
-def expression_text(expr: sympy.Expr) -> str:
+def expression_text(expr: sympy.Expr, style: NumberStyle = AS_DECIMALS) -> str:
     """The expression in the cell language, parseable by :func:`app.model.expressions.parse_expression`.
 
     ``sign`` (the derivative of Abs) is not in the language: it is written x/Abs(x).
     """
     if expr.has(sympy.sign):
         expr = expr.replace(sympy.sign, lambda x: x / sympy.Abs(x))
-    return _DecimalTextPrinter().doprint(expr)
+    return DecimalTextPrinter(style=style).doprint(expr)
 
 
-class _DecimalTextPrinter(StrPrinter):
-    """sympy's text with the decimals of :func:`decimal_text`: ``0.4318*cos(q2)``, ``-0.5*l1/m``, ``pi/2``."""
-
-    def _print_Rational(self, expr: sympy.Rational) -> str:
-        return decimal_text(expr) or super()._print_Rational(expr)
-
-    def _print_Mul(self, expr: sympy.Expr) -> str:
-        decimal = _decimal_coefficient(expr)
-        if decimal is None:
-            return super()._print_Mul(expr)
-        number, factors = decimal
-        rest = sympy.Mul._from_args(factors) if len(factors) > 1 else factors[0]
-        text = self.parenthesize(rest, PRECEDENCE["Mul"], strict=True)
-        return number + text[1:] if text.startswith("1/") else f"{number}*{text}"
-
-
-class _TextbookTextPrinter(_DecimalTextPrinter):
+class _TextbookTextPrinter(DecimalTextPrinter):
     """Plain-text shorthand for terminals: ``a2*c1*c23``."""
 
-    def __init__(self, joint_indices: dict[sympy.Symbol, int]):
-        super().__init__({"order": "none"})
-        self.latex_printer = _TextbookPrinter(joint_indices)
+    def __init__(self, joint_indices: dict[sympy.Symbol, int], style: NumberStyle = AS_DECIMALS):
+        super().__init__({"order": "none"}, style)
+        self.latex_printer = _TextbookPrinter(joint_indices, style)
 
     def _trig(self, expr: sympy.Expr, letter: str) -> str:
         indices = self.latex_printer._angle_indices(expr.args[0])
-        return f"{letter}{indices}" if indices is not None else StrPrinter._print_Function(self, expr)
+        return f"{letter}{indices}" if indices is not None else self._print_Function(expr)
 
     def _print_cos(self, expr: sympy.Expr) -> str:
         return self._trig(expr, "c")
@@ -279,7 +247,7 @@ class _TextbookTextPrinter(_DecimalTextPrinter):
         return super()._print_Mul(sympy.Mul._from_args(ordered) if len(ordered) > 1 else ordered[0])
 
 
-def textbook_text(expr: sympy.Expr, joint_variables: list[sympy.Symbol]) -> str:
+def textbook_text(expr: sympy.Expr, joint_variables: list[sympy.Symbol], style: NumberStyle = AS_DECIMALS) -> str:
     """``a2*c1*c2 + a3*c1*c23``: the shorthand a student types (and the answer checker reads).
 
     >>> from sympy import cos, symbols
@@ -287,7 +255,7 @@ def textbook_text(expr: sympy.Expr, joint_variables: list[sympy.Symbol]) -> str:
     >>> textbook_text(a3*cos(q2 + q3)*cos(q1), [q1, q2, q3])
     'a3*c1*c23'
     """
-    return _TextbookTextPrinter({q: i for i, q in enumerate(joint_variables, start=1)}).doprint(expr)
+    return _TextbookTextPrinter({q: i for i, q in enumerate(joint_variables, start=1)}, style).doprint(expr)
 
 
 _GREEK_IN_TEXT = {"θ": r"\theta", "α": r"\alpha", "σ": r"\sigma", "φ": r"\phi", "τ": r"\tau"}

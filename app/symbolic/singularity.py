@@ -355,7 +355,7 @@ def _rank_result(robot, kinematics, matrix, square, frame, reference, deadline) 
             expression = sympy.sqrt(sympy.Add(*(f**2 for f in together)))
             factors.append(expression)
             conditions.append(_describe_together(robot, kinematics, together))
-    notation = Notation(q)
+    notation = Notation.of(robot)
     lines = []
     for name, constant, items, polys in minors:
         value = constant * sympy.Mul(*(f**e for f, e in items)) if polys is not None else None
@@ -423,7 +423,7 @@ def _rank_drops(entries, q, fixed: dict, m: int, n: int, rng: random.Random) -> 
 
 
 def _describe_together(robot: Robot, kinematics: ChainKinematics, together: list[sympy.Expr]) -> dict:
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     latex = ",\\; ".join(notation.latex(f) + " = 0" for f in together) + " \\text{ together}"
     parameters = _numeric_parameters(robot)
     rng = random.Random(3)
@@ -483,7 +483,7 @@ def _vanishes_at(factor: sympy.Expr, variable: sympy.Symbol, value: sympy.Expr) 
 
 def describe_factor(robot: Robot, kinematics: ChainKinematics, factor: sympy.Expr) -> dict:
     """{"latex", "description"} of the singular condition factor = 0."""
-    notation = Notation(robot.joint_variables)
+    notation = Notation.of(robot)
     variables = [q for q in robot.joint_variables if q in factor.free_symbols]
     latex = notation.latex(factor) + " = 0"
     if len(variables) == 1:

@@ -1,21 +1,27 @@
-"""Numbers as the student typed them (issue 18): decimals print as exact decimals in every derivation, the text
-forms read back exactly, factors and conditions keep the user's scale, and the checker takes decimals.
+"""Numbers as the student typed them (issue 18): a table typed with decimals prints exact decimals in every
+derivation, one typed with fractions (or symbols only) keeps fractions, a number typed as a fraction stays one, the
+text forms read back exactly, factors and conditions keep the user's scale, and the checker takes decimals.
 
-Every check on printed numbers here is written independently of the printer: decimal literals are read with
-Python's ``decimal``/``fractions``, fractions are found in the LaTeX by brace matching, and the PUMA's expected
+Every check on printed numbers here is written independently of the printer: how a table was typed is read from
+its raw text (:func:`typed_numbers`), decimal literals are read with Python's ``decimal``/``fractions``, fractions
+are found in the LaTeX by brace matching, and the PUMA's expected
 strings are the issue's (its published table: a2 = 0.4318, a3 = 0.0203, d3 = 0.15005, d4 = 0.4318).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import re
+from dataclasses import dataclass
 from decimal import Decimal
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy
+import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -34,6 +40,7 @@ from tests import oracles
 from .support import BUILTIN, canonical
 
 READ_BACK = 10_000_000
+ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 CHEAP_DYNAMICS = ["planar-2r", "planar-2r-remote", "planar-3r", "cartesian-3p", "scara", "five-bar-parallelogram"]
 
 
@@ -56,22 +63,77 @@ def _braced(text: str, start: int) -> tuple[str, int]:
     raise AssertionError(f"unbalanced braces in {text[:80]}")
 
 
-def decimal_fractions_in_latex(latex: str) -> list[str]:
-    r"""Every \frac{x}{b} with b an integer dividing a power of ten and x not a multiple of π."""
+@dataclass(frozen=True)
+class Typed:
+    """How a spec's cells write numbers, read from its raw text here (not by dhlab): whether any cell has a decimal
+    literal, and the magnitudes typed as fractions (the rational coefficients, π aside, of cells that divide by a
+    whole number and have no decimal)."""
+
+    decimals: bool
+    fractions: frozenset
+
+
+def typed_numbers(raw: dict) -> Typed:
+    cells = []
+    for joint in raw.get("joints", []):
+        cells += [joint.get(key, "0") for key in ("a", "alpha", "d", "theta")]
+    for inertial in list(raw.get("links") or []) + list(raw.get("bodies") or []):
+        cells += [inertial["mass"], *inertial["com"], *(c for row in inertial["inertia"] for c in row)]
+        for row in inertial.get("chain", []):
+            cells += [row.get(key, "0") for key in ("a", "alpha", "d", "theta")]
+    cells += list(raw.get("gravity", []))
+    decimals, fractions = False, set()
+    for cell in cells:
+        text = str(cell) if not isinstance(cell, float) else "0.0"
+        has_decimal = isinstance(cell, float) or re.search(r"\d\.\d*|\.\d|\de[-+]?\d", text, re.I) is not None
+        decimals |= has_decimal
+        if not has_decimal and re.search(r"/\s*\d", text):
+            for term in sympy.Add.make_args(sympy.sympify(text.replace("^", "**"), rational=True)):
+                coefficient = term.as_coeff_Mul()[0]
+                if coefficient.is_Rational and coefficient.q > 1 and not term.has(sympy.pi):
+                    fractions.add(Fraction(abs(coefficient.p), coefficient.q))
+    return Typed(decimals, frozenset(fractions))
+
+
+def builtin_typed(robot_id: str) -> Typed:
+    return typed_numbers(yaml.safe_load((ROBOTS / f"{robot_id}.yaml").read_text()))
+
+
+DECIMAL_ROBOT = Typed(True, frozenset())  # what a robot typed only in decimals shows
+
+
+def _misprinted(value: Fraction, typed: Typed) -> bool:
+    """A fraction that should have been a decimal: its denominator divides a power of ten, the robot is typed in
+    decimals, and the user did not type this number as a fraction."""
+    return typed.decimals and value.denominator > 1 and divides_a_power_of_ten(value.denominator) and abs(value) not in typed.fractions
+
+
+def decimal_fractions_in_latex(latex: str, typed: Typed = DECIMAL_ROBOT) -> list[str]:
+    r"""Every \frac{x}{b} that should be a decimal: b an integer dividing a power of ten, x not a multiple of π,
+    and x/b (its numeric coefficient over b) not typed as a fraction."""
     found = []
     for match in re.finditer(r"\\[td]?frac(?=\{)", latex):
         numerator, after = _braced(latex, match.end())
         denominator, _ = _braced(latex, after)
-        if denominator.strip().isdigit() and divides_a_power_of_ten(int(denominator)) and int(denominator) > 1 \
-                and r"\pi" not in numerator:
+        if not denominator.strip().isdigit() or r"\pi" in numerator:
+            continue
+        leading = re.match(r"\s*(\d+)", numerator)
+        value = Fraction(int(leading.group(1)) if leading else 1, int(denominator))
+        if _misprinted(value, typed):
             found.append(rf"\frac{{{numerator}}}{{{denominator}}}")
     return found
 
 
-def decimal_fractions_in_text(text: str) -> list[str]:
-    """Every division by an integer literal dividing a power of ten, unless it divides π (pi/2)."""
-    return [m.group(0) for m in re.finditer(r"(\S{0,12})/(\d+)(?![\d.])", text)
-            if divides_a_power_of_ten(int(m.group(2))) and int(m.group(2)) > 1 and not m.group(1).endswith("pi")]
+def decimal_fractions_in_text(text: str, typed: Typed = DECIMAL_ROBOT) -> list[str]:
+    """Every division by an integer literal that should be a decimal, unless it divides π (pi/2)."""
+    found = []
+    for m in re.finditer(r"(\S{0,12})/(\d+)(?![\d.])", text):
+        if m.group(1).endswith("pi"):
+            continue
+        leading = re.search(r"(?<![\w.])(\d+)$", m.group(1))
+        if _misprinted(Fraction(int(leading.group(1)) if leading else 1, int(m.group(2))), typed):
+            found.append(m.group(0))
+    return found
 
 
 def decimal_values(text: str) -> set[Fraction]:
@@ -79,16 +141,19 @@ def decimal_values(text: str) -> set[Fraction]:
     return {Fraction(Decimal(literal)) for literal in re.findall(r"(?<![\w.])\d+\.\d+", text)}
 
 
-def assert_printed_exactly(exact: sympy.Expr, printed: dict, robot) -> None:
+def assert_printed_exactly(exact: sympy.Expr, printed: dict, robot, typed: Typed = DECIMAL_ROBOT) -> None:
     """An Expression {"expr", "latex"} of an answer: expr reads back as exactly ``exact``, the shorthand text
-    (CLI, hints) too, the LaTeX shows the same decimals, and no fraction that should be a decimal is left."""
+    (CLI, hints) too, the LaTeX shows the same decimals, and no fraction that should be a decimal is left (a
+    robot typed without decimals shows none)."""
     expr, latex = printed["expr"], printed["latex"]
     assert sympy.expand(parse_expression(expr, max_length=READ_BACK) - exact) == 0, expr
-    text = textbook_text(exact, robot.joint_variables)
+    text = textbook_text(exact, robot.joint_variables, robot.numbers)
     assert sympy.expand(parse_answer_long(robot, text) - exact) == 0, text
-    assert not decimal_fractions_in_text(expr), expr
-    assert not decimal_fractions_in_text(text), text
-    assert not decimal_fractions_in_latex(latex), latex
+    assert not decimal_fractions_in_text(expr, typed), expr
+    assert not decimal_fractions_in_text(text, typed), text
+    assert not decimal_fractions_in_latex(latex, typed), latex
+    if not typed.decimals:
+        assert not decimal_values(latex) and not decimal_values(expr) and not decimal_values(text), (latex, expr)
     assert decimal_values(latex) <= decimal_values(expr) | {Fraction(abs(r.p), r.q) for r in exact.atoms(sympy.Rational)}, latex
 
 
@@ -100,42 +165,42 @@ def parse_answer_long(robot, text: str) -> sympy.Expr:
     return parse_expression(text, names=checker._Shorthand(robot.joint_variables, {s.name for s in robot.symbols()}), max_length=READ_BACK)
 
 
-def check_kinematics_answer(robot, answer: dict) -> None:
-    notation = Notation(robot.joint_variables)
+def check_kinematics_answer(robot, answer: dict, typed: Typed = DECIMAL_ROBOT) -> None:
+    notation = Notation.of(robot)
     kinematics = chain_kinematics(robot)
     for A, printed in zip(link_transforms(robot), answer["A"], strict=True):
-        _check_matrix(robot, notation, A, printed)
-    _check_matrix(robot, notation, kinematics.frames[-1].applyfunc(sum_of_angles), answer["T"])
-    _check_matrix(robot, notation, geometric_jacobian(robot, kinematics), answer["jacobian"])
+        _check_matrix(robot, notation, A, printed, typed)
+    _check_matrix(robot, notation, kinematics.frames[-1].applyfunc(sum_of_angles), answer["T"], typed)
+    _check_matrix(robot, notation, geometric_jacobian(robot, kinematics), answer["jacobian"], typed)
     singularity = jacobian_singularity(robot)
-    assert_printed_exactly(singularity.determinant, answer["singularity"]["expression"], robot)
+    assert_printed_exactly(singularity.determinant, answer["singularity"]["expression"], robot, typed)
     for factor, printed in zip(singularity.factors, answer["singularity"]["factors"], strict=True):
-        assert_printed_exactly(factor, printed, robot)
+        assert_printed_exactly(factor, printed, robot, typed)
     # the factors in the user's scale still multiply to det J exactly (an independent canonical form); a redundant
     # arm's sets where several minors' factors vanish together are sqrt(f² + g²) terms beside its shared factors
     polynomial = [(f, m) for f, m in zip(singularity.factors, singularity.multiplicities)
                   if singularity.square_part.is_square or not (f.is_Pow and f.exp == sympy.S.Half)]
     product = singularity.constant * sympy.Mul(*(f**m for f, m in polynomial))
     assert canonical(product - singularity.determinant) == 0
-    check_all_latex(answer)
+    check_all_latex(answer, typed)
 
 
-def _check_matrix(robot, notation: Notation, exact: sympy.MatrixBase, printed: dict) -> None:
-    assert not decimal_fractions_in_latex(printed["latex"]), printed["latex"][:300]
+def _check_matrix(robot, notation: Notation, exact: sympy.MatrixBase, printed: dict, typed: Typed = DECIMAL_ROBOT) -> None:
+    assert not decimal_fractions_in_latex(printed["latex"], typed), printed["latex"][:300]
     for r in range(exact.rows):
         for c in range(exact.cols):
-            assert_printed_exactly(exact[r, c], {"expr": printed["entries"][r][c], "latex": notation.latex(exact[r, c])}, robot)
+            assert_printed_exactly(exact[r, c], {"expr": printed["entries"][r][c], "latex": notation.latex(exact[r, c])}, robot, typed)
 
 
-def check_all_latex(answer: dict) -> None:
+def check_all_latex(answer: dict, typed: Typed = DECIMAL_ROBOT) -> None:
     """Every LaTeX string of an answer (the steps, conditions, matrices) and every expr string."""
     def walk(node):
         if isinstance(node, dict):
             for key, value in node.items():
                 if key == "latex":
-                    assert not decimal_fractions_in_latex(value), value[:300]
+                    assert not decimal_fractions_in_latex(value, typed), value[:300]
                 elif key == "expr":
-                    assert not decimal_fractions_in_text(value), value[:300]
+                    assert not decimal_fractions_in_text(value, typed), value[:300]
                 else:
                     walk(value)
         elif isinstance(node, list):
@@ -178,26 +243,26 @@ BUILTINS = [robot_id if robot_id in BUILTIN else pytest.param(robot_id, marks=py
 
 @pytest.mark.parametrize("robot_id", BUILTINS)
 def test_every_builtin_kinematics_prints_decimals_that_read_back_exactly(robot_id, builtin, kinematics_of):
-    check_kinematics_answer(builtin(robot_id), kinematics_of(robot_id))
+    check_kinematics_answer(builtin(robot_id), kinematics_of(robot_id), builtin_typed(robot_id))
 
 
 @pytest.mark.parametrize("robot_id", CHEAP_DYNAMICS)
 def test_builtin_dynamics_print_decimals_that_read_back_exactly(robot_id, builtin, dynamics_of):
-    robot, answer = builtin(robot_id), dynamics_of(robot_id)
-    notation = Notation(robot.joint_variables)
+    robot, answer, typed = builtin(robot_id), dynamics_of(robot_id), builtin_typed(robot_id)
+    notation = Notation.of(robot)
     q = robot.joint_variables
     bodies = dyn.body_jacobians(robot)
     D = dyn.inertia_matrix(robot, bodies)
-    _check_matrix(robot, notation, D, answer["D"])
+    _check_matrix(robot, notation, D, answer["D"], typed)
     christoffel = dyn.christoffel_symbols(D, q)
     for printed in answer["christoffel"]:
-        assert_printed_exactly(christoffel[(printed["i"], printed["j"], printed["k"])], printed, robot)
+        assert_printed_exactly(christoffel[(printed["i"], printed["j"], printed["k"])], printed, robot, typed)
     V = dyn.potential_energy(robot, bodies)
-    assert_printed_exactly(V, answer["V"], robot)
+    assert_printed_exactly(V, answer["V"], robot, typed)
     phi = dyn.gravity_vector(V, q, dyn.mass_symbols(robot))
     for exact, printed in zip(phi, answer["phi"], strict=True):
-        assert_printed_exactly(exact, printed, robot)
-    check_all_latex(answer)
+        assert_printed_exactly(exact, printed, robot, typed)
+    check_all_latex(answer, typed)
 
 
 def test_the_puma_prints_as_its_table(kinematics_of):
@@ -273,6 +338,65 @@ def test_fractions_and_pi_keep_their_form():
     assert expression_text(l1 / 3 + sympy.pi / 4) == "l1/3 + pi/4"
 
 
+def two_link(a1, a2, com=None) -> dict:
+    """A planar 2R typed with the given link lengths (strings as a student types them), optionally with links."""
+    spec = {"name": "typed 2R", "convention": "standard", "joints": [
+        {"type": "R", "q": "q1", "a": a1, "alpha": "0", "d": "0", "theta": "q1"},
+        {"type": "R", "q": "q2", "a": a2, "alpha": "0", "d": "0", "theta": "q2"}]}
+    if com is not None:
+        spec["links"] = [{"mass": "m1", "com": [com, "0", "0"], "inertia": [["0", "0", "0"], ["0", "0", "0"], ["0", "0", "I1"]]},
+                         {"mass": "m2", "com": ["0", "0", "0"], "inertia": [["0", "0", "0"], ["0", "0", "0"], ["0", "0", "I2"]]}]
+        spec["gravity"] = ["0", "-g", "0"]
+    return spec
+
+
+def test_a_fraction_typed_stays_a_fraction_and_a_decimal_a_decimal():
+    halves, decimals = load_robot(two_link("1/2", "1/4")), load_robot(two_link("0.5", "0.25"))
+    fractions_T, decimals_T = derive_kinematics(halves)["T"], derive_kinematics(decimals)["T"]
+    # the same arm, the same exact values: x = l1 c1 + l2 c12 with l1 = 1/2, l2 = 1/4
+    q1, q2 = sympy.symbols("q1 q2", real=True)
+    x = sympy.Rational(1, 2) * sympy.cos(q1) + sympy.Rational(1, 4) * sympy.cos(q1 + q2)
+    for T in (fractions_T, decimals_T):
+        assert sympy.expand(parse_expression(T["entries"][0][3]) - x) == 0
+    assert fractions_T["entries"][0][3] == "cos(q1)/2 + cos(q1 + q2)/4"
+    assert r"\frac{c_{1}}{2} + \frac{c_{12}}{4}" in fractions_T["latex"] and "0.5" not in fractions_T["latex"]
+    assert decimals_T["entries"][0][3] == "0.5*cos(q1) + 0.25*cos(q1 + q2)"
+    assert "0.5 c_{1} + 0.25 c_{12}" in decimals_T["latex"] and "frac" not in decimals_T["latex"]
+    # in a robot typed with decimals, a number typed as a fraction keeps its form; the decimals stay decimals
+    mixed = derive_kinematics(load_robot(two_link("1/2", "0.25")))["T"]
+    assert mixed["entries"][0][3] == "cos(q1)/2 + 0.25*cos(q1 + q2)" and r"\frac{c_{1}}{2} + 0.25 c_{12}" in mixed["latex"]
+
+
+def test_a_table_typed_without_decimals_keeps_its_fractions_in_the_dynamics():
+    robot = load_robot(two_link("l1", "l2", com="-l1/2"))
+    assert not robot.numbers.decimals
+    from app.symbolic.derivation import derive_dynamics
+
+    answer = derive_dynamics(robot)
+    d11 = answer["D"]["latex"].split("&")[0]
+    assert r"\frac{l_{1}^{2} m_{1}}{4}" in d11 and "0.25" not in answer["D"]["latex"], d11
+    check_all_latex(answer, typed_numbers(two_link("l1", "l2", com="-l1/2")))
+    # by hand: link 1's centre of mass halfway along it, link 2's mass at the tip of the arm
+    l1, l2, m1, m2, I1, I2, q2 = sympy.symbols("l1 l2 m1 m2 I1 I2 q2", real=True)
+    d11_expected = m1 * l1**2 / 4 + I1 + m2 * (l1**2 + l2**2 + 2 * l1 * l2 * sympy.cos(q2)) + I2
+    assert sympy.simplify(parse_expression(answer["D"]["entries"][0][0], max_length=READ_BACK) - d11_expected) == 0
+
+
+def test_how_cells_were_typed_is_part_of_the_robot():
+    from app.api.cache import cache_key
+    from app.model.spec import spec_key
+    from app.symbolic.conventions import convert_convention
+
+    halves, decimals = load_robot(two_link("1/2", "l2")), load_robot(two_link("0.5", "l2"))
+    assert cache_key("kinematics", spec_key(halves)) != cache_key("kinematics", spec_key(decimals))
+    for robot in (halves, decimals, load_robot("puma560"), load_robot("articulated-6r-spherical-wrist")):
+        again = load_robot(robot.spec)  # the canonical spec reads back as the same robot, typed the same way
+        assert again.numbers == robot.numbers and spec_key(again) == spec_key(robot)
+    assert load_robot("puma560").spec["joints"][1]["a"] == "0.4318"
+    converted = convert_convention(load_robot(two_link("l1/2", "l2")), "modified").converted
+    assert not converted.numbers.decimals and "0.5" not in json.dumps(converted.spec)
+
+
 # random tables typed with decimals (hypothesis, bounded): right-angle twists keep each derivation to a second
 decimal_cell = st.builds(lambda m, places: format(Decimal(m).scaleb(-places), "f"),
                          st.integers(-20000, 20000), st.integers(1, 5))
@@ -301,7 +425,7 @@ def spec_of(rows: list[dict]) -> dict:
 def test_random_decimal_tables_print_decimals_that_read_back_exactly(rows):
     robot = load_robot(spec_of(rows))
     answer = derive_kinematics(robot)
-    check_kinematics_answer(robot, answer)
+    check_kinematics_answer(robot, answer, typed_numbers(spec_of(rows)))
     # the DH table step shows each typed decimal as typed (its exact value, trailing zeros aside)
     typed = {abs(Fraction(Decimal(r[key]))) for r in rows for key in ("a", "d") if r["type"] == "R" or key == "a"}
     assert {t for t in typed if t.denominator > 1} <= decimal_values(answer["steps"][0]["latex"])
