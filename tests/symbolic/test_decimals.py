@@ -78,7 +78,7 @@ def typed_numbers(raw: dict) -> Typed:
     for joint in raw.get("joints", []):
         cells += [joint.get(key, "0") for key in ("a", "alpha", "d", "theta")]
     for inertial in list(raw.get("links") or []) + list(raw.get("bodies") or []):
-        cells += [inertial["mass"], *inertial["com"], *(c for row in inertial["inertia"] for c in row)]
+        cells += [inertial.get("mass", "0"), *inertial.get("com", []), *(c for row in inertial.get("inertia", []) for c in row)]
         for row in inertial.get("chain", []):
             cells += [row.get(key, "0") for key in ("a", "alpha", "d", "theta")]
     cells += list(raw.get("gravity", []))
