@@ -1,0 +1,660 @@
+"""Inverse kinematics: every solution of T0^n(q) = T, in closed form where the arm's structure gives one (Spong §4.3–4.5).
+
+The structure is read from the robot's own DH table.  Any table, standard or
+modified, is first rewritten as a *joint chain* (:func:`joint_chain`)
+
+    T0^n(q) = C_0 Z_1(v_1) C_1 Z_2(v_2) ⋯ Z_n(v_n) C_n,     v = G q + v_0,
+
+where Z_i is Rot_z (a revolute joint) or Trans_z (a prismatic one) about the
+axis of joint i and the C_i are constant transforms (the offsets d, a, α and
+constant θ of the table).  Two structures have a closed form here:
+
+* **six joints whose last three axes meet in one point** (a spherical wrist:
+  the PUMA 560, the textbook's articulated arm, the Stanford arm, the ABB IRB
+  120).  Kinematic decoupling (Spong §4.3): the wrist centre o_c = T c, with c
+  its constant position in the tool frame (c = (0, 0, −d6): o_c = o − d6 R k),
+  depends on joints 1–3 only.  θ1 solves (R_z(θ1) n)·p = h (n: axis 2 seen
+  from joint 1, h: the wrist centre's fixed height along axis 2), an equation
+  A cos θ + B sin θ = C with two roots, the shoulder branches; axes 2 and 3
+  parallel leave a planar two-link problem, whose law of cosines
+  |u(θ3)|² = r² gives the elbow up and down (a prismatic joint 3, the
+  Stanford boom, gives a quadratic in d3 instead); θ2 is the angle between
+  the wrist centre and the forearm in that plane.  Then
+  M = (R_0^3 C_3)ᵀ R C_6ᵀ = R_z(θ4) R_C4 R_z(θ5) R_C5 R_z(θ6) gives θ5 from
+  its (3, 3) entry (two roots: the wrist flip) and θ4, θ6 as Euler angles.
+* **planar 2R and 3R arms** (all axes parallel): the same two-link problem for
+  the tool point (2R) or the last axis (3R), and θ3 = the remaining rotation
+  about z.
+
+Every other arm gets damped least squares (:mod:`app.numeric.ik`) from many
+seeds, duplicates merged.  Each solution carries its branch names, whether it
+is within the joint limits, and its forward-kinematics residual.
+
+Degenerate targets give the reduced family, one representative each, and say
+which set they are on: the wrist centre on axis 1 (θ1 free, θ1 = 0 is
+returned), the elbow stretched or folded (D = ±1: elbow up = elbow down), the
+wrist centre on axis 2 (θ2 free), and axes 4 and 6 aligned (s5 = 0: only
+θ4 ± θ6 is fixed, θ6 = 0 is returned).
+
+>>> from app.model import load_robot
+>>> from app.numeric.model import NumericRobot
+>>> arm = NumericRobot.from_robot(load_robot("puma560"))
+>>> result = inverse_kinematics(arm, arm.end_pose([0.3, -0.4, 0.5, 0.6, 0.7, 0.8]))
+>>> result.method, len(result.solutions), max(s.residual for s in result.solutions) < 1e-12
+('closed-form', 8, True)
+>>> sorted(s.branch["elbow"] for s in result.solutions)[:2]
+['down', 'down']
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from app.numeric.ik import DAMPING, ik_step, pose_error
+from app.numeric.kinematics import check_vector, end_pose
+
+if TYPE_CHECKING:
+    from app.numeric.compile import Compiled
+    from app.numeric.model import NumericRobot
+
+TWO_PI = 2.0 * math.pi
+DOUBLE_ROOT = 1e-10  # 1 − |C/ρ| below this: the two roots of A cos θ + B sin θ = C are one (a degenerate target)
+ALIGNED = 1e-9  # |sin| of the angle between two axes below this: aligned (s5 = 0)
+SAME = 1e-7  # two solutions closer than this in every joint (angles modulo 2π) are one
+ACCEPT = 1e-7  # a closed-form root whose residual is above this × L is not a solution (never expected)
+NUMERIC_SEEDS = 16  # starting points of the numeric fallback
+NUMERIC_ITERATIONS = 40
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    """One configuration that reaches the target."""
+
+    q: tuple[float, ...]
+    branch: dict[str, str]  # e.g. {"shoulder": "right", "elbow": "up", "wrist": "noflip"}; {} for the numeric method
+    within_limits: bool
+    residual: float  # ‖[Δp; Δφ]‖ over the robot's task rows (m, rad), from forward kinematics
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Every solution found, how, and which degenerate sets the target lies on."""
+
+    solutions: tuple[IKSolution, ...]
+    method: str  # "closed-form" | "numeric"
+    structure: str  # what the method relied on, in words
+    degenerate: tuple[str, ...] = ()  # one note per degenerate set the target is on (empty in general position)
+
+
+# -- elementary transforms --------------------------------------------------------------------------
+def _rz(v: float) -> np.ndarray:
+    c, s = math.cos(v), math.sin(v)
+    return np.array([[c, -s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def _rx(v: float) -> np.ndarray:
+    c, s = math.cos(v), math.sin(v)
+    return np.array([[1.0, 0.0, 0.0, 0.0], [0.0, c, -s, 0.0], [0.0, s, c, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def _translation(axis: int, v: float) -> np.ndarray:
+    T = np.eye(4)
+    T[axis, 3] = v
+    return T
+
+
+_ELEMENTARY = {"Rz": _rz, "Rx": _rx, "Tz": lambda v: _translation(2, v), "Tx": lambda v: _translation(0, v)}
+
+
+def _inverse(T: np.ndarray) -> np.ndarray:
+    R, p = T[:3, :3], T[:3, 3]
+    result = np.eye(4)
+    result[:3, :3] = R.T
+    result[:3, 3] = -R.T @ p
+    return result
+
+
+def _apply(T: np.ndarray, p: np.ndarray) -> np.ndarray:
+    return T[:3, :3] @ p + T[:3, 3]
+
+
+def _angle(v: np.ndarray) -> float:
+    return math.atan2(v[1], v[0])
+
+
+# -- the joint chain ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class JointChain:
+    """T0^n = C_0 Z_1(v_1) C_1 ⋯ Z_n(v_n) C_n with v = G q + v_0 (module docstring)."""
+
+    constants: tuple[np.ndarray, ...]  # C_0 … C_n, 4 × 4
+    kinds: tuple[str, ...]  # "R" (Z = Rot_z) or "P" (Z = Trans_z), per joint
+    G_inverse: np.ndarray  # q = G⁻¹ (v − v_0)
+    v0: np.ndarray
+    shiftable: tuple[bool, ...]  # q_j + 2π gives the same pose (it drives only rotations, by integer factors)
+    length: float  # the arm's length scale (Σ |constant translations|), for tolerances
+
+
+def joint_chain(model: Compiled) -> JointChain | None:
+    """The joint chain of a compiled robot, or None when its table does not have that form.
+
+    It has it when every joint drives exactly one motion, θ_i (Rot_z) or d_i
+    (Trans_z), affinely (θ2 = q2 − π/2 and θ2 = q2 − q1 are fine) with an
+    invertible G.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> chain = joint_chain(compile_robot(load_robot("abb-irb120")))
+    >>> chain.kinds, chain.v0.round(4).tolist()        # θ2 = q2 − π/2
+    (('R', 'R', 'R', 'R', 'R', 'R'), [0.0, -1.5708, 0.0, 0.0, 0.0, 0.0])
+    """
+    n = model.n
+    if model.G is None or model.main_variables != n or n == 0:
+        return None
+    G = np.asarray(model.G[:n], dtype=float)
+    if G.shape != (n, n) or abs(np.linalg.det(G)) < 1e-9:
+        return None
+    motions = [m for m in model.motions if m.where.startswith("joint ")]
+    constants, kinds, current = [], [], np.eye(4)
+    for motion in motions:
+        if motion.constant:
+            current = current @ _ELEMENTARY[motion.kind](float(motion.value))
+            continue
+        if motion.kind not in ("Rz", "Tz") or motion.index != len(kinds):
+            return None
+        constants.append(current)
+        kinds.append("R" if motion.kind == "Rz" else "P")
+        current = np.eye(4)
+    constants.append(current)
+    v0 = np.array(model.values(*([0.0] * n))[:n], dtype=float)
+    shiftable = tuple(
+        all(G[m, j] == 0.0 or (kinds[m] == "R" and float(G[m, j]).is_integer()) for m in range(n)) for j in range(n)
+    )
+    chain = JointChain(tuple(constants), tuple(kinds), np.linalg.inv(G), v0, shiftable, max(model.main_constant_length, 1e-3))
+    # the rewriting must give the model's own forward kinematics (it always should: a guard, not a branch)
+    q = np.linspace(0.3, 0.9, n)
+    if not np.allclose(chain_pose(chain, G @ q + v0), end_pose(model, q.tolist()), atol=1e-12 * (1.0 + chain.length)):
+        return None  # pragma: no cover
+    return chain
+
+
+def _joint_motion(kind: str, v: float) -> np.ndarray:
+    return _rz(v) if kind == "R" else _translation(2, v)
+
+
+def chain_pose(chain: JointChain, v: Any) -> np.ndarray:
+    """T0^n from the motion values v.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> float(chain_pose(joint_chain(compile_robot(load_robot("planar-2r"))), [0.0, 0.0])[0, 3])   # l1 + l2
+    1.8
+    """
+    T = chain.constants[0]
+    for kind, value, C in zip(chain.kinds, v, chain.constants[1:]):
+        T = T @ _joint_motion(kind, value) @ C
+    return T
+
+
+def axis_frames(chain: JointChain, v: Any) -> list[np.ndarray]:
+    """The frame just before each Z_i: its z is joint i's axis, its origin a point of that axis."""
+    frames, T = [], chain.constants[0]
+    for kind, value, C in zip(chain.kinds, v, chain.constants[1:]):
+        frames.append(T)
+        T = T @ _joint_motion(kind, value) @ C
+    return frames
+
+
+# -- A cos θ + B sin θ = C --------------------------------------------------------------------------
+def cos_sin_roots(A: float, B: float, C: float, tolerance: float) -> tuple[list[float], str]:
+    """The roots of A cos θ + B sin θ = C: θ = atan2(B, A) ± arccos(C / √(A² + B²)).
+
+    Returns the roots and what kind they are: "two", "double" (|C| = ρ: the
+    branches meet), "free" (A = B = C = 0: any θ, one representative 0) or
+    "none".
+
+    >>> [round(r, 6) for r in cos_sin_roots(1.0, 0.0, 0.5, 1e-12)[0]]   # cos θ = 1/2
+    [1.047198, -1.047198]
+    >>> cos_sin_roots(0.0, 2.0, 2.0, 1e-12)                           # sin θ = 1: one double root
+    ([1.5707963267948966], 'double')
+    """
+    rho = math.hypot(A, B)
+    if rho <= tolerance:
+        return ([0.0], "free") if abs(C) <= tolerance else ([], "none")
+    x = C / rho
+    if abs(x) > 1.0 + 1e-12:
+        return [], "none"
+    phi = math.atan2(B, A)
+    if 1.0 - abs(x) < DOUBLE_ROOT:
+        return [phi + (0.0 if x > 0 else math.pi)], "double"
+    gamma = math.acos(x)
+    return [phi + gamma, phi - gamma], "two"
+
+
+# -- the planar two-link problem ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TwoLink:
+    """Position the point w (constant in the frame after Z_b) in the plane of axis a:
+
+    p = R_z(θ_a) C_a Z_b(v_b) w, axes a and b parallel (or b a slide in the plane).
+    |p_xy|² = f(v_b) = K + A cos v_b + B sin v_b (revolute b: the law of cosines)
+    or a v_b² + b v_b + c (prismatic b); θ_a is then the angle from u_xy(v_b) to p_xy.
+    """
+
+    C_a: np.ndarray
+    w: np.ndarray
+    prismatic: bool
+    coefficients: tuple[float, float, float]  # (K, A, B) or (a, b, c)
+
+    def u(self, v: float) -> np.ndarray:
+        return _apply(self.C_a @ _joint_motion("P" if self.prismatic else "R", v), self.w)
+
+    def solve(self, p: np.ndarray, tolerance: float) -> tuple[list[tuple[float, float]], str]:
+        """The (θ_a, v_b) pairs and the kind of the v_b roots ("two", "double", "free", "none"); θ_a free → "free-a" added."""
+        r2 = float(p[0] ** 2 + p[1] ** 2)
+        if self.prismatic:
+            a, b, c = self.coefficients
+            disc = b * b - 4.0 * a * (c - r2)
+            if disc < -tolerance * max(1.0, r2):
+                return [], "none"
+            root = math.sqrt(max(disc, 0.0))
+            kind = "double" if root <= 1e-7 * max(1.0, abs(b)) else "two"
+            roots = [(-b + root) / (2.0 * a)] if kind == "double" else [(-b + root) / (2.0 * a), (-b - root) / (2.0 * a)]
+        else:
+            K, A, B = self.coefficients
+            roots, kind = cos_sin_roots(A, B, r2 - K, tolerance * max(1.0, abs(K)))
+        pairs = []
+        for v in roots:
+            u = self.u(v)
+            if math.hypot(u[0], u[1]) <= tolerance:  # the point on axis a (then so is p): θ_a is free
+                kind += "+free-a"
+                pairs.append((0.0, v))
+            else:
+                pairs.append((_angle(p) - _angle(u), v))
+        return pairs, kind
+
+
+def two_link(C_a: np.ndarray, w: np.ndarray, prismatic: bool, tolerance: float) -> TwoLink | None:
+    """The two-link problem of axis a, the constant C_a and joint b, or None when it is not planar or has no elbow."""
+    if prismatic:
+        g = C_a[:3, :3] @ np.array([0.0, 0.0, 1.0])
+        if abs(g[2]) > 1e-12 or math.hypot(g[0], g[1]) < 1e-9:
+            return None
+    elif math.hypot(C_a[0, 2], C_a[1, 2]) > 1e-12:
+        return None  # axis b not parallel to axis a
+    trial = TwoLink(C_a, np.asarray(w, dtype=float), prismatic, (0.0, 0.0, 0.0))
+
+    def f(v: float) -> float:
+        u = trial.u(v)
+        return float(u[0] ** 2 + u[1] ** 2)
+
+    if prismatic:  # exactly quadratic: three samples fix it
+        c = f(0.0)
+        coefficients = ((f(1.0) + f(-1.0)) / 2.0 - c, (f(1.0) - f(-1.0)) / 2.0, c)
+    else:  # exactly K + A cos + B sin
+        K = (f(0.0) + f(math.pi)) / 2.0
+        coefficients = (K, (f(0.0) - f(math.pi)) / 2.0, f(math.pi / 2.0) - K)
+        if math.hypot(coefficients[1], coefficients[2]) <= tolerance * max(1.0, K):
+            return None  # a zero link: no elbow
+    return TwoLink(C_a, trial.w, prismatic, coefficients)
+
+
+# -- structures with a closed form ------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SphericalWrist:
+    """Six joints, the last three axes meeting at the wrist centre; joints 1–3 an elbow (or a boom) arm."""
+
+    chain: JointChain
+    centre_in_tool: np.ndarray  # the wrist centre in the end frame: o_c = T c
+    pair: TwoLink  # joints 2 and 3 positioning the wrist centre in the plane of axis 2
+    axis2: np.ndarray  # n: the axis of joint 2 in the frame after Z_1 (C_1's z)
+    height: float  # h + n·t_1: the fixed coordinate of the wrist centre along axis 2, from the frame after Z_1
+    description: str
+
+
+@dataclass(frozen=True)
+class Planar:
+    """Two or three parallel revolute axes: the two-link problem for the tool point (2R) or axis 3 (3R)."""
+
+    chain: JointChain
+    centre_in_tool: np.ndarray
+    pair: TwoLink
+    description: str
+
+
+def closed_form_structure(chain: JointChain | None) -> SphericalWrist | Planar | None:
+    """The closed-form structure of a joint chain, or None (then only the numeric method applies).
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> [type(closed_form_structure(joint_chain(compile_robot(load_robot(name))))).__name__
+    ...  for name in ("puma560", "stanford", "planar-3r", "ur5e", "panda")]
+    ['SphericalWrist', 'SphericalWrist', 'Planar', 'NoneType', 'NoneType']
+    """
+    if chain is None:
+        return None
+    n, C, tol = len(chain.kinds), chain.constants, 1e-9 * chain.length
+    if n == 6 and chain.kinds[3:] == ("R", "R", "R") and chain.kinds[:2] == ("R", "R"):
+        return _spherical_wrist(chain, tol)
+    if n in (2, 3) and all(k == "R" for k in chain.kinds):
+        if any(math.hypot(Ci[0, 2], Ci[1, 2]) > 1e-12 for Ci in C[1:n]):
+            return None
+        if n == 2:
+            centre_in_tool, w = np.zeros(3), _apply(C[2], np.zeros(3))
+        else:
+            centre_in_tool, w = _apply(_inverse(C[3]), np.zeros(3)), _apply(C[2], np.zeros(3))
+        pair = two_link(C[1], w, False, tol)
+        if pair is None:
+            return None
+        return Planar(chain, centre_in_tool, pair, f"planar {n}R: all axes parallel, a two-link problem (law of cosines)")
+    return None
+
+
+def _spherical_wrist(chain: JointChain, tol: float) -> SphericalWrist | None:
+    C = chain.constants
+    wrist = [C[3], C[3] @ C[4], C[3] @ C[4] @ C[5]]  # axes 4, 5, 6 in the frame after Z_3 (wrist joints at 0)
+    points, dirs = [F[:3, 3] for F in wrist], [F[:3, 2] for F in wrist]
+    if min(np.linalg.norm(np.cross(dirs[0], dirs[1])), np.linalg.norm(np.cross(dirs[1], dirs[2]))) < 1e-6:
+        return None  # consecutive wrist axes parallel: not a wrist that reaches every orientation
+    projectors = [np.eye(3) - np.outer(u, u) for u in dirs]
+    centre = np.linalg.solve(sum(projectors), sum(P @ p for P, p in zip(projectors, points)))
+    if max(np.linalg.norm(P @ (centre - p)) for P, p in zip(projectors, points)) > tol:
+        return None  # the wrist axes do not meet
+    centre_in_tool = _apply(_inverse(wrist[2] @ C[6]), centre)
+    axis2 = C[1][:3, 2].copy()
+    if math.hypot(axis2[0], axis2[1]) < 1e-9:
+        return None  # axes 1 and 2 parallel: θ1 does not follow from the height along axis 2
+    pair = two_link(C[2], centre, chain.kinds[2] == "P", tol)
+    if pair is None:
+        return None
+    height = float(pair.u(0.0)[2] + axis2 @ C[1][:3, 3])  # h + n·t_1 (u_z is the same for every v3)
+    if abs(pair.u(1.0)[2] - pair.u(0.0)[2]) > tol:
+        return None  # pragma: no cover - two_link already asked for it
+    arm = "a boom (joint 3 prismatic, ⟂ axis 2)" if chain.kinds[2] == "P" else "an elbow (axes 2 ∥ 3)"
+    return SphericalWrist(chain, centre_in_tool, pair, axis2, height,
+                          f"6 joints, spherical wrist (axes 4, 5, 6 meet), {arm}: kinematic decoupling")
+
+
+# -- the solvers --------------------------------------------------------------------------------------------
+def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tuple[float, float, float]], bool]:
+    """θ4, θ5, θ6 with M = R_z(θ4) R4 R_z(θ5) R5 R_z(θ6) (Euler angles of the wrist), and whether s5 = 0.
+
+    θ5 from M_33 = fᵀ R_z(θ5) g (f = R4ᵀ k, g = R5 k): two roots, the wrist
+    flip; θ4 turns R4 R_z(θ5) g onto M k, θ6 turns Mᵀ k onto R5ᵀ R_z(θ5)ᵀ f.
+    With axes 4 and 6 aligned only θ4 + θ6 (or θ4 − θ6) is fixed: θ6 = 0.
+
+    >>> R = _rx(-math.pi / 2)[:3, :3]; Rb = _rx(math.pi / 2)[:3, :3]    # the ZYZ wrist of Spong's arm
+    >>> M = _rz(0.3)[:3, :3] @ R @ _rz(0.5)[:3, :3] @ Rb @ _rz(0.7)[:3, :3]
+    >>> [tuple(round(x, 9) for x in s) for s in wrist_angles(M, R, Rb)[0]][0]
+    (0.3, 0.5, 0.7)
+    """
+    k = np.array([0.0, 0.0, 1.0])
+    f, g = R4.T @ k, R5 @ k
+    roots, kind = cos_sin_roots(f[0] * g[0] + f[1] * g[1], f[1] * g[0] - f[0] * g[1], M[2, 2] - f[2] * g[2], 1e-12)
+    if kind == "none":  # |M_33| rounded past the reach of R4 R5: the nearest root
+        roots = [math.atan2(f[1] * g[0] - f[0] * g[1], f[0] * g[0] + f[1] * g[1]) + (0.0 if M[2, 2] - f[2] * g[2] > 0 else math.pi)]
+    result, aligned = [], False
+    for t5 in roots:
+        R5z = _rz(t5)[:3, :3]
+        v = R4 @ R5z @ g
+        if math.hypot(v[0], v[1]) <= ALIGNED:
+            aligned = True
+            N = M @ (R4 @ R5z @ R5).T  # = R_z(θ4) with θ6 = 0
+            result.append((math.atan2(N[1, 0], N[0, 0]), t5, 0.0))
+            continue
+        t4 = _angle(M @ k) - _angle(v)
+        t6 = _angle(R5.T @ R5z.T @ f) - _angle(M.T @ k)
+        result.append((t4, t5, t6))
+    return result, aligned
+
+
+def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
+    C, tol = s.chain.constants, 1e-9 * s.chain.length
+    centre = _apply(T, s.centre_in_tool)
+    p = _apply(_inverse(C[0]), centre)
+    n = s.axis2
+    t1_roots, t1_kind = cos_sin_roots(n[0] * p[0] + n[1] * p[1], n[0] * p[1] - n[1] * p[0], s.height - n[2] * p[2], tol)
+    notes: set[str] = set()
+    if t1_kind == "free":
+        notes.add("wrist centre on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
+    elif t1_kind == "double":
+        notes.add("wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
+    found = []
+    for t1 in t1_roots:
+        p1 = _apply(_inverse(C[1]) @ _rz(-t1), p)  # the wrist centre seen from the frame of axis 2
+        pairs, kind = s.pair.solve(p1, tol)
+        if kind.startswith("double"):
+            notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide" if s.chain.kinds[2] == "R"
+                      else "the boom's two extensions coincide")
+        if "free-a" in kind:
+            notes.add("wrist centre on axis 2: θ2 is free, one representative θ2 = 0 is given")
+        for t2, v3 in pairs:
+            K3 = C[0] @ _rz(t1) @ C[1] @ _rz(t2) @ C[2] @ _joint_motion(s.chain.kinds[2], v3)
+            M = (K3 @ C[3])[:3, :3].T @ T[:3, :3] @ C[6][:3, :3].T
+            angles, aligned = wrist_angles(M, C[4][:3, :3], C[5][:3, :3])
+            if aligned:
+                notes.add("s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given")
+            for t4, t5, t6 in angles:
+                v = [t1, t2, v3, t4, t5, t6]
+                found.append((v, _wrist_arm_branch(s, v, centre)))
+    return found, notes
+
+
+def _side(x: float, positive: str, negative: str) -> str:
+    return positive if x > 1e-12 else negative if x < -1e-12 else "singular"
+
+
+def _wrist_arm_branch(s: SphericalWrist, v: list[float], centre: np.ndarray) -> dict[str, str]:
+    """The branch names, from the geometry of the solution, with z_i the axis of joint i and o_i a point on it.
+
+    shoulder "right" when (z1 × z2)·(o_c − o1) > 0, else "left"; elbow "up"
+    when the elbow (axis 3) lies on the +z1 side of the shoulder–wrist-centre
+    line in the plane ⟂ z2 (a boom: "forward" when (o_c − o3)·z3 > 0); wrist
+    "flip" when z5·(z4 × z6) > 0.  For the PUMA 560 these are the l/r, u/d,
+    n/f configurations of Robotics Toolbox's ``ikine_a`` (tests/numeric/test_ik_closed.py).
+    """
+    F = axis_frames(s.chain, v)
+    (o1, z1), (o2, z2), (o3, z3) = [(Fi[:3, 3], Fi[:3, 2]) for Fi in F[:3]]
+    z4, z5, z6 = (Fi[:3, 2] for Fi in F[3:])
+    branch = {"shoulder": _side(float(np.cross(z1, z2) @ (centre - o1)), "right", "left")}
+    if s.chain.kinds[2] == "P":
+        branch["boom"] = _side(float((centre - o3) @ z3), "forward", "reversed")
+    else:
+        branch["elbow"] = _elbow_side(o2, z2, o3, centre, z1)
+    branch["wrist"] = _side(float(z5 @ np.cross(z4, z6)), "flip", "noflip")
+    return branch
+
+
+def _elbow_side(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, up: np.ndarray) -> str:
+    """"up" when the elbow lies on the +up side of the shoulder–wrist line, in the plane ⟂ axis through the shoulder."""
+    e = elbow - shoulder
+    e -= (e @ axis) * axis
+    d = wrist - shoulder
+    d -= (d @ axis) * axis
+    size = float(np.linalg.norm(d))
+    if size < 1e-12:
+        return "singular"
+    d /= size
+    return _side(float((e - (e @ d) * d) @ up), "up", "down")
+
+
+def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
+    C, tol = s.chain.constants, 1e-9 * s.chain.length
+    centre = _apply(T, s.centre_in_tool)
+    p = _apply(_inverse(C[0]), centre)
+    pairs, kind = s.pair.solve(p, tol)
+    notes = set()
+    if kind.startswith("double"):
+        notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide")
+    if "free-a" in kind:
+        notes.add("target on axis 1 with the arm folded: θ1 is free, one representative θ1 = 0 is given")
+    found = []
+    for t1, t2 in pairs:
+        v = [t1, t2]
+        if len(s.chain.kinds) == 3:
+            K2 = C[0] @ _rz(t1) @ C[1] @ _rz(t2) @ C[2]
+            M = K2[:3, :3].T @ T[:3, :3] @ C[3][:3, :3].T
+            v.append(math.atan2(M[1, 0], M[0, 0]))
+        F = axis_frames(s.chain, v)
+        o1, z1, o2 = F[0][:3, 3], F[0][:3, 2], F[1][:3, 3]
+        d = centre - o1
+        side = float(np.cross(d - (d @ z1) * z1, o2 - o1) @ z1)
+        found.append((v, {"elbow": _side(side, "up", "down")}))
+    return found, notes
+
+
+# -- from motion values to joint values, and the result -----------------------------------------------------
+def _to_joints(chain: JointChain, v: list[float], limits: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """q = G⁻¹ (v − v_0), each joint that may turn by 2π put at its representative within limits nearest 0."""
+    q = chain.G_inverse @ (np.asarray(v, dtype=float) - chain.v0)
+    for j, (lower, upper) in enumerate(limits):
+        if not chain.shiftable[j]:
+            continue
+        base = math.remainder(q[j], TWO_PI)
+        candidates = [base + TWO_PI * k for k in (-2, -1, 0, 1, 2)]
+        inside = [c for c in candidates if lower - 1e-12 <= c <= upper + 1e-12]
+        q[j] = min(inside, key=abs) if inside else base
+    return q
+
+
+def _residual(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> float:
+    error = pose_error(arm.end_pose(q.tolist()), T)[list(arm.task_rows)]
+    return float(np.linalg.norm(error))
+
+
+def _within(arm: NumericRobot, q: np.ndarray) -> bool:
+    lower, upper = np.array(arm.limits).T
+    return bool(np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12))
+
+
+def _same(a: np.ndarray, b: np.ndarray, shiftable: tuple[bool, ...]) -> bool:
+    d = a - b
+    d = np.where(shiftable, np.remainder(d + math.pi, TWO_PI) - math.pi, d)
+    return bool(np.max(np.abs(d)) < SAME)
+
+
+_STRUCTURES: dict[int, tuple[Any, Any]] = {}
+
+
+def structure_of(arm: NumericRobot) -> SphericalWrist | Planar | None:
+    """The closed-form structure of a compiled robot, found once per compiled model."""
+    model = arm.compiled
+    entry = _STRUCTURES.get(id(model))
+    if entry is not None and entry[0]() is model:
+        return entry[1]
+    structure = closed_form_structure(joint_chain(model))
+    key = id(model)
+    _STRUCTURES[key] = (weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure)
+    return structure
+
+
+def check_pose(T: Any) -> np.ndarray:
+    """T as a 4 × 4 float array with a rotation block and last row (0, 0, 0, 1), or a ValueError saying what is wrong.
+
+    >>> check_pose(np.eye(4)).shape
+    (4, 4)
+    >>> check_pose(np.diag([2.0, 1.0, 1.0, 1.0]))
+    Traceback (most recent call last):
+    ...
+    ValueError: T's rotation block is not a rotation (‖RᵀR − I‖ = 3, det R = 2)
+    """
+    try:
+        array = np.array(T, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("T must be a 4 × 4 matrix of numbers") from None
+    if array.shape != (4, 4):
+        raise ValueError(f"T must be a 4 × 4 matrix, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError("T must contain only finite numbers")
+    if np.max(np.abs(array[3] - [0.0, 0.0, 0.0, 1.0])) > 1e-9:
+        raise ValueError("T's last row must be 0 0 0 1")
+    R = array[:3, :3]
+    off, det = float(np.linalg.norm(R.T @ R - np.eye(3))), float(np.linalg.det(R))
+    if off > 1e-6 or abs(det - 1.0) > 1e-6:
+        raise ValueError(f"T's rotation block is not a rotation (‖RᵀR − I‖ = {off:.3g}, det R = {det:.3g})")
+    U, _, Vt = np.linalg.svd(R)  # the nearest rotation: rounding in the input does not become a residual
+    array[:3, :3] = U @ Vt
+    return array
+
+
+def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
+    """Every solution q of T0^n(q) = T: in closed form when the structure allows, else numerically.
+
+    ``hint`` (a configuration) is the first seed of the numeric method.  The
+    solutions are sorted by branch names, then by q.
+    """
+    T = check_pose(T)
+    structure = structure_of(arm)
+    if structure is None:
+        return numeric_inverse_kinematics(arm, T, hint)
+    found, notes = (_solve_spherical_wrist if isinstance(structure, SphericalWrist) else _solve_planar)(structure, T)
+    chain = structure.chain
+    solutions: list[IKSolution] = []
+    accept = ACCEPT * max(1.0, chain.length)
+    for v, branch in found:
+        q = _to_joints(chain, v, arm.limits)
+        if not np.all(np.isfinite(q)):
+            continue  # pragma: no cover - every step above is finite by construction
+        residual = _residual(arm, q, T)
+        if residual > accept or any(_same(q, np.array(s.q), chain.shiftable) for s in solutions):
+            continue
+        solutions.append(IKSolution(tuple(float(x) for x in q), branch, _within(arm, q), residual))
+    if not solutions:
+        notes.add("unreachable: no configuration reaches this pose")
+    solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
+    return IKResult(tuple(solutions), "closed-form", structure.description, tuple(sorted(notes)))
+
+
+def _descend(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> np.ndarray | None:
+    """Damped steps from q toward T, almost undamped (Newton) once close; None when the run stalls far away."""
+    small = 0
+    for iteration in range(NUMERIC_ITERATIONS):
+        step = ik_step(arm, q, T, DAMPING if iteration == 0 or step.residual > 1e-3 else 1e-6)
+        q = step.q
+        small = small + 1 if step.residual < 1e-12 else 0
+        if small == 2:  # the residual is a linear prediction: one more step confirms it (and polishes q)
+            break
+        if iteration >= 30 and step.residual > 1e-2:
+            return None  # stuck (a limit, a singularity) far from the target: another seed will do better
+    return q if np.all(np.isfinite(q)) else None
+
+
+def numeric_inverse_kinematics(arm: NumericRobot, T: np.ndarray, hint: Any = None, seeds: int = NUMERIC_SEEDS) -> IKResult:
+    """Damped least squares (:func:`app.numeric.ik.solve_toward`) from ``seeds`` starting points, duplicates merged.
+
+    The seeds are the hint (if any), then fixed pseudo-random points within the
+    limits (revolute joints within ±π of the middle), so one target always gives
+    the same answer.  Only converged runs count (residual below 1e-9 of the
+    dimensionless error); the steps keep q within the limits.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.model import NumericRobot
+    >>> arm = NumericRobot.from_robot(load_robot("scara"))
+    >>> result = numeric_inverse_kinematics(arm, arm.end_pose([0.4, 1.0, 0.1, 0.2]))
+    >>> result.method, len(result.solutions) >= 1, all(s.residual < 1e-9 for s in result.solutions)
+    ('numeric', True, True)
+    """
+    T = check_pose(T)
+    rng = np.random.default_rng(17)
+    lower, upper = np.array(arm.limits).T
+    middle, half = (lower + upper) / 2.0, (upper - lower) / 2.0
+    span = np.where(np.array(arm.joint_types) == "R", np.minimum(half, math.pi), half)
+    starts = [] if hint is None else [np.clip(np.array(check_vector(hint, arm.n, "q")), lower, upper)]
+    starts += [middle + span * rng.uniform(-1.0, 1.0, arm.n) for _ in range(seeds)]
+    shiftable = tuple(kind == "R" for kind in arm.joint_types)
+    solutions: list[IKSolution] = []
+    accept = 1e-10 * max(1.0, arm.characteristic_length(middle.tolist()))
+    for start in starts:
+        q = _descend(arm, start, T)
+        if q is None or not _residual(arm, q, T) < accept:
+            continue
+        if any(_same(q, np.array(s.q), shiftable) for s in solutions):
+            continue
+        solutions.append(IKSolution(tuple(float(x) for x in q), {}, _within(arm, q), _residual(arm, q, T)))
+    notes = () if solutions else ("no seed converged: the pose may be out of reach",)
+    return IKResult(tuple(solutions), "numeric", "no closed form for this structure: damped least squares from many seeds", notes)
