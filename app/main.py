@@ -24,7 +24,7 @@ from app.api.cache import DerivationCache
 from app.api.kernels import KernelBuilder
 from app.api.middleware import BodyLimitMiddleware, SecureHeadersMiddleware
 from app.api.problems import install_problem_handlers
-from app.api.routes import check, derivations, evaluate, export, health, imports, robots, session, viewer
+from app.api.routes import check, derivations, evaluate, export, health, ik, imports, robots, session, viewer
 from app.api.routes import rooms as classroom_rooms
 from app.api.routes import simulate as simulation
 from app.api.settings import Settings
@@ -110,7 +110,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
     app.state.settings = settings
     install_problem_handlers(app)
     publish_spec_schema(app)
-    for module in (health, robots, derivations, evaluate, check, session, viewer, export, imports, classroom_rooms, simulation):
+    for module in (health, robots, derivations, evaluate, ik, check, session, viewer, export, imports, classroom_rooms, simulation):
         app.include_router(module.router)
 
     @app.get("/", include_in_schema=False)

@@ -67,6 +67,7 @@ DOUBLE_ROOT = 1e-10  # 1 − |C/ρ| below this: the two roots of A cos θ + B si
 ALIGNED = 1e-9  # |sin| of the angle between two axes below this: aligned (s5 = 0)
 SAME = 1e-7  # two solutions closer than this in every joint (angles modulo 2π) are one
 ACCEPT = 1e-7  # a closed-form root whose residual is above this × L is not a solution (never expected)
+MAX_REACH = 1e6  # m: a target position beyond it is an input mistake, not a pose
 NUMERIC_SEEDS = 16  # starting points of the numeric fallback
 NUMERIC_ITERATIONS = 40
 
@@ -571,6 +572,8 @@ def check_pose(T: Any) -> np.ndarray:
         raise ValueError(f"T must be a 4 × 4 matrix, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError("T must contain only finite numbers")
+    if np.max(np.abs(array[:3, 3])) > MAX_REACH:
+        raise ValueError(f"T's position must be within {MAX_REACH:g} of the base (a robot arm's reach)")
     if np.max(np.abs(array[3] - [0.0, 0.0, 0.0, 1.0])) > 1e-9:
         raise ValueError("T's last row must be 0 0 0 1")
     R = array[:3, :3]
@@ -601,7 +604,7 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
         if not np.all(np.isfinite(q)):
             continue  # pragma: no cover - every step above is finite by construction
         residual = _residual(arm, q, T)
-        if residual > accept or any(_same(q, np.array(s.q), chain.shiftable) for s in solutions):
+        if not residual <= accept or any(_same(q, np.array(s.q), chain.shiftable) for s in solutions):
             continue
         solutions.append(IKSolution(tuple(float(x) for x in q), branch, _within(arm, q), residual))
     if not solutions:
@@ -658,3 +661,31 @@ def numeric_inverse_kinematics(arm: NumericRobot, T: np.ndarray, hint: Any = Non
         solutions.append(IKSolution(tuple(float(x) for x in q), {}, _within(arm, q), _residual(arm, q, T)))
     notes = () if solutions else ("no seed converged: the pose may be out of reach",)
     return IKResult(tuple(solutions), "numeric", "no closed form for this structure: damped least squares from many seeds", notes)
+
+
+def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None) -> dict[str, Any]:
+    """The answer of ``POST /api/ik`` and ``dhlab ik`` (docs/contract.md, 'Inverse kinematics'), plain JSON types.
+
+    Exactly one of ``T`` (the target pose) and ``q`` (a configuration whose
+    pose is the target; also the numeric method's first seed) is given.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.model import NumericRobot
+    >>> answer = inverse_kinematics_answer(NumericRobot.from_robot(load_robot("planar-2r")), q=[0.3, 1.2])
+    >>> answer["method"], [s["branch"]["elbow"] for s in answer["solutions"]]
+    ('closed-form', ['down', 'up'])
+    """
+    if (T is None) == (q is None):
+        raise ValueError("give exactly one of T (the target pose) and q (a configuration whose pose is the target)")
+    if q is not None:
+        q = check_vector(q, arm.n, "q")
+        T = arm.end_pose(q)
+    result = inverse_kinematics(arm, T, hint=q)
+    return {
+        "T": check_pose(T).tolist(),
+        "method": result.method,
+        "structure": result.structure,
+        "degenerate": list(result.degenerate),
+        "solutions": [{"q": list(s.q), "branch": dict(s.branch), "within_limits": s.within_limits, "residual": s.residual}
+                      for s in result.solutions],
+    }

@@ -1,0 +1,78 @@
+"""POST /api/ik: every inverse-kinematics solution, checked by an independent forward kinematics (the textbook DH
+product of tests/numeric/numeric_support.Reference), and its problems for bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.model import load_robot
+from tests.numeric.numeric_support import Reference
+
+from .support import assert_problem, open_client, two_link_spec
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    with open_client(tmp_path_factory.mktemp("ik-cache"), workers=1) as c:
+        yield c
+
+
+def test_the_puma_has_eight_solutions_each_reaching_the_pose_of_q(client):
+    q = [0.3, -0.4, 0.5, 0.6, 0.7, 0.8]
+    response = client.post("/api/ik", json={"robot": "puma560", "q": q})
+    assert response.status_code == 200, response.text
+    answer = response.json()
+    reference = Reference(load_robot("puma560"))
+    T = reference.frames(q)[-1]
+    assert np.abs(np.array(answer["T"]) - T).max() < 1e-12
+    assert answer["method"] == "closed-form" and answer["degenerate"] == [] and len(answer["solutions"]) == 8
+    for solution in answer["solutions"]:
+        assert np.abs(reference.frames(solution["q"])[-1] - T).max() < 1e-9
+        assert set(solution["branch"]) == {"shoulder", "elbow", "wrist"} and solution["residual"] < 1e-9
+    assert len({tuple(sorted(s["branch"].items())) for s in answer["solutions"]}) == 8
+
+
+def test_a_target_pose_and_a_robot_spec(client):
+    spec = two_link_spec()
+    T = [[1, 0, 0, 1.2], [0, 1, 0, 0.5], [0, 0, 1, 0], [0, 0, 0, 1]]
+    answer = client.post("/api/ik", json={"robot": spec, "T": T}).json()
+    reference = Reference(load_robot(spec))
+    assert answer["method"] == "closed-form" and sorted(s["branch"]["elbow"] for s in answer["solutions"]) == ["down", "up"]
+    for solution in answer["solutions"]:
+        assert np.abs(reference.frames(solution["q"])[-1][:2, 3] - [1.2, 0.5]).max() < 1e-9
+
+
+def test_an_arm_without_a_closed_form_is_solved_numerically_from_q(client):
+    q = [0.3, -1.2, 1.4, -1.8, -1.4, 0.3]
+    answer = client.post("/api/ik", json={"robot": "ur5e", "q": q}).json()
+    assert answer["method"] == "numeric" and answer["solutions"]
+    T = Reference(load_robot("ur5e")).frames(q)[-1]
+    for solution in answer["solutions"]:
+        assert np.abs(Reference(load_robot("ur5e")).frames(solution["q"])[-1] - T).max() < 1e-9
+        assert solution["branch"] == {}
+
+
+def test_an_unreachable_target_has_no_solution(client):
+    T = [[1, 0, 0, 3.0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    answer = client.post("/api/ik", json={"robot": "planar-2r", "T": T}).json()
+    assert answer["solutions"] == [] and any("unreachable" in note for note in answer["degenerate"])
+
+
+@pytest.mark.parametrize(("body", "loc"), [
+    ({"robot": "puma560"}, ["body"]),
+    ({"robot": "puma560", "q": [0.1] * 6, "T": np.eye(4).tolist()}, ["body"]),
+    ({"robot": "puma560", "q": [0.1, 0.2]}, ["q"]),
+    ({"robot": "puma560", "T": np.diag([1.0, 1.0, 2.0, 1.0]).tolist()}, ["T"]),
+    ({"robot": "puma560", "T": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [1, 0, 0, 1]]}, ["T"]),
+    ({"robot": "puma560", "T": [[1, 0, 0, 1e9], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}, ["T"]),
+    ({"robot": "planar-2r", "q": [0.1, 0.2], "parameters": {"nope": 1.0}}, ["body"]),
+])
+def test_bad_content_is_a_422_problem(client, body, loc):
+    assert_problem(client.post("/api/ik", json=body), 422, loc=loc)
+
+
+def test_bad_shapes_are_refused_by_the_schema(client):
+    assert_problem(client.post("/api/ik", json={"robot": "puma560", "T": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}), 422)
+    assert_problem(client.post("/api/ik", json={"robot": "puma560", "q": ["a"] * 6}), 422)
+    assert_problem(client.post("/api/ik", json={"robot": "no-such-robot", "q": [0.0]}), 404, loc=["robot"])
