@@ -4,6 +4,7 @@
     dhlab robots
     dhlab derive ROBOT [--dynamics] [--budget SECONDS] [--format text|latex|json]
     dhlab evaluate ROBOT --q 0.1,0.2 [--qd …] [--qdd …] [--format text|json]
+    dhlab ik ROBOT --T r11,r12,…,r44 | --q 0.1,0.2 [--format text|json]
     dhlab check ROBOT TARGET ANSWER [--format text|json]
     dhlab export ROBOT --format tex|md|python|c [--output PATH] [--no-dynamics]
     dhlab convert ROBOT --to standard|modified [--format text|json|yaml]
@@ -23,7 +24,7 @@ from app.api.settings import SettingsError
 from app.model.expressions import ExpressionError, parse_expression
 from app.model.spec import SpecError, UnknownRobot, builtin_robot_ids, load_robot
 
-VECTOR_OPTIONS = ("--q", "--qd", "--qdd")
+VECTOR_OPTIONS = ("--q", "--qd", "--qdd", "--T")
 TRUSTED_LENGTH = 1_000_000  # dhlab's own results, read back for printing
 
 
@@ -111,6 +112,12 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--qd", help="joint velocities, comma-separated (default 0)")
     evaluate.add_argument("--qdd", help="joint accelerations, comma-separated (default 0)")
     evaluate.add_argument("--format", choices=["text", "json"], default="text")
+    ik = commands.add_parser("ik", help="every inverse-kinematics solution for a target pose (closed form where the arm has one)")
+    ik.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
+    target = ik.add_mutually_exclusive_group(required=True)
+    target.add_argument("--T", help="the target pose T0^n: 16 numbers row by row (or 12: the last row 0,0,0,1 left out), comma-separated")
+    target.add_argument("--q", help="a configuration whose pose is the target, comma-separated")
+    ik.add_argument("--format", choices=["text", "json"], default="text")
     check = commands.add_parser("check", help="check an answer against dhlab's derivation")
     check.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
     check.add_argument("target", help="A3[2,4], T[1,1], T0_3[1,1], J[1,2], det, D[1,2], c[1,2,1], V, phi[1], tau[2]")
@@ -272,6 +279,33 @@ def command_evaluate(robot_source: str, q: list[float], qd, qdd, output_format: 
     return "\n".join(out)
 
 
+def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, output_format: str) -> str:
+    from app.numeric.evaluate import compiled_robot
+    from app.numeric.ik_closed import inverse_kinematics_answer
+
+    robot = load_robot(robot_source)
+    if T is not None:
+        if len(T) not in (12, 16):
+            raise UsageError(f"--T needs 16 numbers (a 4 × 4 matrix row by row) or 12 (its first three rows), got {len(T)}")
+        T = [T[0:4], T[4:8], T[8:12], T[12:16] if len(T) == 16 else [0.0, 0.0, 0.0, 1.0]]
+    try:
+        answer = inverse_kinematics_answer(compiled_robot(robot), T=T, q=q)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    if output_format == "json":
+        return json.dumps(answer, indent=2)
+    count = len(answer["solutions"])
+    out = [f"{robot.name}: {count} solution{'s' if count != 1 else ''} ({answer['method']}: {answer['structure']})",
+           "target T0^n =", _numbers_text(answer["T"])]
+    out += [f"degenerate: {note}" for note in answer["degenerate"]]
+    for k, solution in enumerate(answer["solutions"], start=1):
+        branch = ", ".join(f"{key} {value}" for key, value in solution["branch"].items())
+        flags = "" if solution["within_limits"] else "  OUTSIDE the joint limits"
+        numbers = ", ".join(f"{v:.6g}" for v in solution["q"])
+        out.append(f"{k}. q = [{numbers}]  {branch + '  ' if branch else ''}residual {solution['residual']:.1e}{flags}")
+    return "\n".join(out)
+
+
 def command_check(robot_source: str, target: str, answer: str, output_format: str) -> str:
     from app.symbolic.checker import CheckError, check_answer
 
@@ -423,6 +457,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             output = command_robots()
         elif args.command == "derive":
             output = command_derive(args.robot, args.dynamics, args.format, args.budget)
+        elif args.command == "ik":
+            output = command_ik(args.robot, parse_vector(args.T, "T"), parse_vector(args.q, "q"), args.format)
         elif args.command == "check":
             output = command_check(args.robot, args.target, args.answer, args.format)
         elif args.command == "export":

@@ -137,3 +137,28 @@ def test_a_bad_setting_is_one_line_naming_the_variable(variable, value, accepts)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"dhlab: {variable}={value!r}") and accepts in lines[0], result.stderr
+
+
+def test_ik_lists_every_solution_of_the_pose_of_q():
+    result = run("ik", "puma560", "--q", "0.3,-0.4,0.5,0.6,0.7,0.8", "--format", "json")
+    assert result.returncode == 0, result.stderr
+    answer = json.loads(result.stdout)
+    assert answer["method"] == "closed-form" and len(answer["solutions"]) == 8
+    assert any(np.allclose(s["q"], [0.3, -0.4, 0.5, 0.6, 0.7, 0.8], atol=1e-9) for s in answer["solutions"])
+
+
+def test_ik_takes_a_target_matrix_of_twelve_numbers_with_negative_entries():
+    result = run("ik", "planar-2r", "--T", "-1,0,0,-1.2,0,-1,0,0.5,0,0,1,0")
+    assert result.returncode == 0, result.stderr
+    assert "2 solutions" in result.stdout and "elbow up" in result.stdout and "elbow down" in result.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["ik", "planar-2r"], "one of the arguments --T --q is required"),
+    (["ik", "planar-2r", "--T", "1,0,0"], "--T needs 16 numbers"),
+    (["ik", "planar-2r", "--T", "1,0,0,0,0,1,0,0,0,0,2,0"], "not a rotation"),
+    (["ik", "planar-2r", "--q", "1,2,3"], "q must have 2 values"),
+])
+def test_ik_mistakes_are_one_line_and_exit_2(args, message):
+    result = run(*args)
+    assert result.returncode == 2 and message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
