@@ -22,6 +22,11 @@ constant θ of the table).  Two structures have a closed form here:
   the wrist centre and the forearm in that plane.  Then
   M = (R_0^3 C_3)ᵀ R C_6ᵀ = R_z(θ4) R_C4 R_z(θ5) R_C5 R_z(θ6) gives θ5 from
   its (3, 3) entry (two roots: the wrist flip) and θ4, θ6 as Euler angles.
+* **six joints with axes 2, 3, 4 parallel** (the Universal Robots family, no
+  wrist centre): the point of axis 6 nearest the wrist has a fixed height along
+  axis 2 (θ1, two roots), the direction of axis 6 along axis 2 gives θ5 (two
+  roots), axis 2 seen from the tool gives θ6, and θ2, θ3 (law of cosines), θ4
+  solve the planar arm that is left;
 * **planar 2R and 3R arms** (all axes parallel): the same two-link problem for
   the tool point (2R) or the last axis (3R), and θ3 = the remaining rotation
   about z.
@@ -328,20 +333,43 @@ class Planar:
     description: str
 
 
-def closed_form_structure(chain: JointChain | None) -> SphericalWrist | Planar | None:
+@dataclass(frozen=True)
+class ParallelAxes:
+    """Six revolute joints, axes 2, 3, 4 parallel (the Universal Robots family): no wrist centre, but
+
+    the point c of axis 6 nearest the wrist keeps a fixed height along axis 2
+    (θ1, two roots), axis 6's direction along axis 2 depends on θ5 only (two
+    roots, the wrist up and down), axis 2 seen from the tool gives θ6, and
+    θ2, θ3 position the point of axis 4 in the plane (elbow up and down), θ4
+    closing the rotation about the parallel axes.
+    """
+
+    chain: JointChain
+    point_in_tool: np.ndarray  # c: the origin of the frame before Z_6 (on axis 6), in the end frame
+    pair: TwoLink  # joints 2, 3 positioning the point of axis 4
+    axis2: np.ndarray  # n: axis 2 in the frame after Z_1
+    height: float  # h + n·t_1 for c
+    parallel_sign: float  # σ: axis 4 = σ · axis 2
+    description: str
+
+
+def closed_form_structure(chain: JointChain | None) -> SphericalWrist | Planar | ParallelAxes | None:
     """The closed-form structure of a joint chain, or None (then only the numeric method applies).
 
     >>> from app.model import load_robot
     >>> from app.numeric.compile import compile_robot
     >>> [type(closed_form_structure(joint_chain(compile_robot(load_robot(name))))).__name__
     ...  for name in ("puma560", "stanford", "planar-3r", "ur5e", "panda")]
-    ['SphericalWrist', 'SphericalWrist', 'Planar', 'NoneType', 'NoneType']
+    ['SphericalWrist', 'SphericalWrist', 'Planar', 'ParallelAxes', 'NoneType']
     """
     if chain is None:
         return None
     n, C, tol = len(chain.kinds), chain.constants, 1e-9 * chain.length
     if n == 6 and chain.kinds[3:] == ("R", "R", "R") and chain.kinds[:2] == ("R", "R"):
-        return _spherical_wrist(chain, tol)
+        structure = _spherical_wrist(chain, tol)
+        if structure is None and chain.kinds[2] == "R":
+            structure = _parallel_axes(chain, tol)
+        return structure
     if n in (2, 3) and all(k == "R" for k in chain.kinds):
         if any(math.hypot(Ci[0, 2], Ci[1, 2]) > 1e-12 for Ci in C[1:n]):
             return None
@@ -379,6 +407,32 @@ def _spherical_wrist(chain: JointChain, tol: float) -> SphericalWrist | None:
     arm = "a boom (joint 3 prismatic, ⟂ axis 2)" if chain.kinds[2] == "P" else "an elbow (axes 2 ∥ 3)"
     return SphericalWrist(chain, centre_in_tool, pair, axis2, height,
                           f"6 joints, spherical wrist (axes 4, 5, 6 meet), {arm}: kinematic decoupling")
+
+
+def _parallel_axes(chain: JointChain, tol: float) -> ParallelAxes | None:
+    C = chain.constants
+    if max(math.hypot(C[2][0, 2], C[2][1, 2]), math.hypot(C[3][0, 2], C[3][1, 2])) > 1e-12:
+        return None  # axes 2, 3, 4 not parallel
+    axis2 = C[1][:3, 2].copy()
+    if math.hypot(axis2[0], axis2[1]) < 1e-9:
+        return None
+    f, g = C[4][:3, :3].T @ [0.0, 0.0, 1.0], C[5][:3, 2]
+    if math.hypot(f[0] * g[0] + f[1] * g[1], f[1] * g[0] - f[0] * g[1]) < 1e-9:
+        return None  # θ5 does not turn axis 6 away from the parallel axes
+    pair = two_link(C[2], C[3][:3, 3].copy(), False, tol)
+    if pair is None:
+        return None
+
+    def height(t: np.ndarray) -> float:  # c (axis 6's point) along axis 2, from the frame before Z_2
+        T = C[2] @ _rz(t[1]) @ C[3] @ _rz(t[2]) @ C[4] @ _rz(t[3]) @ C[5]
+        return float(T[2, 3])
+
+    samples = [height(np.array(t)) for t in ((0.0, 0.0, 0.0, 0.0), (0.0, 0.7, -1.3, 2.1), (0.0, -2.2, 0.4, -0.9))]
+    if max(samples) - min(samples) > tol:
+        return None  # axis 6's point moves along axis 2 with q2..q5: θ1 is not decoupled
+    sign = float(np.sign(C[2][2, 2] * C[3][2, 2]))
+    return ParallelAxes(chain, _apply(_inverse(C[6]), np.zeros(3)), pair, axis2, samples[0] + float(axis2 @ C[1][:3, 3]), sign,
+                        "6 joints, axes 2, 3, 4 parallel (the Universal Robots family): θ1, θ5, θ6, then a planar two-link problem")
 
 
 # -- the solvers --------------------------------------------------------------------------------------------
@@ -484,6 +538,63 @@ def _elbow_side(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wrist
     return _side(float((e - (e @ d) * d) @ up), "up", "down")
 
 
+def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
+    C, tol = s.chain.constants, 1e-9 * s.chain.length
+    k = np.array([0.0, 0.0, 1.0])
+    point = _apply(T, s.point_in_tool)
+    p = _apply(_inverse(C[0]), point)
+    n = s.axis2
+    t1_roots, t1_kind = cos_sin_roots(n[0] * p[0] + n[1] * p[1], n[0] * p[1] - n[1] * p[0], s.height - n[2] * p[2], tol)
+    notes: set[str] = set()
+    if t1_kind == "free":
+        notes.add("axis 6's wrist point on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
+    elif t1_kind == "double":
+        notes.add("axis 6's wrist point at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
+    axis6 = T[:3, :3] @ C[6][:3, :3].T @ k  # the direction of axis 6, base frame
+    f, g = C[4][:3, :3].T @ k, C[5][:3, :3] @ k
+    found = []
+    for t1 in t1_roots:
+        before2 = C[0] @ _rz(t1) @ C[1]
+        d = before2[:3, :3].T @ axis6  # axis 6 seen from the frame of axis 2: d_z = σ fᵀ R_z(θ5) g
+        t5_roots, t5_kind = cos_sin_roots(f[0] * g[0] + f[1] * g[1], f[1] * g[0] - f[0] * g[1], s.parallel_sign * d[2] - f[2] * g[2], 1e-12)
+        if t5_kind == "none":  # |d_z| rounded past 1: the nearest root
+            t5_roots = [math.atan2(f[1] * g[0] - f[0] * g[1], f[0] * g[0] + f[1] * g[1]) + (0.0 if s.parallel_sign * d[2] - f[2] * g[2] > 0 else math.pi)]
+        axis2_in_tool = C[6][:3, :3] @ T[:3, :3].T @ before2[:3, 2]
+        for t5 in t5_roots:
+            m = C[5][:3, :3].T @ _rz(-t5)[:3, :3] @ (s.parallel_sign * f)  # axis 2 seen from the frame before Z_6
+            if math.hypot(m[0], m[1]) <= ALIGNED or math.hypot(axis2_in_tool[0], axis2_in_tool[1]) <= ALIGNED:
+                notes.add("s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative θ6 = 0 is given")
+                t6 = 0.0
+            else:
+                t6 = _angle(m) - _angle(axis2_in_tool)
+            before5 = T @ _inverse(_rz(t5) @ C[5] @ _rz(t6) @ C[6])
+            after4 = before5 @ _inverse(C[4])
+            p4 = _apply(_inverse(before2), after4[:3, 3])  # the point of axis 4, from the frame of axis 2
+            pairs, kind = s.pair.solve(p4, tol)
+            if kind.startswith("double"):
+                notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide")
+            if "free-a" in kind:
+                notes.add("the point of axis 4 on axis 2: θ2 is free, one representative θ2 = 0 is given")
+            for t2, t3 in pairs:
+                before4 = before2 @ _rz(t2) @ C[2] @ _rz(t3) @ C[3]
+                N = before4[:3, :3].T @ after4[:3, :3]
+                v = [t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6]
+                found.append((v, _parallel_axes_branch(s, v, point)))
+    return found, notes
+
+
+def _parallel_axes_branch(s: ParallelAxes, v: list[float], point: np.ndarray) -> dict[str, str]:
+    """As :func:`_wrist_arm_branch`, with axis 6's wrist point for the shoulder and axis 4's point for the elbow."""
+    F = axis_frames(s.chain, v)
+    (o1, z1), (o2, z2), (o3, _), (o4, z4) = [(Fi[:3, 3], Fi[:3, 2]) for Fi in F[:4]]
+    z5, z6 = F[4][:3, 2], F[5][:3, 2]
+    return {
+        "shoulder": _side(float(np.cross(z1, z2) @ (point - o1)), "right", "left"),
+        "elbow": _elbow_side(o2, z2, o3, o4, z1),
+        "wrist": _side(float(z5 @ np.cross(z4, z6)), "flip", "noflip"),
+    }
+
+
 def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     centre = _apply(T, s.centre_in_tool)
@@ -542,7 +653,7 @@ def _same(a: np.ndarray, b: np.ndarray, shiftable: tuple[bool, ...]) -> bool:
 _STRUCTURES: dict[int, tuple[Any, Any]] = {}
 
 
-def structure_of(arm: NumericRobot) -> SphericalWrist | Planar | None:
+def structure_of(arm: NumericRobot) -> SphericalWrist | ParallelAxes | Planar | None:
     """The closed-form structure of a compiled robot, found once per compiled model."""
     model = arm.compiled
     entry = _STRUCTURES.get(id(model))
@@ -595,7 +706,8 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     structure = structure_of(arm)
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
-    found, notes = (_solve_spherical_wrist if isinstance(structure, SphericalWrist) else _solve_planar)(structure, T)
+    solver = {SphericalWrist: _solve_spherical_wrist, ParallelAxes: _solve_parallel_axes, Planar: _solve_planar}[type(structure)]
+    found, notes = solver(structure, T)
     chain = structure.chain
     solutions: list[IKSolution] = []
     accept = ACCEPT * max(1.0, chain.length)

@@ -44,13 +44,14 @@ def test_a_target_pose_and_a_robot_spec(client):
 
 
 def test_an_arm_without_a_closed_form_is_solved_numerically_from_q(client):
-    q = [0.3, -1.2, 1.4, -1.8, -1.4, 0.3]
-    answer = client.post("/api/ik", json={"robot": "ur5e", "q": q}).json()
+    q = [0.3, -0.5, 0.2, -2.0, 0.1, 1.6, 0.7]
+    answer = client.post("/api/ik", json={"robot": "panda", "q": q}).json()
     assert answer["method"] == "numeric" and answer["solutions"]
-    T = Reference(load_robot("ur5e")).frames(q)[-1]
+    reference = Reference(load_robot("panda"))
+    T = reference.frames(q)[-1]
     for solution in answer["solutions"]:
-        assert np.abs(Reference(load_robot("ur5e")).frames(solution["q"])[-1] - T).max() < 1e-9
-        assert solution["branch"] == {}
+        assert np.abs(reference.frames(solution["q"])[-1] - T).max() < 1e-9
+        assert solution["branch"] == {} and solution["within_limits"]
 
 
 def test_an_unreachable_target_has_no_solution(client):

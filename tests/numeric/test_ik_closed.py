@@ -180,6 +180,53 @@ def test_robotics_toolbox_ikine_lm_from_near_each_solution_converges_to_it(name)
                 assert distance(arm, found.q, solution.q) < 1e-6, (found.q, solution.q)
 
 
+# -- the Universal Robots family (axes 2, 3, 4 parallel) ---------------------------------------------------
+def rtb_solutions(oracle, T, rng, seeds: int) -> list[np.ndarray]:
+    """Distinct solutions RTB's ikine_LM finds from random seeds (its tolerance leaves them ~1e-6 off: 1e-4 apart)."""
+    found: list[np.ndarray] = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for _ in range(seeds):
+            result = oracle.ikine_LM(T, q0=rng.uniform(-math.pi, math.pi, 6), slimit=1, ilimit=300, tol=1e-14, joint_limits=False)
+            if result.success and not any(wrapped(result.q, f) < 1e-4 for f in found):
+                found.append(np.array(result.q))
+    return found
+
+
+@pytest.mark.parametrize("name", ["ur5e", "ur20"])
+def test_universal_robots_arms_have_every_solution_in_closed_form(name):
+    arm, ref, robot = arm_of(name)
+    oracle = rtb_of(robot)
+    rng = np.random.default_rng(20)
+    for _ in range(3):
+        q = random_configuration(arm, ref, rng, sigma_floor=0.05)
+        T = ref.frames(q)[-1]
+        result = inverse_kinematics(arm, T)
+        assert result.method == "closed-form" and result.degenerate == ()
+        assert len(result.solutions) in (2, 4, 6, 8)  # the planar sub-problem is reachable on 1 to 4 (θ1, θ5) branches
+        for solution in result.solutions:
+            assert_reaches(name, ref, solution.q, T)
+        assert min(distance(arm, s.q, q) for s in result.solutions) < 1e-7
+        assert len({tuple(sorted(s.branch.items())) for s in result.solutions}) == len(result.solutions)
+        for theirs in rtb_solutions(oracle, T, rng, 30):  # nothing an independent search finds is missing
+            assert min(wrapped(theirs, s.q) for s in result.solutions) < 1e-4, theirs
+
+
+def test_the_ur5e_home_pose_has_eight_solutions_and_rtb_finds_the_same_eight():
+    arm, ref, robot = arm_of("ur5e")
+    T = ref.frames(np.array([0.3, -1.2, 1.4, -1.8, -1.4, 0.3]))[-1]
+    ours = inverse_kinematics(arm, T).solutions
+    theirs = rtb_solutions(rtb_of(robot), T, np.random.default_rng(0), 80)
+    assert len(ours) == 8 and len(theirs) == 8
+    assert all(min(wrapped(t, s.q) for t in theirs) < 1e-4 for s in ours)
+
+
+def test_ur5e_with_s5_zero_gives_theta6_free():
+    result = solve_degenerate("ur5e", [0.3, -1.2, 1.4, -1.8, 0.0, 0.3])
+    assert any("s5 = 0" in note and "θ6 is free" in note for note in result.degenerate), result.degenerate
+    assert any(s.q[5] == 0.0 for s in result.solutions)
+
+
 # -- degenerate targets --------------------------------------------------------------------------------
 def solve_degenerate(name: str, q):
     arm, ref, _ = arm_of(name)
@@ -243,7 +290,7 @@ def test_an_unreachable_pose_has_no_solution_and_says_so():
 
 
 # -- the numeric fallback ------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["ur5e", "scara", "cartesian-3p", "kuka-iiwa14"])
+@pytest.mark.parametrize("name", ["panda", "scara", "cartesian-3p", "kuka-iiwa14"])
 def test_arms_without_a_closed_form_get_distinct_numeric_solutions(name):
     arm, ref, _ = arm_of(name)
     rng = np.random.default_rng(3)

@@ -48,8 +48,8 @@ class IKResponse(BaseModel):
 
 @router.post("/ik", response_model=IKResponse, responses=problem_responses(400, 404, 413, 422))
 def inverse_kinematics(body: IKRequest) -> JSONResponse:
-    """Every configuration whose pose is T (or the pose of q): in closed form for a spherical-wrist six-axis arm and
-    for planar 2R/3R arms (kinematic decoupling, from the robot's own DH table), else damped least squares from many
+    """Every configuration whose pose is T (or the pose of q): in closed form for a six-axis arm with a spherical wrist
+    or with axes 2, 3, 4 parallel (the UR family) and for planar 2R/3R arms (kinematic decoupling, from the robot's own DH table), else damped least squares from many
     seeds with duplicates merged.  Each solution has its branch names, a joint-limits flag and its residual."""
     robot = robot_from_request(body.robot)
     if (body.T is None) == (body.q is None):
