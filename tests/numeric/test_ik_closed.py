@@ -322,3 +322,40 @@ def test_arms_without_a_closed_form_get_distinct_numeric_solutions(name):
 def test_a_bad_target_is_a_clear_error(T, message):
     with pytest.raises(ValueError, match=message):
         check_pose(T)
+
+
+# -- any table with the structure ----------------------------------------------------------------------
+def random_wrist_arm(rng, convention: str) -> dict:
+    """A random six-axis table: axes 2 ∥ 3, any other twists and offsets, axes 4, 5, 6 meeting (either convention)."""
+    def length():
+        return repr(float(rng.uniform(-0.6, 0.6)))
+
+    def twist():
+        return repr(float(rng.choice([-1, 1]) * rng.uniform(0.3, 2.8)))
+
+    if convention == "standard":  # row i: a_i, α_i, d_i; axis i+1 = z_i
+        cells = [(length(), twist(), length()), (length(), "0", length()), (length(), twist(), length()),
+                 ("0", twist(), length()), ("0", twist(), "0"), (length(), twist(), length())]
+    else:  # row i: a_{i-1}, α_{i-1}, d_i; axis i = z_i
+        cells = [(length(), twist(), length()), (length(), twist(), length()), (length(), "0", length()),
+                 (length(), twist(), length()), ("0", twist(), "0"), ("0", twist(), length())]
+    joints = [{"type": "R", "q": f"q{i}", "a": a, "alpha": alpha, "d": d,
+               "theta": f"q{i} + {float(rng.uniform(-1, 1))!r}", "limits": [-math.pi, math.pi]}
+              for i, (a, alpha, d) in enumerate(cells, start=1)]
+    return {"name": "random wrist arm", "convention": convention, "joints": joints, "parameters": {}}
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_any_table_with_a_spherical_wrist_after_an_elbow_is_solved_in_closed_form(convention):
+    rng = np.random.default_rng(6 if convention == "standard" else 66)
+    for _ in range(10):
+        robot = load_robot(random_wrist_arm(rng, convention))
+        arm, ref = NumericRobot.from_robot(robot), Reference(robot)
+        q = random_configuration(arm, ref, rng)
+        T = ref.frames(q)[-1]
+        result = inverse_kinematics(arm, T)
+        assert result.method == "closed-form" and "spherical wrist" in result.structure
+        assert len(result.solutions) in (2, 4, 6, 8)
+        for solution in result.solutions:
+            assert np.abs(ref.frames(solution.q)[-1] - T).max() < 1e-9
+        assert min(distance(arm, s.q, q) for s in result.solutions) < 1e-7
