@@ -133,6 +133,11 @@ def _angle(v: np.ndarray) -> float:
     return math.atan2(v[1], v[0])
 
 
+def _triple(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
+    """(a × b)·c, without numpy's general ``cross`` (slow on 3-vectors)."""
+    return float((a[1] * b[2] - a[2] * b[1]) * c[0] + (a[2] * b[0] - a[0] * b[2]) * c[1] + (a[0] * b[1] - a[1] * b[0]) * c[2])
+
+
 # -- the joint chain ----------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class JointChain:
@@ -516,12 +521,12 @@ def _wrist_arm_branch(s: SphericalWrist, v: list[float], centre: np.ndarray) -> 
     F = axis_frames(s.chain, v)
     (o1, z1), (o2, z2), (o3, z3) = [(Fi[:3, 3], Fi[:3, 2]) for Fi in F[:3]]
     z4, z5, z6 = (Fi[:3, 2] for Fi in F[3:])
-    branch = {"shoulder": _side(float(np.cross(z1, z2) @ (centre - o1)), "right", "left")}
+    branch = {"shoulder": _side(_triple(z1, z2, centre - o1), "right", "left")}
     if s.chain.kinds[2] == "P":
         branch["boom"] = _side(float((centre - o3) @ z3), "forward", "reversed")
     else:
         branch["elbow"] = _elbow_side(o2, z2, o3, centre, z1)
-    branch["wrist"] = _side(float(z5 @ np.cross(z4, z6)), "flip", "noflip")
+    branch["wrist"] = _side(_triple(z4, z6, z5), "flip", "noflip")
     return branch
 
 
@@ -589,9 +594,9 @@ def _parallel_axes_branch(s: ParallelAxes, v: list[float], point: np.ndarray) ->
     (o1, z1), (o2, z2), (o3, _), (o4, z4) = [(Fi[:3, 3], Fi[:3, 2]) for Fi in F[:4]]
     z5, z6 = F[4][:3, 2], F[5][:3, 2]
     return {
-        "shoulder": _side(float(np.cross(z1, z2) @ (point - o1)), "right", "left"),
+        "shoulder": _side(_triple(z1, z2, point - o1), "right", "left"),
         "elbow": _elbow_side(o2, z2, o3, o4, z1),
-        "wrist": _side(float(z5 @ np.cross(z4, z6)), "flip", "noflip"),
+        "wrist": _side(_triple(z4, z6, z5), "flip", "noflip"),
     }
 
 
@@ -615,7 +620,7 @@ def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[tuple[list[float], dic
         F = axis_frames(s.chain, v)
         o1, z1, o2 = F[0][:3, 3], F[0][:3, 2], F[1][:3, 3]
         d = centre - o1
-        side = float(np.cross(d - (d @ z1) * z1, o2 - o1) @ z1)
+        side = _triple(d - (d @ z1) * z1, o2 - o1, z1)
         found.append((v, {"elbow": _side(side, "up", "down")}))
     return found, notes
 
@@ -644,10 +649,13 @@ def _within(arm: NumericRobot, q: np.ndarray) -> bool:
     return bool(np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12))
 
 
-def _same(a: np.ndarray, b: np.ndarray, shiftable: tuple[bool, ...]) -> bool:
-    d = a - b
+def _already(q: np.ndarray, solutions: list[IKSolution], shiftable: tuple[bool, ...]) -> bool:
+    """Is q one of ``solutions`` (every joint within SAME, angles of shiftable joints modulo 2π)?"""
+    if not solutions:
+        return False
+    d = np.array([s.q for s in solutions]) - q
     d = np.where(shiftable, np.remainder(d + math.pi, TWO_PI) - math.pi, d)
-    return bool(np.max(np.abs(d)) < SAME)
+    return bool(np.min(np.max(np.abs(d), axis=1)) < SAME)
 
 
 _STRUCTURES: dict[int, tuple[Any, Any]] = {}
@@ -716,7 +724,7 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
         if not np.all(np.isfinite(q)):
             continue  # pragma: no cover - every step above is finite by construction
         residual = _residual(arm, q, T)
-        if not residual <= accept or any(_same(q, np.array(s.q), chain.shiftable) for s in solutions):
+        if not residual <= accept or _already(q, solutions, chain.shiftable):
             continue
         solutions.append(IKSolution(tuple(float(x) for x in q), branch, _within(arm, q), residual))
     if not solutions:
@@ -768,7 +776,7 @@ def numeric_inverse_kinematics(arm: NumericRobot, T: np.ndarray, hint: Any = Non
         q = _descend(arm, start, T)
         if q is None or not _residual(arm, q, T) < accept:
             continue
-        if any(_same(q, np.array(s.q), shiftable) for s in solutions):
+        if _already(q, solutions, shiftable):
             continue
         solutions.append(IKSolution(tuple(float(x) for x in q), {}, _within(arm, q), _residual(arm, q, T)))
     notes = () if solutions else ("no seed converged: the pose may be out of reach",)
