@@ -1,0 +1,87 @@
+"""Inverse-kinematics speed: every closed-form solution of a target pose, against Robotics Toolbox in the same run.
+
+    python benchmarks/bench_ik.py            # PUMA 560, UR5e, articulated 6R, Stanford arm
+    python benchmarks/bench_ik.py --repeat 200
+
+For each arm, ``app.numeric.ik_closed.inverse_kinematics`` (all solutions,
+branch names, limits, FK residuals) at 20 targets from random configurations,
+and in the same run Robotics Toolbox 1.5 on the same DH table (built by
+tests/numeric/test_ik_closed.rtb_of): ``ikine_LM`` from a start 0.1 rad from one
+solution (one solution per call), and for the PUMA its analytic ``ikine_a``
+asked for all eight configurations.  Figures are the median time per target
+(best of 3 rounds).  The target of issue 17 is ≤ 100 µs for all solutions; the
+machine is usually shared and loaded (the load average is printed): compare the
+ratios of one run.  This script reports and never fails on a missed target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+TARGET_SECONDS = 100e-6
+ARMS = ["puma560", "ur5e", "articulated-6r-spherical-wrist", "stanford"]
+
+
+def per_call(function, items, repeat: int) -> float:
+    """Median seconds per item, best of 3 rounds of ``repeat`` passes."""
+    best = []
+    for _ in range(3):
+        times = []
+        for item in items:
+            start = time.perf_counter()
+            for _ in range(repeat):
+                function(item)
+            times.append((time.perf_counter() - start) / repeat)
+        best.append(statistics.median(times))
+    return min(best)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=20)
+    args = parser.parse_args()
+    import roboticstoolbox as rtb
+
+    from app.model import load_robot
+    from app.numeric.model import NumericRobot
+    from app.numeric.ik_closed import inverse_kinematics
+    from tests.numeric.test_ik_closed import rtb_of
+
+    warnings.simplefilter("ignore")
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    rng = np.random.default_rng(17)
+    for name in ARMS:
+        robot = load_robot(name)
+        arm, oracle = NumericRobot.from_robot(robot), rtb_of(robot)
+        lower, upper = np.array(arm.limits).T
+        targets = [arm.end_pose(rng.uniform(np.maximum(lower, -2.5), np.minimum(upper, 2.5)).tolist()) for _ in range(20)]
+        counts = [len(inverse_kinematics(arm, T).solutions) for T in targets]
+        ours = per_call(lambda T: inverse_kinematics(arm, T), targets, args.repeat)
+        starts = {id(T): np.array(inverse_kinematics(arm, T).solutions[0].q) + 0.1 for T in targets}
+        theirs = per_call(lambda T: oracle.ikine_LM(T, q0=starts[id(T)], slimit=1, joint_limits=False), targets, args.repeat)
+        verdict = "meets" if ours <= TARGET_SECONDS else "misses"
+        print(f"{name}: all solutions (mean {np.mean(counts):.1f}) {ours * 1e6:.0f} µs per target ({verdict} the 100 µs target); "
+              f"RTB ikine_LM, one solution from 0.1 rad away: {theirs * 1e6:.0f} µs (ours / RTB = {ours / theirs:.2f}; "
+              f"per solution {ours / np.mean(counts) / theirs:.2f})")
+        if name == "puma560":
+            puma = rtb.models.DH.Puma560()
+            lift = np.eye(4)
+            lift[2, 3] = puma.links[0].d  # RTB's PUMA stands on a 0.672 m pedestal; ours starts at the shoulder
+            configs = ("lun", "luf", "ldn", "ldf", "run", "ruf", "rdn", "rdf")
+            analytic = per_call(lambda T: [puma.ikine_a(lift @ T, config=c) for c in configs], targets, args.repeat)
+            print(f"  RTB ikine_a, all eight configurations: {analytic * 1e6:.0f} µs (ours / RTB = {ours / analytic:.2f})")
+
+
+if __name__ == "__main__":
+    main()
