@@ -4,7 +4,7 @@
     dhlab robots
     dhlab derive ROBOT [--dynamics] [--budget SECONDS] [--format text|latex|json]
     dhlab evaluate ROBOT --q 0.1,0.2 [--qd …] [--qdd …] [--format text|json]
-    dhlab ik ROBOT --T r11,r12,…,r44 | --q 0.1,0.2 [--format text|json]
+    dhlab ik ROBOT --T r11,r12,…,r44 | --q 0.1,0.2 | --steps [--format text|json]
     dhlab check ROBOT TARGET ANSWER [--format text|json]
     dhlab export ROBOT --format tex|md|python|c [--output PATH] [--no-dynamics]
     dhlab convert ROBOT --to standard|modified [--format text|json|yaml]
@@ -114,9 +114,10 @@ def _parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--format", choices=["text", "json"], default="text")
     ik = commands.add_parser("ik", help="every inverse-kinematics solution for a target pose (closed form where the arm has one)")
     ik.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
-    target = ik.add_mutually_exclusive_group(required=True)
+    target = ik.add_mutually_exclusive_group()
     target.add_argument("--T", help="the target pose T0^n: 16 numbers row by row (or 12: the last row 0,0,0,1 left out), comma-separated")
     target.add_argument("--q", help="a configuration whose pose is the target, comma-separated")
+    ik.add_argument("--steps", action="store_true", help="print the closed-form derivation as steps (LaTeX, the robot's symbols)")
     ik.add_argument("--format", choices=["text", "json"], default="text")
     check = commands.add_parser("check", help="check an answer against dhlab's derivation")
     check.add_argument("robot", help="built-in id or path to a YAML/JSON spec")
@@ -279,11 +280,15 @@ def command_evaluate(robot_source: str, q: list[float], qd, qdd, output_format: 
     return "\n".join(out)
 
 
-def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, output_format: str) -> str:
+def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, output_format: str, steps: bool = False) -> str:
     from app.numeric.evaluate import compiled_robot
     from app.numeric.ik_closed import inverse_kinematics_answer
 
     robot = load_robot(robot_source)
+    if T is None and q is None:
+        if not steps:
+            raise UsageError("give --T (the target pose), --q (a configuration whose pose is the target) or --steps")
+        return _ik_steps_text(robot, output_format)
     if T is not None:
         if len(T) not in (12, 16):
             raise UsageError(f"--T needs 16 numbers (a 4 × 4 matrix row by row) or 12 (its first three rows), got {len(T)}")
@@ -292,6 +297,10 @@ def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, 
         answer = inverse_kinematics_answer(compiled_robot(robot), T=T, q=q)
     except ValueError as error:
         raise UsageError(str(error)) from None
+    if steps:
+        from app.symbolic.ik_steps import inverse_kinematics_steps
+
+        answer["steps"] = inverse_kinematics_steps(robot)
     if output_format == "json":
         return json.dumps(answer, indent=2)
     count = len(answer["solutions"])
@@ -303,7 +312,18 @@ def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, 
         flags = "" if solution["within_limits"] else "  OUTSIDE the joint limits"
         numbers = ", ".join(f"{v:.6g}" for v in solution["q"])
         out.append(f"{k}. q = [{numbers}]  {branch + '  ' if branch else ''}residual {solution['residual']:.1e}{flags}")
+    if steps:
+        out += ["", _ik_steps_text(robot, "text", answer["steps"])]
     return "\n".join(out)
+
+
+def _ik_steps_text(robot, output_format: str, steps: list[dict] | None = None) -> str:
+    from app.symbolic.ik_steps import inverse_kinematics_steps
+
+    steps = inverse_kinematics_steps(robot) if steps is None else steps
+    if output_format == "json":
+        return json.dumps({"steps": steps}, indent=2)
+    return "\n".join(f"{step['title']}:\n  {step['latex']}" for step in steps)
 
 
 def command_check(robot_source: str, target: str, answer: str, output_format: str) -> str:
@@ -458,7 +478,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "derive":
             output = command_derive(args.robot, args.dynamics, args.format, args.budget)
         elif args.command == "ik":
-            output = command_ik(args.robot, parse_vector(args.T, "T"), parse_vector(args.q, "q"), args.format)
+            output = command_ik(args.robot, parse_vector(args.T, "T"), parse_vector(args.q, "q"), args.format, args.steps)
         elif args.command == "check":
             output = command_check(args.robot, args.target, args.answer, args.format)
         elif args.command == "export":

@@ -154,7 +154,7 @@ def test_ik_takes_a_target_matrix_of_twelve_numbers_with_negative_entries():
 
 
 @pytest.mark.parametrize("args, message", [
-    (["ik", "planar-2r"], "one of the arguments --T --q is required"),
+    (["ik", "planar-2r"], "give --T (the target pose), --q"),
     (["ik", "planar-2r", "--T", "1,0,0"], "--T needs 16 numbers"),
     (["ik", "planar-2r", "--T", "1,0,0,0,0,1,0,0,0,0,2,0"], "not a rotation"),
     (["ik", "planar-2r", "--q", "1,2,3"], "q must have 2 values"),
@@ -162,3 +162,11 @@ def test_ik_takes_a_target_matrix_of_twelve_numbers_with_negative_entries():
 def test_ik_mistakes_are_one_line_and_exit_2(args, message):
     result = run(*args)
     assert result.returncode == 2 and message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_ik_steps_print_the_derivation_in_the_robots_symbols():
+    result = run("ik", "articulated-6r-spherical-wrist", "--steps")
+    assert result.returncode == 0, result.stderr
+    assert "Kinematic decoupling: the wrist centre" in result.stdout and "2 a_{2} a_{3}" in result.stdout
+    both = json.loads(run("ik", "puma560", "--q", "0.3,-0.4,0.5,0.6,0.7,0.8", "--steps", "--format", "json").stdout)
+    assert len(both["solutions"]) == 8 and both["steps"][0]["title"] == "Kinematic decoupling: the wrist centre"

@@ -1,0 +1,177 @@
+"""The closed-form inverse kinematics as steps, in the robot's own symbols (Spong §4.3–4.5).
+
+The same derivation as :mod:`app.numeric.ik_closed` (which finds the structure
+and computes the numbers), written with the robot's DH cells kept symbolic:
+the wrist centre o_c = o + R c, the shoulder equation A cos θ1 + B sin θ1 = C,
+the law of cosines for the elbow, θ2, and the wrist's Euler angles from
+R_3^6 = (R_0^3)ᵀ R, each step as LaTeX like the other derivations, with the
+sets where a formula degenerates named.  An arm without a closed form gets one
+step saying so.
+
+>>> from app.model import load_robot
+>>> steps = inverse_kinematics_steps(load_robot("articulated-6r-spherical-wrist"))
+>>> [s["title"] for s in steps][:3]
+['Kinematic decoupling: the wrist centre', 'Shoulder: θ1', 'Elbow: θ3 by the law of cosines']
+>>> arm_coefficients(load_robot("articulated-6r-spherical-wrist"))["law of cosines"]   # |u(θ3)|² = K + A c3 + B s3
+(a2**2 + a3**2, 2*a2*a3, 0)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import sympy
+
+from app.model.robot import Robot
+from app.numeric.evaluate import compiled_robot
+from app.numeric.ik_closed import ParallelAxes, Planar, SphericalWrist, structure_of
+from app.symbolic.kinematics import rot_x, rot_z, trans_x, trans_z
+from app.symbolic.notation import Notation
+
+_ELEMENTARY = {"Rz": rot_z, "Rx": rot_x, "Tz": trans_z, "Tx": trans_x}
+E_Z = sympy.Matrix([0, 0, 1])
+
+
+def _step(title: str, latex: str) -> dict:
+    return {"title": title, "latex": latex}
+
+
+def _simple(matrix: sympy.Matrix) -> sympy.Matrix:
+    return matrix.applyfunc(lambda e: sympy.trigsimp(sympy.expand(e)))
+
+
+def symbolic_chain(robot: Robot) -> tuple[list[sympy.Matrix], list[sympy.Symbol], list[tuple[sympy.Symbol, sympy.Expr]]]:
+    """C_0 … C_n of the joint chain (app.numeric.ik_closed.joint_chain) with the DH cells symbolic, the symbols of the
+    driven motions (q_i itself when θ_i = q_i or d_i = q_i, else θ_i or d_i), and each (symbol, its value in q)."""
+    constants, current, symbols, offsets = [], sympy.eye(4), [], []
+    q = robot.joint_variables
+    for joint in robot.joints:
+        driven = "Rz" if joint.type == "R" else "Tz"
+        for motion in joint.row.motions(robot.convention):
+            if motion.kind != driven:
+                current = current * _ELEMENTARY[motion.kind](motion.value)
+                continue
+            constants.append(current)
+            current = sympy.eye(4)
+            if motion.value == q[joint.index - 1]:
+                symbols.append(q[joint.index - 1])
+            else:
+                name = "theta" if joint.type == "R" else "d"
+                symbols.append(sympy.Symbol(f"{name}_{joint.index}", real=True))
+                offsets.append((symbols[-1], motion.value))
+    constants.append(current)
+    return constants, symbols, offsets
+
+
+def _motion(kind: str, v: sympy.Expr) -> sympy.Matrix:
+    return rot_z(v) if kind == "R" else trans_z(v)
+
+
+def _inverse(T: sympy.Matrix) -> sympy.Matrix:
+    R, p = T[:3, :3], T[:3, 3]
+    return sympy.Matrix(sympy.BlockMatrix([[R.T, -R.T * p], [sympy.zeros(1, 3), sympy.ones(1, 1)]]))
+
+
+def _apply(T: sympy.Matrix, p: sympy.Matrix) -> sympy.Matrix:
+    return T[:3, :3] * p + T[:3, 3]
+
+
+def _wrist_centre(C: list[sympy.Matrix]) -> sympy.Matrix:
+    """The point where axes 4 and 5 meet (axis 6 passes through it too), in the frame after Z_3."""
+    F4, F5 = C[3], C[3] * C[4]
+    p4, u4, p5, u5 = F4[:3, 3], F4[:3, 2], F5[:3, 3], F5[:3, 2]
+    cosine = sympy.trigsimp((u4.T * u5)[0])
+    lam = sympy.trigsimp((((p5 - p4).T * u4)[0] - ((p5 - p4).T * u5)[0] * cosine) / (1 - cosine**2))
+    return _simple(p4 + lam * u4)
+
+
+def _cos_sin_coefficients(expr: sympy.Expr, angle: sympy.Symbol) -> tuple[sympy.Expr, sympy.Expr, sympy.Expr]:
+    """(K, A, B) with expr = K + A cos(angle) + B sin(angle)."""
+    c, s = sympy.Symbol("_c"), sympy.Symbol("_s")
+    poly = sympy.expand(sympy.expand_trig(expr).subs({sympy.cos(angle): c, sympy.sin(angle): s}))
+    poly = sympy.expand(poly.subs(s**2, 1 - c**2))
+    A, B = poly.coeff(c, 1).coeff(s, 0), poly.coeff(s, 1).coeff(c, 0)
+    K = sympy.expand(poly - A * c - B * s)
+    return sympy.trigsimp(K), sympy.trigsimp(A), sympy.trigsimp(B)
+
+
+def arm_coefficients(robot: Robot) -> dict[str, Any]:
+    """The symbolic pieces of the derivation for a six-axis arm with a spherical wrist after an elbow
+    (what the steps show): the wrist centre c in the tool frame, the shoulder's (A, B, C) in the wrist
+    centre's coordinates x_c, y_c, z_c, the law of cosines |u(θ3)|² = K + A cos θ3 + B sin θ3, the
+    forearm u(θ3) and the wrist centre in the plane of axis 2 (θ2 = atan2 of it − atan2 of u)."""
+    C, v, _ = symbolic_chain(robot)
+    centre = _wrist_centre(C)
+    tool = _simple(_apply(_inverse(C[3] * C[4] * C[5] * C[6]), centre))
+    xc, yc, zc = sympy.symbols("x_c y_c z_c", real=True)
+    p = _simple(_apply(_inverse(C[0]), sympy.Matrix([xc, yc, zc])))
+    n = _simple(C[1][:3, 2])
+    u = _simple(_apply(C[2] * _motion("R", v[2]), centre))
+    height = sympy.trigsimp(u[2] + (n.T * C[1][:3, 3])[0])
+    shoulder = (sympy.expand(n[0] * p[0] + n[1] * p[1]), sympy.expand(n[0] * p[1] - n[1] * p[0]), sympy.expand(height - n[2] * p[2]))
+    plane = _simple(_apply(_inverse(C[1]) * rot_z(-v[0]), p))  # the wrist centre seen from the frame of axis 2
+    return {"centre in tool": tool, "shoulder": shoulder, "law of cosines": _cos_sin_coefficients(u[0] ** 2 + u[1] ** 2, v[2]),
+            "forearm": u, "plane": plane}
+
+
+def inverse_kinematics_steps(robot: Robot) -> list[dict]:
+    """The derivation as steps ({title, latex}); one step naming the method when there is no closed form here."""
+    structure = structure_of(compiled_robot(robot))
+    if not isinstance(structure, SphericalWrist) or structure.chain.kinds[2] != "R":
+        kind = {Planar: "a planar arm", ParallelAxes: "axes 2, 3, 4 parallel (the UR family)",
+                SphericalWrist: "a spherical wrist after a boom (the Stanford arm)"}.get(type(structure))
+        text = (f"\\text{{The closed form of {kind} is computed numerically (POST /api/ik); its steps are not written out yet.}}"
+                if kind else "\\text{No closed form for this structure: damped least squares from many seeds (POST /api/ik).}")
+        return [_step("Inverse kinematics", text)]
+    C, v, offsets = symbolic_chain(robot)
+    notation = Notation(v)
+    latex = notation.latex
+    parts = arm_coefficients(robot)
+    c = parts["centre in tool"]
+    r = sympy.Matrix(3, 3, lambda i, j: sympy.Symbol(f"r_{i + 1}{j + 1}", real=True))
+    o = sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
+    centre = _simple(o + r * c)
+    steps = [_step("Kinematic decoupling: the wrist centre",
+                   "o_c = o + R\\,c,\\quad c = " + notation.matrix_latex(c) + "\\;\\Rightarrow\\; "
+                   "\\begin{bmatrix} x_c \\\\ y_c \\\\ z_c \\end{bmatrix} = " + notation.matrix_latex(centre))]
+    A, B, Cc = parts["shoulder"]
+    t1, t2, t3 = v[:3]
+    steps.append(_step("Shoulder: θ1",
+                       f"{latex(A * sympy.cos(t1) + B * sympy.sin(t1))} = {latex(Cc)}\\;\\Rightarrow\\; "
+                       f"\\theta_1 = \\operatorname{{atan2}}\\left({latex(B)}, {latex(A)}\\right) \\pm "
+                       f"\\operatorname{{atan2}}\\left(\\sqrt{{{latex(A**2 + B**2 - Cc**2)}}}, {latex(Cc)}\\right)"
+                       "\\quad\\text{(shoulder right and left; the wrist centre on axis 1: } "
+                       f"{latex(A)} = {latex(B)} = 0\\text{{, θ1 is free)}}"))
+    p1 = parts["plane"]
+    K, A3, B3 = parts["law of cosines"]
+    r2 = p1[0] ** 2 + p1[1] ** 2  # r² of the wrist centre in the plane of axis 2, left as a sum of squares
+    if B3 == 0:
+        elbow = (f"D = \\frac{{{latex(r2)} - \\left({latex(K)}\\right)}}{{{latex(A3)}}} = \\cos\\theta_3,\\quad "
+                 f"\\theta_3 = \\operatorname{{atan2}}\\left(\\pm\\sqrt{{1 - D^2}}, D\\right)")
+    else:
+        elbow = (f"{latex(K + A3 * sympy.cos(t3) + B3 * sympy.sin(t3))} = {latex(r2)},\\quad "
+                 f"\\theta_3 = \\operatorname{{atan2}}\\left({latex(B3)}, {latex(A3)}\\right) \\pm \\arccos\\frac{{{latex(r2)} - "
+                 f"\\left({latex(K)}\\right)}}{{\\sqrt{{{latex(A3**2 + B3**2)}}}}}")
+    steps.append(_step("Elbow: θ3 by the law of cosines",
+                       "|u(\\theta_3)|^2 = r^2:\\quad " + elbow + "\\quad\\text{(elbow up and down; } D = \\pm 1 \\text{: stretched or folded, one solution)}"))
+    u = parts["forearm"]
+    steps.append(_step("θ2",
+                       f"\\theta_2 = \\operatorname{{atan2}}\\left({latex(p1[1])}, {latex(p1[0])}\\right) - "
+                       f"\\operatorname{{atan2}}\\left({latex(u[1])}, {latex(u[0])}\\right)"))
+    t4, t5, t6 = v[3:]
+    E = _simple((rot_z(t4) * C[4] * rot_z(t5) * C[5] * rot_z(t6))[:3, :3])
+    R03 = (C[0] * rot_z(t1) * C[1] * rot_z(t2) * C[2] * rot_z(t3) * C[3])[:3, :3]  # the frame of axis 4
+    # standard DH: the frame before Z_4 is frame 3; modified: frame 3 turned by the start of row 4 (R_x(α_3))
+    left = "\\left(R_0^3\\right)^T R" if robot.convention == "standard" else "\\left(R_0^3 R_x(\\alpha_3)\\right)^T R"
+    if C[6][:3, :3] != sympy.eye(3):
+        left += "\\,R_{C_6}^T"
+    steps.append(_step("Wrist: R_3^6 and its Euler angles",
+                       f"M = {left},\\quad " + ("R_0^3" if robot.convention == "standard" else "R_0^3 R_x(\\alpha_3)") + " = " + notation.matrix_latex(_simple(R03)) + ",\\quad M = " + notation.matrix_latex(E)))
+    steps.append(_step("θ5, θ4, θ6",
+                       f"M_{{33}} = {latex(E[2, 2])}\\;\\Rightarrow\\;\\theta_5 \\text{{ (two roots: the wrist flip)}};\\quad "
+                       f"\\theta_4 \\text{{ from }} (M_{{13}}, M_{{23}}) = ({latex(E[0, 2])}, {latex(E[1, 2])}),\\quad "
+                       f"\\theta_6 \\text{{ from }} (M_{{31}}, M_{{32}}) = ({latex(E[2, 0])}, {latex(E[2, 1])})"
+                       "\\quad\\text{(}s_5 = 0\\text{: axes 4 and 6 aligned, only } \\theta_4 \\pm \\theta_6 \\text{ is determined)}"))
+    if offsets:
+        steps.append(_step("Joint variables", ",\\quad ".join(f"{latex(s)} = {latex(value)}" for s, value in offsets)))
+    return steps

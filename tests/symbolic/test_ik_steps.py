@@ -1,0 +1,76 @@
+"""The inverse kinematics as steps (app.symbolic.ik_steps): the symbolic pieces against Spong's closed forms and
+against numbers from an independent forward kinematics (tests/numeric/numeric_support.Reference)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy
+
+from app.model import load_robot
+from app.symbolic.ik_steps import arm_coefficients, inverse_kinematics_steps
+from tests.numeric.numeric_support import Reference
+
+ARMS = ["articulated-6r-spherical-wrist", "puma560", "abb-irb120"]
+
+
+def test_the_articulated_arm_gives_spongs_formulas():
+    robot = load_robot("articulated-6r-spherical-wrist")
+    parts = arm_coefficients(robot)
+    a2, a3, d6 = sympy.symbols("a2 a3 d6", real=True)
+    xc, yc = sympy.symbols("x_c y_c", real=True)
+    assert list(parts["centre in tool"]) == [0, 0, -d6]  # o_c = o − d6 R k (Spong eq. 4.8)
+    assert parts["law of cosines"] == (a2**2 + a3**2, 2 * a2 * a3, 0)  # D = (r² + s² − a2² − a3²) / (2 a2 a3) = c3
+    assert parts["shoulder"] == (-yc, xc, 0)  # x_c s1 − y_c c1 = 0: θ1 = atan2(y_c, x_c) or + π
+    latex = " ".join(step["latex"] for step in inverse_kinematics_steps(robot))
+    assert "D = \\frac" in latex and "2 a_{2} a_{3}" in latex and "o_{x} - d_{6} r_{13}" in latex
+
+
+def test_the_puma_law_of_cosines_has_its_offsets():
+    # r² = K + A c3 + B s3 with K = a2² + a3² + d4², A = 2 a2 a3, B = ∓2 a2 d4 (Craig §4.7, the PUMA's a3 and d4)
+    K, A, B = (float(x) for x in arm_coefficients(load_robot("puma560"))["law of cosines"])
+    a2, a3, d4 = 0.4318, 0.0203, 0.4318
+    assert K == pytest.approx(a2**2 + a3**2 + d4**2, abs=1e-12)
+    assert A == pytest.approx(2 * a2 * a3, abs=1e-12) and abs(B) == pytest.approx(2 * a2 * d4, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_every_symbolic_piece_holds_at_the_numbers_of_an_independent_forward_kinematics(name):
+    robot = load_robot(name)
+    reference = Reference(robot)
+    parts = arm_coefficients(robot)
+    values = {sympy.Symbol(k, real=True): v for k, v in robot.parameters.items()}
+    xc, yc, zc = sympy.symbols("x_c y_c z_c", real=True)
+    theta = sympy.symbols("theta_1:7", real=True)
+    q_symbols = robot.joint_variables
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q = rng.uniform(-1.2, 1.2, 6)
+        T = reference.frames(q)[-1]
+        c = np.array([float(x.xreplace(values)) for x in parts["centre in tool"]])
+        centre = T[:3, :3] @ c + T[:3, 3]
+        # the DH angles of this robot at q (θ2 = q2 − π/2 for the IRB 120)
+        dh = [float(j.row.theta.xreplace(values).xreplace(dict(zip(q_symbols, q)))) for j in robot.joints]
+        at = {xc: centre[0], yc: centre[1], zc: centre[2], **values}
+        for i, symbol in enumerate(q_symbols):
+            at[symbol] = dh[i]
+            at[theta[i]] = dh[i]
+        A, B, C = (float(sympy.sympify(x).xreplace(at)) for x in parts["shoulder"])
+        assert A * math.cos(dh[0]) + B * math.sin(dh[0]) == pytest.approx(C, abs=1e-12)
+        # the wrist centre's distance from axis 2, squared, from the reference frames: axis 2 is z of frame 1 (standard DH)
+        frame1 = reference.frames(q)[0]
+        d = centre - frame1[:3, 3]
+        r2 = float(d @ d - (d @ frame1[:3, 2]) ** 2)
+        K, A3, B3 = (float(sympy.sympify(x).xreplace(at)) for x in parts["law of cosines"])
+        assert K + A3 * math.cos(dh[2]) + B3 * math.sin(dh[2]) == pytest.approx(r2, abs=1e-12)
+        plane = [float(x.xreplace(at)) for x in parts["plane"]]
+        forearm = [float(x.xreplace(at)) for x in parts["forearm"]]
+        theta2 = math.atan2(plane[1], plane[0]) - math.atan2(forearm[1], forearm[0])
+        assert math.remainder(theta2 - dh[1], 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_arms_without_written_steps_say_how_they_are_solved():
+    assert "numerically" in inverse_kinematics_steps(load_robot("ur5e"))[0]["latex"]
+    assert "No closed form" in inverse_kinematics_steps(load_robot("panda"))[0]["latex"]
