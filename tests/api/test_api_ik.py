@@ -77,3 +77,12 @@ def test_bad_shapes_are_refused_by_the_schema(client):
     assert_problem(client.post("/api/ik", json={"robot": "puma560", "T": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}), 422)
     assert_problem(client.post("/api/ik", json={"robot": "puma560", "q": ["a"] * 6}), 422)
     assert_problem(client.post("/api/ik", json={"robot": "no-such-robot", "q": [0.0]}), 404, loc=["robot"])
+
+
+def test_steps_come_from_the_worker_pool_in_the_robots_symbols(client):
+    answer = client.post("/api/ik", json={"robot": "articulated-6r-spherical-wrist", "q": [0.3, 0.5, -1.0, 0.2, 0.8, 0.1], "steps": True}).json()
+    assert len(answer["solutions"]) == 8
+    titles = [step["title"] for step in answer["steps"]]
+    assert titles[0] == "Kinematic decoupling: the wrist centre" and "Elbow: θ3 by the law of cosines" in titles
+    assert "2 a_{2} a_{3}" in " ".join(step["latex"] for step in answer["steps"])
+    assert "steps" not in client.post("/api/ik", json={"robot": "planar-2r", "q": [0.1, 0.2]}).json()

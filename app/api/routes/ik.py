@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
+from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, Strict
 
 from app.api.problems import ProblemError
 from app.api.robot_input import robot_from_request
-from app.api.schemas import Number, RobotInput, problem_responses
+from app.api.schemas import Number, RobotInput, Step, problem_responses
+from app.model.robot import Robot
 from app.numeric.evaluate import compiled_robot
 from app.numeric.ik_closed import inverse_kinematics_answer
+from app.symbolic.ik_steps import inverse_kinematics_steps
 
 router = APIRouter(prefix="/api", tags=["evaluate"])
 
@@ -28,6 +31,7 @@ class IKRequest(BaseModel):
     T: list[Row] | None = Field(default=None, min_length=4, max_length=4, description="the target pose T0^n, 4 × 4 (give T or q)")
     q: list[Number] | None = Field(default=None, min_length=1, max_length=8, description="a configuration whose pose is the target (give T or q)")
     parameters: dict[str, Number] | None = Field(default=None, max_length=200, description="override parameter values")
+    steps: Annotated[bool, Strict()] = Field(default=False, description="also the closed-form derivation as steps, in the robot's symbols (symbolic: in the worker pool, with the derivation time limit)")
 
 
 class IKSolutionModel(BaseModel):
@@ -44,21 +48,30 @@ class IKResponse(BaseModel):
     structure: str
     degenerate: list[str] = Field(description="one note per degenerate set the target lies on (empty in general position)")
     solutions: list[IKSolutionModel]
+    steps: list[Step] | None = Field(default=None, description="with \"steps\": true: the derivation (app.symbolic.ik_steps)")
 
 
-@router.post("/ik", response_model=IKResponse, responses=problem_responses(400, 404, 413, 422))
-def inverse_kinematics(body: IKRequest) -> JSONResponse:
-    """Every configuration whose pose is T (or the pose of q): in closed form for a six-axis arm with a spherical wrist
-    or with axes 2, 3, 4 parallel (the UR family) and for planar 2R/3R arms (kinematic decoupling, from the robot's own DH table), else damped least squares from many
-    seeds with duplicates merged.  Each solution has its branch names, a joint-limits flag and its residual."""
-    robot = robot_from_request(body.robot)
-    if (body.T is None) == (body.q is None):
-        message = "give exactly one of T (the target pose) and q (a configuration whose pose is the target)"
-        raise ProblemError(422, message, [{"loc": ["body"], "msg": message}])
+def _solve(robot: Robot, body: IKRequest) -> dict[str, Any]:
     try:
         arm = compiled_robot(robot, body.parameters)
-        answer = inverse_kinematics_answer(arm, T=body.T, q=body.q)
+        return inverse_kinematics_answer(arm, T=body.T, q=body.q)
     except ValueError as error:
         where = "T" if body.T is not None and str(error).startswith("T") else "q" if body.q is not None and str(error).startswith("q") else "body"
         raise ProblemError(422, str(error), [{"loc": [where], "msg": str(error)}]) from None
+
+
+@router.post("/ik", response_model=IKResponse, response_model_exclude_none=True, responses=problem_responses(400, 404, 413, 422, 503, 504))
+async def inverse_kinematics(body: IKRequest, request: Request) -> JSONResponse:
+    """Every configuration whose pose is T (or the pose of q): in closed form for a six-axis arm with a spherical wrist
+    or with axes 2, 3, 4 parallel (the UR family) and for planar 2R/3R arms (kinematic decoupling, from the robot's own DH table), else damped least squares from many
+    seeds with duplicates merged.  Each solution has its branch names, a joint-limits flag and its residual."""
+    robot = await run_in_threadpool(robot_from_request, body.robot)
+    if (body.T is None) == (body.q is None):
+        message = "give exactly one of T (the target pose) and q (a configuration whose pose is the target)"
+        raise ProblemError(422, message, [{"loc": ["body"], "msg": message}])
+    answer = await run_in_threadpool(_solve, robot, body)  # milliseconds (closed form) to a second (numeric seeds)
+    if body.steps:
+        service = request.app.state.derivations
+        limit = service.settings.derive_timeout
+        answer["steps"] = await service.run_task("ik-steps", inverse_kinematics_steps, (robot,), limit, "the inverse-kinematics steps")
     return JSONResponse(answer)
