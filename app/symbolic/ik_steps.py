@@ -1,4 +1,4 @@
-"""The closed-form inverse kinematics as steps, in the robot's own symbols (Spong §4.3–4.5).
+r"""The closed-form inverse kinematics as steps, in the robot's own symbols (Spong §4.3–4.5).
 
 The same derivation as :mod:`app.numeric.ik_closed` (which finds the structure
 and computes the numbers), written with the robot's DH cells kept symbolic:
@@ -12,6 +12,9 @@ step saying so.
 >>> steps = inverse_kinematics_steps(load_robot("articulated-6r-spherical-wrist"))
 >>> [s["title"] for s in steps][:3]
 ['Kinematic decoupling: the wrist centre', 'Shoulder: θ1', 'Elbow: θ3 by the law of cosines']
+>>> D = r"D = \frac{x_{w}^{2} + y_{w}^{2} - \left(l_{1}^{2} + l_{2}^{2}\right)}{2 l_{1} l_{2}}"   # the planar 2R's D
+>>> inverse_kinematics_steps(load_robot("planar-2r"))[1]["latex"].startswith(D)
+True
 >>> arm_coefficients(load_robot("articulated-6r-spherical-wrist"))["law of cosines"]   # |u(θ3)|² = K + A c3 + B s3
 (a2**2 + a3**2, 2*a2*a3, 0)
 """
@@ -101,27 +104,87 @@ def arm_coefficients(robot: Robot) -> dict[str, Any]:
     centre's coordinates x_c, y_c, z_c, the law of cosines |u(θ3)|² = K + A cos θ3 + B sin θ3, the
     forearm u(θ3) and the wrist centre in the plane of axis 2 (θ2 = atan2 of it − atan2 of u)."""
     C, v, _ = symbolic_chain(robot)
+    boom = robot.joints[2].type == "P"
     centre = _wrist_centre(C)
     tool = _simple(_apply(_inverse(C[3] * C[4] * C[5] * C[6]), centre))
     xc, yc, zc = sympy.symbols("x_c y_c z_c", real=True)
     p = _simple(_apply(_inverse(C[0]), sympy.Matrix([xc, yc, zc])))
     n = _simple(C[1][:3, 2])
-    u = _simple(_apply(C[2] * _motion("R", v[2]), centre))
+    u = _simple(_apply(C[2] * _motion("P" if boom else "R", v[2]), centre))
     height = sympy.trigsimp(u[2] + (n.T * C[1][:3, 3])[0])
     shoulder = (sympy.expand(n[0] * p[0] + n[1] * p[1]), sympy.expand(n[0] * p[1] - n[1] * p[0]), sympy.expand(height - n[2] * p[2]))
     plane = _simple(_apply(_inverse(C[1]) * rot_z(-v[0]), p))  # the wrist centre seen from the frame of axis 2
-    return {"centre in tool": tool, "shoulder": shoulder, "law of cosines": _cos_sin_coefficients(u[0] ** 2 + u[1] ** 2, v[2]),
-            "forearm": u, "plane": plane}
+    reach = sympy.expand(u[0] ** 2 + u[1] ** 2)
+    parts = {"centre in tool": tool, "shoulder": shoulder, "forearm": u, "plane": plane}
+    if boom:  # |u(d3)|² = a d3² + b d3 + c
+        parts["boom"] = tuple(sympy.expand(reach).coeff(v[2], k) for k in (2, 1, 0))
+    else:
+        parts["law of cosines"] = _cos_sin_coefficients(reach, v[2])
+    return parts
+
+
+def planar_coefficients(robot: Robot) -> dict[str, Any]:
+    """The planar 2R/3R pieces: the point the first two joints place (the tool, or axis 3) in the tool frame, the law
+    of cosines |u(θ2)|² = K + A cos θ2 + B sin θ2 and u(θ2), the second link seen from axis 1."""
+    C, v, _ = symbolic_chain(robot)
+    n = len(v)
+    in_tool = sympy.zeros(3, 1) if n == 2 else _simple(_apply(_inverse(C[3]), sympy.zeros(3, 1)))
+    u = _simple(_apply(C[1] * rot_z(v[1]), C[2][:3, 3]))
+    return {"point in tool": in_tool, "law of cosines": _cos_sin_coefficients(sympy.expand(u[0] ** 2 + u[1] ** 2), v[1]), "link": u}
+
+
+def _law_of_cosines(latex, r2: sympy.Expr, K: sympy.Expr, A: sympy.Expr, B: sympy.Expr, angle: sympy.Symbol, index: int) -> str:
+    """D = (r² − K)/A = cos θ with θ = atan2(±√(1 − D²), D) when B = 0 (Spong's form), else the general root."""
+    if B == 0:
+        return (f"D = \\frac{{{latex(r2)} - \\left({latex(K)}\\right)}}{{{latex(A)}}} = \\cos\\theta_{index},\\quad "
+                f"\\theta_{index} = \\operatorname{{atan2}}\\left(\\pm\\sqrt{{1 - D^2}}, D\\right)")
+    return (f"{latex(K + A * sympy.cos(angle) + B * sympy.sin(angle))} = {latex(r2)},\\quad "
+            f"\\theta_{index} = \\operatorname{{atan2}}\\left({latex(B)}, {latex(A)}\\right) \\pm \\arccos\\frac{{{latex(r2)} - "
+            f"\\left({latex(K)}\\right)}}{{\\sqrt{{{latex(A**2 + B**2)}}}}}")
+
+
+def planar_steps(robot: Robot) -> list[dict]:
+    """Planar 2R/3R: the point, the law of cosines for θ2 (elbow up and down), θ1, and θ3 closing the rotation."""
+    C, v, offsets = symbolic_chain(robot)
+    notation = Notation(v)
+    latex = notation.latex
+    parts = planar_coefficients(robot)
+    r = sympy.Matrix(3, 3, lambda i, j: sympy.Symbol(f"r_{i + 1}{j + 1}", real=True))
+    o = sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
+    x, y = sympy.symbols("x_w y_w", real=True)
+    steps = []
+    if len(v) == 3:
+        point = _simple(o + r * parts["point in tool"])
+        steps.append(_step("The wrist point (axis 3)", "\\begin{bmatrix} x_w \\\\ y_w \\end{bmatrix} = "
+                           + notation.matrix_latex(point[:2, :])))
+    else:
+        steps.append(_step("The target point", "x_w = o_x,\\quad y_w = o_y"))
+    p = _simple(_apply(_inverse(C[0]), sympy.Matrix([x, y, 0])))
+    K, A, B = parts["law of cosines"]
+    r2 = p[0] ** 2 + p[1] ** 2
+    steps.append(_step("Elbow: θ2 by the law of cosines", _law_of_cosines(latex, r2, K, A, B, v[1], 2)
+                       + "\\quad\\text{(elbow up and down; } D = \\pm 1 \\text{: stretched or folded, one solution)}"))
+    u = parts["link"]
+    steps.append(_step("θ1", f"\\theta_1 = \\operatorname{{atan2}}\\left({latex(p[1])}, {latex(p[0])}\\right) - "
+                             f"\\operatorname{{atan2}}\\left({latex(u[1])}, {latex(u[0])}\\right)"))
+    if len(v) == 3:
+        M = _simple((C[0] * rot_z(v[0]) * C[1] * rot_z(v[1]) * C[2])[:3, :3].T * r * C[3][:3, :3].T)
+        steps.append(_step("θ3: the rest of the rotation about z",
+                           f"\\theta_3 = \\operatorname{{atan2}}\\left({latex(M[1, 0])}, {latex(M[0, 0])}\\right)"))
+    if offsets:
+        steps.append(_step("Joint variables", ",\\quad ".join(f"{latex(s)} = {latex(value)}" for s, value in offsets)))
+    return steps
 
 
 def inverse_kinematics_steps(robot: Robot) -> list[dict]:
     """The derivation as steps ({title, latex}); one step naming the method when there is no closed form here."""
     structure = structure_of(compiled_robot(robot))
-    if not isinstance(structure, SphericalWrist) or structure.chain.kinds[2] != "R":
-        kind = {Planar: "a planar arm", ParallelAxes: "axes 2, 3, 4 parallel (the UR family)",
-                SphericalWrist: "a spherical wrist after a boom (the Stanford arm)"}.get(type(structure))
-        text = (f"\\text{{The closed form of {kind} is computed numerically (POST /api/ik); its steps are not written out yet.}}"
-                if kind else "\\text{No closed form for this structure: damped least squares from many seeds (POST /api/ik).}")
+    if isinstance(structure, Planar):
+        return planar_steps(robot)
+    if not isinstance(structure, SphericalWrist):
+        text = ("\\text{The closed form of axes 2, 3, 4 parallel (the UR family) is computed numerically (POST /api/ik); its steps are not written out yet.}"
+                if isinstance(structure, ParallelAxes) else
+                "\\text{No closed form for this structure: damped least squares from many seeds (POST /api/ik).}")
         return [_step("Inverse kinematics", text)]
     C, v, offsets = symbolic_chain(robot)
     notation = Notation(v)
@@ -143,17 +206,22 @@ def inverse_kinematics_steps(robot: Robot) -> list[dict]:
                        "\\quad\\text{(shoulder right and left; the wrist centre on axis 1: } "
                        f"{latex(A)} = {latex(B)} = 0\\text{{, θ1 is free)}}"))
     p1 = parts["plane"]
-    K, A3, B3 = parts["law of cosines"]
     r2 = p1[0] ** 2 + p1[1] ** 2  # r² of the wrist centre in the plane of axis 2, left as a sum of squares
-    if B3 == 0:
-        elbow = (f"D = \\frac{{{latex(r2)} - \\left({latex(K)}\\right)}}{{{latex(A3)}}} = \\cos\\theta_3,\\quad "
-                 f"\\theta_3 = \\operatorname{{atan2}}\\left(\\pm\\sqrt{{1 - D^2}}, D\\right)")
+    if "boom" in parts:
+        a, b, c3 = parts["boom"]
+        if b == 0:  # d3 = ±√((r² − c)/a): Spong's d3 = √(r² + s²) and its negative
+            root = f"\\pm {latex(sympy.sqrt(sympy.expand(r2 - c3) / a))}"
+        else:
+            root = (f"\\frac{{-\\left({latex(b)}\\right) \\pm \\sqrt{{{latex(b**2)} - 4 \\left({latex(a)}\\right)"
+                    f"\\left({latex(c3)} - r^2\\right)}}}}{{2 \\left({latex(a)}\\right)}}")
+        steps.append(_step("Boom: d3 from the reach",
+                           f"|u(d_3)|^2 = r^2:\\quad {latex(a * t3**2 + b * t3 + c3)} = {latex(r2)}\\;\\Rightarrow\\; {latex(t3)} = {root}"
+                           "\\quad\\text{(the boom forward and reversed: } d_3 < 0 \\text{ lies outside the limits)}"))
     else:
-        elbow = (f"{latex(K + A3 * sympy.cos(t3) + B3 * sympy.sin(t3))} = {latex(r2)},\\quad "
-                 f"\\theta_3 = \\operatorname{{atan2}}\\left({latex(B3)}, {latex(A3)}\\right) \\pm \\arccos\\frac{{{latex(r2)} - "
-                 f"\\left({latex(K)}\\right)}}{{\\sqrt{{{latex(A3**2 + B3**2)}}}}}")
-    steps.append(_step("Elbow: θ3 by the law of cosines",
-                       "|u(\\theta_3)|^2 = r^2:\\quad " + elbow + "\\quad\\text{(elbow up and down; } D = \\pm 1 \\text{: stretched or folded, one solution)}"))
+        K, A3, B3 = parts["law of cosines"]
+        steps.append(_step("Elbow: θ3 by the law of cosines",
+                           "|u(\\theta_3)|^2 = r^2:\\quad " + _law_of_cosines(latex, r2, K, A3, B3, t3, 3)
+                           + "\\quad\\text{(elbow up and down; } D = \\pm 1 \\text{: stretched or folded, one solution)}"))
     u = parts["forearm"]
     steps.append(_step("θ2",
                        f"\\theta_2 = \\operatorname{{atan2}}\\left({latex(p1[1])}, {latex(p1[0])}\\right) - "

@@ -10,10 +10,10 @@ import pytest
 import sympy
 
 from app.model import load_robot
-from app.symbolic.ik_steps import arm_coefficients, inverse_kinematics_steps
+from app.symbolic.ik_steps import arm_coefficients, inverse_kinematics_steps, planar_coefficients
 from tests.numeric.numeric_support import Reference
 
-ARMS = ["articulated-6r-spherical-wrist", "puma560", "abb-irb120"]
+ARMS = ["articulated-6r-spherical-wrist", "puma560", "abb-irb120", "stanford"]
 
 
 def test_the_articulated_arm_gives_spongs_formulas():
@@ -52,7 +52,7 @@ def test_every_symbolic_piece_holds_at_the_numbers_of_an_independent_forward_kin
         c = np.array([float(x.xreplace(values)) for x in parts["centre in tool"]])
         centre = T[:3, :3] @ c + T[:3, 3]
         # the DH angles of this robot at q (θ2 = q2 − π/2 for the IRB 120)
-        dh = [float(j.row.theta.xreplace(values).xreplace(dict(zip(q_symbols, q)))) for j in robot.joints]
+        dh = [float((j.row.theta if j.type == "R" else j.row.d).xreplace(values).xreplace(dict(zip(q_symbols, q)))) for j in robot.joints]
         at = {xc: centre[0], yc: centre[1], zc: centre[2], **values}
         for i, symbol in enumerate(q_symbols):
             at[symbol] = dh[i]
@@ -63,8 +63,13 @@ def test_every_symbolic_piece_holds_at_the_numbers_of_an_independent_forward_kin
         frame1 = reference.frames(q)[0]
         d = centre - frame1[:3, 3]
         r2 = float(d @ d - (d @ frame1[:3, 2]) ** 2)
-        K, A3, B3 = (float(sympy.sympify(x).xreplace(at)) for x in parts["law of cosines"])
-        assert K + A3 * math.cos(dh[2]) + B3 * math.sin(dh[2]) == pytest.approx(r2, abs=1e-12)
+        if "boom" in parts:  # a d3² + b d3 + c = r², d3 = q3
+            a, b, c0 = (float(sympy.sympify(x).xreplace(at)) for x in parts["boom"])
+            d3 = float(robot.joints[2].row.d.xreplace(values).xreplace(dict(zip(q_symbols, q))))
+            assert a * d3**2 + b * d3 + c0 == pytest.approx(r2, abs=1e-12)
+        else:
+            K, A3, B3 = (float(sympy.sympify(x).xreplace(at)) for x in parts["law of cosines"])
+            assert K + A3 * math.cos(dh[2]) + B3 * math.sin(dh[2]) == pytest.approx(r2, abs=1e-12)
         plane = [float(x.xreplace(at)) for x in parts["plane"]]
         forearm = [float(x.xreplace(at)) for x in parts["forearm"]]
         theta2 = math.atan2(plane[1], plane[0]) - math.atan2(forearm[1], forearm[0])
@@ -74,3 +79,22 @@ def test_every_symbolic_piece_holds_at_the_numbers_of_an_independent_forward_kin
 def test_arms_without_written_steps_say_how_they_are_solved():
     assert "numerically" in inverse_kinematics_steps(load_robot("ur5e"))[0]["latex"]
     assert "No closed form" in inverse_kinematics_steps(load_robot("panda"))[0]["latex"]
+
+
+def test_the_planar_arms_give_spongs_two_link_solution():
+    l1, l2, l3 = sympy.symbols("l1 l2 l3", real=True)
+    q2 = sympy.Symbol("q2", real=True)
+    parts = planar_coefficients(load_robot("planar-2r"))
+    assert parts["law of cosines"] == (l1**2 + l2**2, 2 * l1 * l2, 0)  # D = (x² + y² − l1² − l2²) / (2 l1 l2)
+    assert sympy.simplify(parts["link"] - sympy.Matrix([l1 + l2 * sympy.cos(q2), l2 * sympy.sin(q2), 0])) == sympy.zeros(3, 1)
+    assert list(planar_coefficients(load_robot("planar-3r"))["point in tool"]) == [-l3, 0, 0]  # x_w = x − l3 cos φ
+    titles = [s["title"] for s in inverse_kinematics_steps(load_robot("planar-2r-remote"))]
+    assert titles[-1] == "Joint variables"  # θ2 = q2 − q1
+
+
+def test_the_stanford_boom_is_d3_squared_equal_to_r_squared():
+    d2 = sympy.Symbol("d2", real=True)
+    xc, yc = sympy.symbols("x_c y_c", real=True)
+    parts = arm_coefficients(load_robot("stanford"))
+    assert parts["boom"] == (1, 0, 0)  # d3 = ±√(r² + s²) (Spong §4.4)
+    assert parts["shoulder"] == (yc, -xc, d2)  # the shoulder offset d2: y_c c1 − x_c s1 = d2
