@@ -359,3 +359,44 @@ def test_any_table_with_a_spherical_wrist_after_an_elbow_is_solved_in_closed_for
         for solution in result.solutions:
             assert np.abs(ref.frames(solution.q)[-1] - T).max() < 1e-9
         assert min(distance(arm, s.q, q) for s in result.solutions) < 1e-7
+
+
+def test_random_tables_never_crash_and_every_answer_reaches_the_target():
+    """Random 1–6 joint tables (R and P, twists of π/2 or not, offsets, coupled drives θ_i = q_i − q_{i−1}): closed form
+    or numeric, every solution reaches T on the task rows and a closed-form answer contains the generating q."""
+    rng = np.random.default_rng(2026)
+    closed = 0
+    for trial in range(40):
+        planar = trial % 4 == 0  # every fourth: a planar 2R/3R (offsets, couplings) that has a closed form
+        n = int(rng.integers(2, 4)) if planar else int(rng.integers(1, 7))
+        joints = []
+        for i in range(1, n + 1):
+            kind = "R" if planar or rng.random() < 0.8 else "P"
+            twist = "0" if planar else str(float(rng.choice([0.0, math.pi / 2, -math.pi / 2, rng.uniform(-3, 3)])))
+            a = float(rng.uniform(0.2, 0.8)) if planar else float(rng.choice([0.0, rng.uniform(-0.5, 0.5)]))
+            joint = {"type": kind, "q": f"q{i}", "a": str(a), "alpha": twist}
+            if kind == "R":
+                coupled = i > 1 and rng.random() < 0.2
+                joint.update(theta=f"q{i} - q{i - 1}" if coupled else f"q{i} + {float(rng.uniform(-1, 1))!r}",
+                             d=str(float(rng.choice([0.0, rng.uniform(-0.5, 0.5)]))), limits=[-math.pi, math.pi])
+            else:
+                joint.update(d=f"q{i} + 0.1", theta=str(float(rng.choice([0.0, math.pi / 2]))), limits=[0.0, 1.0])
+            joints.append(joint)
+        convention = "standard" if planar else str(rng.choice(["standard", "modified"]))  # a modified 2R ends at its elbow
+        robot = load_robot({"name": "random", "convention": convention, "joints": joints, "parameters": {}})
+        arm, ref = NumericRobot.from_robot(robot), Reference(robot)
+        lower, upper = np.array(arm.limits).T
+        q = rng.uniform(lower, upper)
+        T = ref.frames(q)[-1]
+        result = inverse_kinematics(arm, T, hint=q)
+        assert result.solutions, (trial, joints)
+        closed += result.method == "closed-form"
+        rows = list(arm.task_rows)
+        for solution in result.solutions:
+            assert all(math.isfinite(x) for x in solution.q) and math.isfinite(solution.residual)
+            reached = ref.frames(solution.q)[-1]
+            position = [r for r in rows if r < 3]
+            assert np.abs(reached[position, 3] - T[position, 3]).max(initial=0.0) < 1e-9, (trial, joints, solution)
+        if result.method == "closed-form":
+            assert min(distance(arm, s.q, q) for s in result.solutions) < 1e-7
+    assert closed >= 10  # the planar ones (at least)
