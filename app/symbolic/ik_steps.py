@@ -133,6 +133,83 @@ def planar_coefficients(robot: Robot) -> dict[str, Any]:
     return {"point in tool": in_tool, "law of cosines": _cos_sin_coefficients(sympy.expand(u[0] ** 2 + u[1] ** 2), v[1]), "link": u}
 
 
+def _pose_symbols() -> tuple[sympy.Matrix, sympy.Matrix]:
+    """R = [r_ij] and o = (o_x, o_y, o_z): the target pose T in symbols."""
+    r = sympy.Matrix(3, 3, lambda i, j: sympy.Symbol(f"r_{i + 1}{j + 1}", real=True))
+    return r, sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
+
+
+def parallel_axes_coefficients(robot: Robot) -> dict[str, Any]:
+    """The UR-family pieces (axes 2, 3, 4 parallel), in the target's symbols r_ij, o and the DH angles: the wrist
+    point w on axis 6 (tool frame), the shoulder's (A, B, C) in w's coordinates, θ5's equation (A, B, C),
+    θ6 = atan2(m) − atan2(a), the point of axis 4 in the plane of axis 2, and its law of cosines (K, A, B)."""
+    C, v, _ = symbolic_chain(robot)
+    t1, t2, t3, t4, t5, t6 = v
+    r, o = _pose_symbols()
+    T = sympy.Matrix(sympy.BlockMatrix([[r, o], [sympy.zeros(1, 3), sympy.ones(1, 1)]]))
+    in_tool = _simple(_apply(_inverse(C[6]), sympy.zeros(3, 1)))
+    xw, yw, zw = sympy.symbols("x_w y_w z_w", real=True)
+    p = _simple(_apply(_inverse(C[0]), sympy.Matrix([xw, yw, zw])))
+    n = _simple(C[1][:3, 2])
+    rest = C[2] * rot_z(t3) * C[3] * rot_z(t4) * C[4] * rot_z(t5) * C[5]
+    height = sympy.trigsimp(sympy.expand(rest[2, 3] + (n.T * C[1][:3, 3])[0]))
+    shoulder = (sympy.expand(n[0] * p[0] + n[1] * p[1]), sympy.expand(n[0] * p[1] - n[1] * p[0]), sympy.expand(height - n[2] * p[2]))
+    before2 = C[0] * rot_z(t1) * C[1]
+    sigma = C[2][2, 2] * C[3][2, 2]
+    k = sympy.Matrix([0, 0, 1])
+    f, g = C[4][:3, :3].T * k, C[5][:3, :3] * k
+    d = _simple(before2[:3, :3].T * r * C[6][:3, :3].T * k)  # axis 6 seen from the frame of axis 2
+    wrist = (sympy.expand(f[0] * g[0] + f[1] * g[1]), sympy.expand(f[1] * g[0] - f[0] * g[1]), sympy.expand(sigma * d[2] - f[2] * g[2]))
+    m = _simple(C[5][:3, :3].T * rot_z(-t5)[:3, :3] * (sigma * f))
+    a = _simple(C[6][:3, :3] * r.T * before2[:3, 2])
+    after4 = T * _inverse(rot_z(t5) * C[5] * rot_z(t6) * C[6]) * _inverse(C[4])
+    point4 = _apply(_inverse(before2), after4[:3, 3]).applyfunc(sympy.expand)  # long: expanded, not trigsimp'd
+    u = _simple(_apply(C[2] * rot_z(t3), C[3][:3, 3]))
+    return {"wrist point in tool": in_tool, "shoulder": shoulder, "wrist": wrist, "theta6": (m, a), "axis 4 point": point4,
+            "law of cosines": _cos_sin_coefficients(sympy.expand(u[0] ** 2 + u[1] ** 2), t3), "forearm": u}
+
+
+def parallel_axes_steps(robot: Robot) -> list[dict]:
+    """Axes 2, 3, 4 parallel: θ1 from the wrist point's height along axis 2, θ5 from axis 6's direction, θ6, then the
+    planar θ3 (law of cosines), θ2 and θ4 (Hawkins' solution of the UR arms, from the robot's own table)."""
+    C, v, offsets = symbolic_chain(robot)
+    t1, t2, t3, t4, t5, t6 = v
+    notation = Notation(v)
+    latex = notation.latex
+    parts = parallel_axes_coefficients(robot)
+    r, o = _pose_symbols()
+    point = _simple(o + r * parts["wrist point in tool"])
+    steps = [_step("The wrist point on axis 6", "w = o + R\\,c,\\quad c = " + notation.matrix_latex(parts["wrist point in tool"])
+                   + "\\;\\Rightarrow\\; \\begin{bmatrix} x_w \\\\ y_w \\\\ z_w \\end{bmatrix} = " + notation.matrix_latex(point))]
+    A, B, Cc = parts["shoulder"]
+    steps.append(_step("Shoulder: θ1 (w keeps its height along the parallel axes)",
+                       f"{latex(A * sympy.cos(t1) + B * sympy.sin(t1))} = {latex(Cc)}\\;\\Rightarrow\\; "
+                       f"\\theta_1 = \\operatorname{{atan2}}\\left({latex(B)}, {latex(A)}\\right) \\pm "
+                       f"\\operatorname{{atan2}}\\left(\\sqrt{{{latex(A**2 + B**2 - Cc**2)}}}, {latex(Cc)}\\right)"))
+    A5, B5, C5 = parts["wrist"]
+    steps.append(_step("θ5: axis 6's direction along the parallel axes",
+                       f"{latex(A5 * sympy.cos(t5) + B5 * sympy.sin(t5))} = {latex(C5)}\\quad\\text{{(two roots: the wrist up and down)}}"))
+    m, a = parts["theta6"]
+    steps.append(_step("θ6: the parallel axes seen from the tool",
+                       f"\\theta_6 = \\operatorname{{atan2}}\\left({latex(m[1])}, {latex(m[0])}\\right) - "
+                       f"\\operatorname{{atan2}}\\left({latex(a[1])}, {latex(a[0])}\\right)"
+                       "\\quad\\text{(}s_5 = 0\\text{: axis 6 parallel to axes 2, 3, 4, θ6 is free)}"))
+    p4 = parts["axis 4 point"]
+    x4, y4 = sympy.symbols("x_4 y_4", real=True)
+    K, A3, B3 = parts["law of cosines"]
+    steps.append(_step("The point of axis 4, in the plane of the parallel axes",
+                       f"x_4 = {latex(p4[0])},\\quad y_4 = {latex(p4[1])}"))
+    steps.append(_step("Elbow: θ3 by the law of cosines", _law_of_cosines(latex, x4**2 + y4**2, K, A3, B3, t3, 3)
+                       + "\\quad\\text{(elbow up and down)}"))
+    u = parts["forearm"]
+    steps.append(_step("θ2 and θ4", f"\\theta_2 = \\operatorname{{atan2}}\\left(y_4, x_4\\right) - "
+                                    f"\\operatorname{{atan2}}\\left({latex(u[1])}, {latex(u[0])}\\right),\\quad "
+                                    "\\theta_4 = \\text{the rest of the rotation about the parallel axes}"))
+    if offsets:
+        steps.append(_step("Joint variables", ",\\quad ".join(f"{latex(s)} = {latex(value)}" for s, value in offsets)))
+    return steps
+
+
 def _law_of_cosines(latex, r2: sympy.Expr, K: sympy.Expr, A: sympy.Expr, B: sympy.Expr, angle: sympy.Symbol, index: int) -> str:
     """D = (r² − K)/A = cos θ with θ = atan2(±√(1 − D²), D) when B = 0 (Spong's form), else the general root."""
     if B == 0:
@@ -181,10 +258,10 @@ def inverse_kinematics_steps(robot: Robot) -> list[dict]:
     structure = structure_of(compiled_robot(robot))
     if isinstance(structure, Planar):
         return planar_steps(robot)
+    if isinstance(structure, ParallelAxes):
+        return parallel_axes_steps(robot)
     if not isinstance(structure, SphericalWrist):
-        text = ("\\text{The closed form of axes 2, 3, 4 parallel (the UR family) is computed numerically (POST /api/ik); its steps are not written out yet.}"
-                if isinstance(structure, ParallelAxes) else
-                "\\text{No closed form for this structure: damped least squares from many seeds (POST /api/ik).}")
+        text = "\\text{No closed form for this structure: damped least squares from many seeds (POST /api/ik).}"
         return [_step("Inverse kinematics", text)]
     C, v, offsets = symbolic_chain(robot)
     notation = Notation(v)

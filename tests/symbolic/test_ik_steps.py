@@ -77,7 +77,7 @@ def test_every_symbolic_piece_holds_at_the_numbers_of_an_independent_forward_kin
 
 
 def test_arms_without_written_steps_say_how_they_are_solved():
-    assert "numerically" in inverse_kinematics_steps(load_robot("ur5e"))[0]["latex"]
+    assert inverse_kinematics_steps(load_robot("ur5e"))[0]["title"] == "The wrist point on axis 6"
     assert "No closed form" in inverse_kinematics_steps(load_robot("panda"))[0]["latex"]
 
 
@@ -98,3 +98,40 @@ def test_the_stanford_boom_is_d3_squared_equal_to_r_squared():
     parts = arm_coefficients(load_robot("stanford"))
     assert parts["boom"] == (1, 0, 0)  # d3 = ±√(r² + s²) (Spong §4.4)
     assert parts["shoulder"] == (yc, -xc, d2)  # the shoulder offset d2: y_c c1 − x_c s1 = d2
+
+
+@pytest.mark.parametrize("name", ["ur5e", "ur20"])
+def test_the_ur_steps_hold_at_the_numbers_of_an_independent_forward_kinematics(name):
+    from app.symbolic.ik_steps import parallel_axes_coefficients
+
+    robot = load_robot(name)
+    reference = Reference(robot)
+    parts = parallel_axes_coefficients(robot)
+    q_symbols = robot.joint_variables  # UR tables drive θ_i = q_i
+    r = {sympy.Symbol(f"r_{i + 1}{j + 1}", real=True): (i, j) for i in range(3) for j in range(3)}
+    o = sympy.symbols("o_x o_y o_z", real=True)
+    xw, yw, zw = sympy.symbols("x_w y_w z_w", real=True)
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        q = rng.uniform(-2.5, 2.5, 6)
+        T = reference.frames(q)[-1]
+        w = T[:3, :3] @ np.array([float(x) for x in parts["wrist point in tool"]]) + T[:3, 3]
+        at = {**{s: T[i, j] for s, (i, j) in r.items()}, **dict(zip(o, T[:3, 3])), xw: w[0], yw: w[1], zw: w[2],
+              **dict(zip(q_symbols, q))}
+
+        def number(expr):
+            return float(sympy.sympify(expr).xreplace(at))
+
+        A, B, C = map(number, parts["shoulder"])
+        assert A * math.cos(q[0]) + B * math.sin(q[0]) == pytest.approx(C, abs=1e-12)
+        A5, B5, C5 = map(number, parts["wrist"])
+        assert A5 * math.cos(q[4]) + B5 * math.sin(q[4]) == pytest.approx(C5, abs=1e-12)
+        m, a = parts["theta6"]
+        theta6 = math.atan2(number(m[1]), number(m[0])) - math.atan2(number(a[1]), number(a[0]))
+        assert math.remainder(theta6 - q[5], 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+        x4, y4 = number(parts["axis 4 point"][0]), number(parts["axis 4 point"][1])
+        K, A3, B3 = map(number, parts["law of cosines"])
+        assert K + A3 * math.cos(q[2]) + B3 * math.sin(q[2]) == pytest.approx(x4**2 + y4**2, abs=1e-12)
+        u = parts["forearm"]
+        theta2 = math.atan2(y4, x4) - math.atan2(number(u[1]), number(u[0]))
+        assert math.remainder(theta2 - q[1], 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
