@@ -9,7 +9,9 @@ and in the same run Robotics Toolbox 1.5 on the same DH table (built by
 tests/numeric/test_ik_closed.rtb_of): ``ikine_LM`` from a start 0.1 rad from one
 solution (one solution per call), and for the PUMA its analytic ``ikine_a``
 asked for all eight configurations.  Figures are the median time per target
-(best of 3 rounds).  The target of issue 17 is ≤ 100 µs for all solutions; the
+(best of 3 rounds).  Then the derivation as steps (``app.symbolic.ik_steps``)
+of each arm, cold: in a fresh Python process, imports done before the clock
+starts (the issue's target: ≤ 5 s for a six-axis arm).  The target of issue 17 is ≤ 100 µs for all solutions; the
 machine is usually shared and loaded (the load average is printed): compare the
 ratios of one run.  This script reports and never fails on a missed target.
 """
@@ -81,6 +83,28 @@ def main() -> None:
             configs = ("lun", "luf", "ldn", "ldf", "run", "ruf", "rdn", "rdf")
             analytic = per_call(lambda T: [puma.ikine_a(lift @ T, config=c) for c in configs], targets, args.repeat)
             print(f"  RTB ikine_a, all eight configurations: {analytic * 1e6:.0f} µs (ours / RTB = {ours / analytic:.2f})")
+    cold_steps()
+
+
+COLD_STEPS = """
+import time
+from app.model import load_robot
+from app.symbolic.ik_steps import inverse_kinematics_steps
+robot = load_robot({robot!r})
+start = time.perf_counter()
+inverse_kinematics_steps(robot)
+print(time.perf_counter() - start)
+"""
+
+
+def cold_steps() -> None:
+    import subprocess
+
+    for name in ARMS:
+        result = subprocess.run([sys.executable, "-c", COLD_STEPS.format(robot=name)], capture_output=True, text=True, cwd=ROOT, timeout=300)
+        seconds = float(result.stdout.strip().splitlines()[-1]) if result.returncode == 0 else float("nan")
+        verdict = "meets" if seconds <= 5.0 else "misses"
+        print(f"{name}: the IK derivation as steps, cold: {seconds:.2f} s ({verdict} the 5 s target)")
 
 
 if __name__ == "__main__":
