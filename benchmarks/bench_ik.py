@@ -56,8 +56,8 @@ def main() -> None:
     import roboticstoolbox as rtb
 
     from app.model import load_robot
-    from app.numeric.model import NumericRobot
     from app.numeric.ik_closed import inverse_kinematics
+    from app.numeric.model import NumericRobot
     from tests.numeric.test_ik_closed import rtb_of
 
     warnings.simplefilter("ignore")
@@ -69,9 +69,10 @@ def main() -> None:
         lower, upper = np.array(arm.limits).T
         targets = [arm.end_pose(rng.uniform(np.maximum(lower, -2.5), np.minimum(upper, 2.5)).tolist()) for _ in range(20)]
         counts = [len(inverse_kinematics(arm, T).solutions) for T in targets]
-        ours = per_call(lambda T: inverse_kinematics(arm, T), targets, args.repeat)
+        ours = per_call(lambda T, arm=arm: inverse_kinematics(arm, T), targets, args.repeat)
         starts = {id(T): np.array(inverse_kinematics(arm, T).solutions[0].q) + 0.1 for T in targets}
-        theirs = per_call(lambda T: oracle.ikine_LM(T, q0=starts[id(T)], slimit=1, joint_limits=False), targets, args.repeat)
+        theirs = per_call(lambda T, oracle=oracle, starts=starts: oracle.ikine_LM(T, q0=starts[id(T)], slimit=1, joint_limits=False),
+                          targets, args.repeat)
         verdict = "meets" if ours <= TARGET_SECONDS else "misses"
         print(f"{name}: all solutions (mean {np.mean(counts):.1f}) {ours * 1e6:.0f} µs per target ({verdict} the 100 µs target); "
               f"RTB ikine_LM, one solution from 0.1 rad away: {theirs * 1e6:.0f} µs (ours / RTB = {ours / theirs:.2f}; "
@@ -81,7 +82,7 @@ def main() -> None:
             lift = np.eye(4)
             lift[2, 3] = puma.links[0].d  # RTB's PUMA stands on a 0.672 m pedestal; ours starts at the shoulder
             configs = ("lun", "luf", "ldn", "ldf", "run", "ruf", "rdn", "rdf")
-            analytic = per_call(lambda T: [puma.ikine_a(lift @ T, config=c) for c in configs], targets, args.repeat)
+            analytic = per_call(lambda T, puma=puma, lift=lift, configs=configs: [puma.ikine_a(lift @ T, config=c) for c in configs], targets, args.repeat)
             print(f"  RTB ikine_a, all eight configurations: {analytic * 1e6:.0f} µs (ours / RTB = {ours / analytic:.2f})")
     cold_steps()
 
@@ -101,7 +102,7 @@ def cold_steps() -> None:
     import subprocess
 
     for name in ARMS:
-        result = subprocess.run([sys.executable, "-c", COLD_STEPS.format(robot=name)], capture_output=True, text=True, cwd=ROOT, timeout=300)
+        result = subprocess.run([sys.executable, "-c", COLD_STEPS.format(robot=name)], capture_output=True, text=True, cwd=ROOT, timeout=300, check=False)
         seconds = float(result.stdout.strip().splitlines()[-1]) if result.returncode == 0 else float("nan")
         verdict = "meets" if seconds <= 5.0 else "misses"
         print(f"{name}: the IK derivation as steps, cold: {seconds:.2f} s ({verdict} the 5 s target)")

@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import math
 import weakref
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -735,14 +735,14 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
 
 def _descend(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> np.ndarray | None:
     """Damped steps from q toward T, almost undamped (Newton) once close; None when the run stalls far away."""
-    small = 0
+    small, residual = 0, math.inf
     for iteration in range(NUMERIC_ITERATIONS):
-        step = ik_step(arm, q, T, DAMPING if iteration == 0 or step.residual > 1e-3 else 1e-6)
-        q = step.q
-        small = small + 1 if step.residual < 1e-12 else 0
+        step = ik_step(arm, q, T, DAMPING if residual > 1e-3 else 1e-6)
+        q, residual = step.q, step.residual
+        small = small + 1 if residual < 1e-12 else 0
         if small == 2:  # the residual is a linear prediction: one more step confirms it (and polishes q)
             break
-        if iteration >= 30 and step.residual > 1e-2:
+        if iteration >= 30 and residual > 1e-2:
             return None  # stuck (a limit, a singularity) far from the target: another seed will do better
     return q if np.all(np.isfinite(q)) else None
 

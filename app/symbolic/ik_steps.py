@@ -144,7 +144,7 @@ def parallel_axes_coefficients(robot: Robot) -> dict[str, Any]:
     point w on axis 6 (tool frame), the shoulder's (A, B, C) in w's coordinates, θ5's equation (A, B, C),
     θ6 = atan2(m) − atan2(a), the point of axis 4 in the plane of axis 2, and its law of cosines (K, A, B)."""
     C, v, _ = symbolic_chain(robot)
-    t1, t2, t3, t4, t5, t6 = v
+    t1, _, t3, t4, t5, t6 = v
     r, o = _pose_symbols()
     T = sympy.Matrix(sympy.BlockMatrix([[r, o], [sympy.zeros(1, 3), sympy.ones(1, 1)]]))
     in_tool = _simple(_apply(_inverse(C[6]), sympy.zeros(3, 1)))
@@ -172,8 +172,8 @@ def parallel_axes_coefficients(robot: Robot) -> dict[str, Any]:
 def parallel_axes_steps(robot: Robot) -> list[dict]:
     """Axes 2, 3, 4 parallel: θ1 from the wrist point's height along axis 2, θ5 from axis 6's direction, θ6, then the
     planar θ3 (law of cosines), θ2 and θ4 (Hawkins' solution of the UR arms, from the robot's own table)."""
-    C, v, offsets = symbolic_chain(robot)
-    t1, t2, t3, t4, t5, t6 = v
+    _, v, offsets = symbolic_chain(robot)
+    t1, t3, t5 = v[0], v[2], v[4]
     notation = Notation(v)
     latex = notation.latex
     parts = parallel_axes_coefficients(robot)

@@ -10,7 +10,11 @@ import pytest
 import sympy
 
 from app.model import load_robot
-from app.symbolic.ik_steps import arm_coefficients, inverse_kinematics_steps, planar_coefficients
+from app.symbolic.ik_steps import (
+    arm_coefficients,
+    inverse_kinematics_steps,
+    planar_coefficients,
+)
 from tests.numeric.numeric_support import Reference
 
 ARMS = ["articulated-6r-spherical-wrist", "puma560", "abb-irb120", "stanford"]
@@ -119,7 +123,7 @@ def test_the_ur_steps_hold_at_the_numbers_of_an_independent_forward_kinematics(n
         at = {**{s: T[i, j] for s, (i, j) in r.items()}, **dict(zip(o, T[:3, 3])), xw: w[0], yw: w[1], zw: w[2],
               **dict(zip(q_symbols, q))}
 
-        def number(expr):
+        def number(expr, at=at):
             return float(sympy.sympify(expr).xreplace(at))
 
         A, B, C = map(number, parts["shoulder"])
