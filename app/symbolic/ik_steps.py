@@ -174,7 +174,7 @@ def parallel_axes_steps(robot: Robot) -> list[dict]:
     planar θ3 (law of cosines), θ2 and θ4 (Hawkins' solution of the UR arms, from the robot's own table)."""
     _, v, offsets = symbolic_chain(robot)
     t1, t3, t5 = v[0], v[2], v[4]
-    notation = Notation(v)
+    notation = Notation(v, robot.numbers)
     latex = notation.latex
     parts = parallel_axes_coefficients(robot)
     r, o = _pose_symbols()
@@ -223,7 +223,7 @@ def _law_of_cosines(latex, r2: sympy.Expr, K: sympy.Expr, A: sympy.Expr, B: symp
 def planar_steps(robot: Robot) -> list[dict]:
     """Planar 2R/3R: the point, the law of cosines for θ2 (elbow up and down), θ1, and θ3 closing the rotation."""
     C, v, offsets = symbolic_chain(robot)
-    notation = Notation(v)
+    notation = Notation(v, robot.numbers)
     latex = notation.latex
     parts = planar_coefficients(robot)
     r = sympy.Matrix(3, 3, lambda i, j: sympy.Symbol(f"r_{i + 1}{j + 1}", real=True))
@@ -264,7 +264,7 @@ def inverse_kinematics_steps(robot: Robot) -> list[dict]:
         text = "\\text{No closed form for this structure: damped least squares from many seeds (POST /api/ik).}"
         return [_step("Inverse kinematics", text)]
     C, v, offsets = symbolic_chain(robot)
-    notation = Notation(v)
+    notation = Notation(v, robot.numbers)
     latex = notation.latex
     parts = arm_coefficients(robot)
     c = parts["centre in tool"]
