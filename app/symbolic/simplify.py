@@ -163,48 +163,46 @@ def _to_expr(trig: _TrigPolynomial, poly: object) -> sympy.Expr:
     return poly.as_expr().xreplace(trig.back)
 
 
-_TR10I_LONGEST = 16  # terms: TR10i's pairwise search grows fast (89 terms: 56 s; a 7-axis arm with skew twists)
+_TR10I_TERMS = 8  # above this many terms TR10i's pairwise search is slow (89 terms: 56 s): hashing alone
 
 
 def sum_of_angles(expr: sympy.Expr) -> sympy.Expr:
-    """Combine products of cos/sin into cos/sin of sums (c1c2 − s1s2 → c12) until nothing changes; a long sum
-    by :func:`combine_angle_sums` (the same result on every built-in arm's frames, in linear time).
+    """Combine products of cos/sin into cos/sin of sums (c1c2 − s1s2 → c12) until nothing changes.
+
+    A sum's pairs are found by hashing: each term k·r·cos x·cos y finds its partner ±k·r·sin x·sin y (and
+    k·r·sin x·cos y its partner ±k·r·cos x·sin y) by a dictionary look-up, not by trying every pair of terms
+    as sympy's ``TR10i`` does, so long sums (a six-axis D(q), a 7-axis arm's T0^7) combine in linear time;
+    repeated until nothing changes.  ``TR10i`` then finishes a short result (√3/2-coefficients of π/3 twists
+    and other rarer patterns).  A single term goes to ``TR10i`` alone (hashing would expand its products).
+    Every built-in arm's kinematics answer is identical to TR10i's alone, at a quarter to half of its time
+    for twists of π/3 (the Kinova Jaco: 7.2 s → 3.4 s).
 
     >>> from sympy import cos, sin, symbols
-    >>> q1, q2 = symbols("q1 q2", real=True)
+    >>> q1, q2, q3, q4, a = symbols("q1 q2 q3 q4 a", real=True)
     >>> sum_of_angles(cos(q1)*cos(q2) - sin(q1)*sin(q2))
     cos(q1 + q2)
+    >>> sum_of_angles(a*cos(q2)*cos(q3)*cos(q4) - a*sin(q2)*sin(q3)*cos(q4) - a*sin(q2 + q3)*sin(q4))
+    a*cos(q2 + q3 + q4)
     """
-    if len(sympy.Add.make_args(expr)) > _TR10I_LONGEST:
-        return combine_angle_sums(expr)
+    if len(sympy.Add.make_args(expr)) > 1:
+        for _ in range(4 * _MAX_TR10I_ROUNDS):
+            combined = _combine_pairs(expr)
+            if combined == expr:
+                break
+            expr = combined
+        if len(sympy.Add.make_args(expr)) > _TR10I_TERMS:
+            return expr
+    return _tr10i_rounds(expr)
+
+
+def _tr10i_rounds(expr: sympy.Expr) -> sympy.Expr:
+    """sympy's TR10i (sum-of-angles by trying every pair of terms) until nothing changes."""
     for _ in range(_MAX_TR10I_ROUNDS):
         combined = TR10i(expr)
         if combined == expr:
             break
         expr = combined
     return expr
-
-
-_TR10I_TERMS = 8  # above this many terms TR10i's pairwise search is slow: combine_angle_sums alone
-
-
-def combine_angle_sums(expr: sympy.Expr) -> sympy.Expr:
-    """Sum-of-angles form by hashing: each term k·r·cos x·cos y finds its partner ±k·r·sin x·sin y (and
-    k·r·sin x·cos y its partner ±k·r·cos x·sin y) by a dictionary look-up, not by trying every pair of
-    terms as ``TR10i`` does, so long sums (a six-axis D(q)) combine in linear time; repeated until
-    nothing changes, then ``TR10i`` finishes a short result (√3/2-coefficients and other rarer patterns).
-
-    >>> from sympy import cos, sin, symbols
-    >>> q2, q3, q4, a = symbols("q2 q3 q4 a", real=True)
-    >>> combine_angle_sums(a*cos(q2)*cos(q3)*cos(q4) - a*sin(q2)*sin(q3)*cos(q4) - a*sin(q2 + q3)*sin(q4))
-    a*cos(q2 + q3 + q4)
-    """
-    for _ in range(4 * _MAX_TR10I_ROUNDS):
-        combined = _combine_pairs(expr)
-        if combined == expr:
-            break
-        expr = combined
-    return sum_of_angles(expr) if len(sympy.Add.make_args(expr)) <= _TR10I_TERMS else expr
 
 
 def _split_term(term: sympy.Expr) -> tuple[sympy.Expr, tuple, tuple]:
@@ -355,7 +353,7 @@ class TrigRing:
 
     def textbook_expr(self, poly: object) -> sympy.Expr:
         """The same as :meth:`to_expr`, fast for long polynomials: the sum-of-angles pairs of
-        :func:`combine_angle_sums` are found on the reduced polynomial's own terms (angles as integer
+        :func:`sum_of_angles` are found on the reduced polynomial's own terms (angles as integer
         vectors over the ring's angles), and the expression is built once at the end."""
         trig = self._trig
         R = trig.ring
@@ -389,7 +387,7 @@ class TrigRing:
                 value *= sympy.cos(argument) if name == "cos" else sympy.sin(argument)
             result.append(value)
         expr = sympy.Add(*result)
-        return sum_of_angles(expr) if len(result) <= _TR10I_TERMS else expr
+        return _tr10i_rounds(expr) if len(result) <= _TR10I_TERMS else expr  # its pairs are combined already
 
     def reduced_expr(self, poly: object) -> sympy.Expr:
         """The expression of ``poly`` reduced modulo s² + c² = 1 (cos/sin of single angles, s of degree ≤ 1)."""
