@@ -191,18 +191,18 @@ def test_pinocchio_gravity_from_robot():
     np.testing.assert_allclose(model.gravity.angular, [0.0, 0.0, 0.0])
 
 
-@pytest.mark.xfail(strict=False, reason="known RTB 1.5 bug: modified DH, prismatic first joint")
+@pytest.mark.xfail(strict=True, reason="known RTB 1.5 bug: modified DH, prismatic first joint")
 def test_rtb_mdh_prismatic_first_joint_bug():
-    """Documents the RTB bug the oracle guards against. XPASS means RTB fixed
+    """Documents the RTB bug the oracle guards against. Strict: an XPASS fails the suite, which means RTB fixed
     it and the OracleUnsupported guard in tests/oracles.py can be relaxed."""
     r = _lone_slider("modified", [0.0, 0.0, -9.81])
     robot = o.rtb_robot(r)
     np.testing.assert_allclose(robot.inertia([0.3]), [[2.0]], atol=1e-9)  # RTB gives [[0]]
 
 
-@pytest.mark.xfail(strict=False, reason="known RTB 1.5 bug: standard DH, prismatic joint 1, gravity off z")
+@pytest.mark.xfail(strict=True, reason="known RTB 1.5 bug: standard DH, prismatic joint 1, gravity off z")
 def test_rtb_dh_prismatic_first_joint_sideways_gravity_bug():
-    """XPASS means RTB fixed it and that OracleUnsupported case can go."""
+    """Strict: an XPASS fails the suite, which means RTB fixed it and that OracleUnsupported case can go."""
     rng = np.random.default_rng(11)
     r = o.random_robot(rng, 2, "standard", types="PR", gravity=[3.0, -2.0, -9.0])
     q = rng.uniform(-2, 2, 2)

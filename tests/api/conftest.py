@@ -16,10 +16,6 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
-def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: a symbolic derivation that takes several seconds (deselect with -m 'not slow')")
-
-
 @pytest.fixture
 def client(tmp_path):
     """A TestClient over a fresh app (2 workers, 60 s limit), its own cache directory."""

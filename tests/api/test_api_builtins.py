@@ -388,8 +388,7 @@ def test_check_accepts_dhlab_answers_and_refutes_wrong_ones(service, robot_id):
     requests = []
     for target, entry, refute in targets:
         requests.append((target, entry, True))
-        # a wrong answer to a bare-symbol entry (cartesian-3p T[1,4] = d3) is a known bug (test_known_api_bugs.py)
-        if refute and not read_back(entry).is_Symbol:
+        if refute:
             requests.append((target, entry, False))
     with concurrent.futures.ThreadPoolExecutor(max_workers=4) as pool:
         futures = [pool.submit(client.post, "/api/check",

@@ -94,7 +94,7 @@ def _planar_2r_value(text: str, point: dict[str, float]) -> float:
 
 def same_answer(request, actual: dict, expected: dict) -> bool:
     """Equal answers; for /api/check, the counterexample may be another valid one (which one depends on the worker
-    process, see test_known_api_bugs.py): it must be there exactly when expected, and its numbers right."""
+    process that searched for it): it must be there exactly when expected, and its numbers right."""
     _, path, body = request
     if path == "/api/evaluate" and isinstance(actual, dict) and "frames" in actual and isinstance(expected, dict):
         try:  # to round-off: the robot's compiled kernel may answer one and the direct algorithms the other

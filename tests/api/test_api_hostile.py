@@ -1,9 +1,7 @@
 """Hostile and malformed requests: each answers a 4xx RFC 9457 problem document, fast, never a 500 or a hang.
 
 Spec problems carry their location relative to the spec (``["joints", 1, "a"]``,
-0-based like the JSON document), as docs/contract.md, "Errors" says.  Where the
-location is not what the contract asks, the test here checks the status and
-the document only, and tests/api/test_known_api_bugs.py states the contract.
+0-based like the JSON document), as docs/contract.md, "Errors" says.
 """
 
 from __future__ import annotations

@@ -1,8 +1,7 @@
 """Regression tests for bugs found by tests/api and since fixed (commits 3764ef3 and 4607609).
 
-Each was first written as a strict xfail in tests/api/test_known_api_bugs.py; the
-reproduction is kept in its docstring ("Was: ...").  Bugs still open are in
-tests/api/test_known_api_bugs.py.
+Each was first written as a strict xfail (in a file of known bugs, removed once they were all fixed); the
+reproduction is kept in its docstring ("Was: ...").  A bug found later is written here the same way.
 """
 
 from __future__ import annotations

@@ -16,10 +16,6 @@ if str(ROOT) not in sys.path:  # so that `tests.oracles` and `tests.symbolic.sup
     sys.path.insert(0, str(ROOT))
 
 
-def pytest_configure(config):
-    config.addinivalue_line("markers", "slow: a symbolic derivation that takes several seconds (deselect with -m 'not slow')")
-
-
 @pytest.fixture(scope="session")
 def builtin():
     """builtin(robot_id) -> the loaded Robot (cached)."""
