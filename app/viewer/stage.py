@@ -24,10 +24,12 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import math
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Awaitable, Callable
 
 import viser
+from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage, SetCameraUpDirectionMessage
 
 from app.classroom.bus import Envelope
 from app.model.robot import Robot
@@ -38,25 +40,90 @@ log = logging.getLogger("dhlab.viewer")
 
 
 class ServerCamera:
-    """The camera of every client of one viser server, and of the clients still to come."""
+    """The camera of every client of one viser server, and of the clients still to come.
+
+    Each change is one broadcast message (viser's ``SetCamera*Message``, the one a client's own
+    :class:`viser.CameraHandle` would send it), so it rides in each client's frame with the scene update;
+    the broadcast buffer keeps the latest of each, which a client that connects later gets on connecting.  Setting every client's ``CameraHandle`` instead cost three messages (numpy
+    work and a frame of their own) per client per change.  The semantics are ``CameraHandle``'s: setting
+    ``position`` alone moves ``look_at`` with it; a value equal to the current one sends nothing.
+    """
 
     def __init__(self, server: viser.ViserServer):
         self._server = server
+        self._broadcast = broadcaster(server)
+        self._position: tuple[float, float, float] | None = None
+        self._look_at: tuple[float, float, float] | None = None
+        self._up: tuple[float, float, float] | None = None
 
-    def _set(self, name: str, initial: str, value: tuple) -> None:
-        setattr(self._server.initial_camera, initial, value)
-        for client in self._server.get_clients().values():
-            setattr(client.camera, name, value)
+    @property
+    def position(self) -> tuple[float, float, float]:
+        return self._position if self._position is not None else tuple(self._server.initial_camera.position)
 
-    up_direction = property(lambda self: self._server.initial_camera.up, lambda self, v: self._set("up_direction", "up", v))
-    position = property(lambda self: self._server.initial_camera.position, lambda self, v: self._set("position", "position", v))
-    look_at = property(lambda self: self._server.initial_camera.look_at, lambda self, v: self._set("look_at", "look_at", v))
+    @position.setter
+    def position(self, value) -> None:
+        new = _vector(value)
+        if _same(new, self._position):
+            return
+        old, self._position = self._position, new
+        self._broadcast(SetCameraPositionMessage(new))
+        if old is not None and self._look_at is not None:  # as CameraHandle: the camera translates, its view direction stays
+            self.look_at = tuple(a + b - c for a, b, c in zip(self._look_at, new, old))
+
+    @property
+    def look_at(self) -> tuple[float, float, float]:
+        return self._look_at if self._look_at is not None else tuple(self._server.initial_camera.look_at)
+
+    @look_at.setter
+    def look_at(self, value) -> None:
+        new = _vector(value)
+        if _same(new, self._look_at):
+            return
+        if self._position is not None and _same(new, self._position):
+            raise ValueError("Camera look_at cannot equal position (zero look distance).")  # as CameraHandle
+        self._look_at = new
+        self._broadcast(SetCameraLookAtMessage(new))
+
+    @property
+    def up_direction(self) -> tuple[float, float, float] | None:
+        return self._up
+
+    @up_direction.setter
+    def up_direction(self, value) -> None:
+        new = _vector(value)
+        if _same(new, self._up):
+            return
+        if not any(new):
+            raise ValueError("Camera up_direction must be nonzero.")  # as CameraHandle
+        self._up = new
+        self._broadcast(SetCameraUpDirectionMessage(new))
 
     def on_update(self, callback: Any) -> None:
         """A shared scene reports no camera: each follower orbits its own view."""
 
     # read back by PageSession.scene_state; RoomStage.scene_state reports the follower's own camera instead
     wxyz, fov, image_width, image_height = (1.0, 0.0, 0.0, 0.0), 0.0, 0, 0
+
+
+def broadcaster(server: viser.ViserServer) -> Callable[[Any], None]:
+    """Queue one message for every client of ``server`` (and, kept in its broadcast buffer, the clients to come).
+
+    viser 1.1 has no public call for a camera message to all clients; its websocket server's
+    ``queue_message`` is what ``server.scene`` and ``server.initial_camera`` use (guarded by
+    tests/viewer/test_stage.py)."""
+    return server._websock_server.queue_message
+
+
+def _vector(value) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in value)
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise ValueError(f"a camera vector must be finite, got {value}")
+    return (x, y, z)
+
+
+def _same(a: tuple | None, b: tuple | None) -> bool:
+    """Equal within numpy's allclose tolerances (CameraHandle skips such a change too)."""
+    return a is not None and b is not None and all(abs(x - y) <= 1e-8 + 1e-5 * abs(y) for x, y in zip(a, b))
 
 
 class ServerView:

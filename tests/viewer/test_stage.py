@@ -1,0 +1,95 @@
+"""The room stage's shared camera (app.viewer.stage.ServerCamera) on a real viser server with raw websocket clients.
+
+Guards the private viser parts the stage uses (``_websock_server.queue_message``, ``viser._messages``): one
+camera change reaches every connected client as one message of each kind, and a client that connects later
+gets the latest camera on connecting.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import msgspec
+import pytest
+import zstandard
+from websockets.sync.client import connect
+
+from app.viewer.stage import ServerCamera, start_viser
+
+from .support import SUBPROTOCOL, camera_message, wait_for
+
+
+class RecordingClient:
+    """A viser client that decodes every frame it is sent (viser's wire format) and keeps the messages."""
+
+    def __init__(self, port: int):
+        self.ws = connect(f"ws://127.0.0.1:{port}/", subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=10, compression=None)
+        self.messages: list[dict] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+        self.ws.send(msgspec.msgpack.encode(camera_message()))
+
+    def _read(self) -> None:
+        try:
+            for frame in self.ws:
+                raw, size = int.from_bytes(frame[:8], "little"), int.from_bytes(frame[8:16], "little")
+                inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + size], max_output_size=raw)
+                self.messages.extend(msgspec.msgpack.decode(inner)["messages"])
+        except Exception:
+            pass
+
+    def cameras(self, kind: str) -> list[list[float]]:
+        field = "look_at" if kind == "SetCameraLookAtMessage" else "position"
+        return [list(m[field]) for m in list(self.messages) if m.get("type") == kind]
+
+    def close(self) -> None:
+        self.ws.close()
+
+
+@pytest.fixture
+def server():
+    server = start_viser()
+    yield server
+    server.stop()
+
+
+def test_a_camera_change_is_one_broadcast_message_each_that_later_clients_get_too(server):
+    camera = ServerCamera(server)
+    first, second = RecordingClient(server.get_port()), RecordingClient(server.get_port())
+    try:
+        wait_for(lambda: len(server.get_clients()) == 2, what="two clients")
+        camera.up_direction = (0.0, 0.0, 1.0)
+        camera.position = (1.5, -1.8, 1.1)
+        camera.look_at = (0.0, 0.0, 0.2)
+        for client in (first, second):
+            wait_for(lambda: client.cameras("SetCameraLookAtMessage") and client.cameras("SetCameraLookAtMessage")[-1] == [0.0, 0.0, 0.2],
+                     what="the look-at point")
+            assert client.cameras("SetCameraPositionMessage") == [[1.5, -1.8, 1.1]]
+            assert client.cameras("SetCameraUpDirectionMessage") == [[0.0, 0.0, 1.0]]
+        camera.position = (1.5, -1.8, 1.1)  # unchanged: nothing sent
+        camera.position = (2.5, -1.8, 1.1)  # alone: the look-at point moves with it, as a client's CameraHandle does
+        assert camera.look_at == pytest.approx((1.0, 0.0, 0.2))
+        wait_for(lambda: first.cameras("SetCameraLookAtMessage")[-1] == pytest.approx([1.0, 0.0, 0.2]), what="the moved look-at point")
+        assert first.cameras("SetCameraPositionMessage") == [[1.5, -1.8, 1.1], [2.5, -1.8, 1.1]]
+        late = RecordingClient(server.get_port())
+        try:
+            wait_for(lambda: late.cameras("SetCameraLookAtMessage"), what="the late client's camera")
+            assert late.cameras("SetCameraPositionMessage")[-1] == [2.5, -1.8, 1.1]
+            assert late.cameras("SetCameraLookAtMessage")[-1] == pytest.approx([1.0, 0.0, 0.2])
+            assert late.cameras("SetCameraUpDirectionMessage")[-1] == [0.0, 0.0, 1.0]
+        finally:
+            late.close()
+    finally:
+        first.close()
+        second.close()
+
+
+def test_a_degenerate_camera_is_refused_as_viser_refuses_it(server):
+    camera = ServerCamera(server)
+    camera.position = (1.0, 1.0, 1.0)
+    with pytest.raises(ValueError):
+        camera.look_at = (1.0, 1.0, 1.0)
+    with pytest.raises(ValueError):
+        camera.up_direction = (0.0, 0.0, 0.0)
+    with pytest.raises(ValueError):
+        camera.position = (float("nan"), 0.0, 0.0)
