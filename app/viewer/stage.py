@@ -12,10 +12,11 @@ message the page's own session would have answered (same function, same
 banner), encoded once for every follower.  Rendering runs on the stage's
 single worker thread, in order, never on the event loop.
 
-The followers' 3D views connect to the stage's server: the relay
-(:mod:`app.api.routes.viewer`) routes a following page's ``/viser-ws/{sid}``
-there, and :meth:`ViewerHub.follow` makes the tab's iframe reconnect when a
-page starts or stops following.  A page that stops following finds its own
+The followers' 3D views get the stage's scene from its feed
+(:class:`~app.viewer.feed.SceneFeed`: each window encoded once, the same bytes
+for every follower): the route of a following page's ``/viser-ws/{sid}``
+(:mod:`app.api.routes.viewer`) serves it, and :meth:`ViewerHub.follow` makes
+the tab's iframe reconnect when a page starts or stops following.  A page that stops following finds its own
 session (and scene) as it left it.
 """
 
@@ -33,8 +34,8 @@ from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage, Se
 
 from app.classroom.bus import Envelope
 from app.model.robot import Robot
-from app.viewer.hub import session_id_of
-from app.viewer.session import PageSession, camera_state
+from app.viewer.feed import SceneFeed
+from app.viewer.session import PageSession
 
 log = logging.getLogger("dhlab.viewer")
 
@@ -157,7 +158,7 @@ class RoomStage:
         self._on_refresh = on_refresh
         self.loop = asyncio.get_running_loop()
         self.server = start_viser()
-        self.server.on_client_connect(self._connected)
+        self.feed = SceneFeed(self.server, self.loop)
         self.session = PageSession(f"room:{code}", lambda message: None, draggable=False)
         self.session.attach(ServerView(self.server))
         self.worker = ThreadPoolExecutor(1, thread_name_prefix=f"stage {code}")
@@ -190,6 +191,7 @@ class RoomStage:
         for sid in list(self.pages):
             self.hub.follow(sid, None)
         self.pages.clear()
+        self.feed.close()
         if self._naming is not None:
             self._naming.cancel()
         self.worker.shutdown(wait=False, cancel_futures=True)
@@ -240,17 +242,18 @@ class RoomStage:
         if refreshed is not None:
             await self._on_refresh()
 
-    # -- the followers' 3D clients (viser's thread) --------------------------------------------------
-    def _connected(self, client: viser.ClientHandle) -> None:
-        page = self.hub.sessions.get(session_id_of(self.server, client) or "")
+    # -- the followers' 3D views (the feed's followers, on the app's loop) -----------------------------------
+    def viewer_connected(self, sid: str) -> None:
+        page = self.hub.sessions.get(sid)
         if page is not None:
             page.push({"type": "viewer", "connected": True})
 
     def scene_state(self, sid: str, points: bool = False) -> dict[str, Any]:
         """What the follower ``sid``'s 3D view shows: the shared scene, seen through that tab's own camera."""
         state = self.session.scene_state(points)
-        client = next((c for c in self.server.get_clients().values() if session_id_of(self.server, c) == sid), None)
-        state.update(connected=client is not None, camera=camera_state(client) if client is not None else None, room=self.code)
+        follower = self.feed.followers.get(sid)
+        camera = follower.camera if follower is not None else None
+        state.update(connected=camera is not None, camera=camera, room=self.code)
         return state
 
 
