@@ -208,16 +208,17 @@ class RoomStage:
             self.loop.call_soon_threadsafe(self._name_sets, robot)
         if session.robot is None:
             return envelope  # a state before any robot: nothing to evaluate
-        view = state.get("view") or {}
-        if view != self._view:
-            self._view = view
-            session.set_view(bool(view.get("frames", True)), bool(view.get("ellipsoid", False)))
-        camera = state.get("camera")
-        if camera and camera != self._camera:
-            self._camera = camera
-            session.set_camera(**{key: camera[key] for key in ("position", "look_at", "up") if camera.get(key) is not None})
-        q = state.get("q")
-        body = session.set_state(q if q is not None else session.q)
+        with self.server.atomic():  # the view, the camera and the arm reach every follower in one frame
+            view = state.get("view") or {}
+            if view != self._view:
+                self._view = view
+                session.set_view(bool(view.get("frames", True)), bool(view.get("ellipsoid", False)))
+            camera = state.get("camera")
+            if camera and camera != self._camera:
+                self._camera = camera
+                session.set_camera(**{key: camera[key] for key in ("position", "look_at", "up") if camera.get(key) is not None})
+            q = state.get("q")
+            body = session.set_state(q if q is not None else session.q)
         self.renders += 1
         evaluated = json.dumps({"type": "numbers", "seq": envelope.seq, **body}, separators=(",", ":"), allow_nan=False)
         return Envelope(envelope.kind, _with_evaluation(envelope.text, evaluated), envelope.audience, envelope.seq,
