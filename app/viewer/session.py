@@ -33,9 +33,11 @@ the state is guarded by one lock, and pushes to the page go through
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
+import weakref
 from typing import Any, Callable
 
 import numpy as np
@@ -79,7 +81,7 @@ class PageSession:
         arm = compiled_robot(robot)
         with self._lock:
             self.robot, self.arm = robot, arm
-            self.q = np.array(home_configuration(arm.compiled))
+            self.q = np.array(home_of(arm))
             self.qd = self.qdd = None
             self.singular_sets = None
             self.seq = None
@@ -165,7 +167,7 @@ class PageSession:
             arm = self.arm if robot is self.robot else None
         if arm is None:
             return None
-        sets = SingularSets.from_derivation(robot, singularity, length=arm.characteristic_length(home_configuration(arm.compiled)))
+        sets = singular_sets_of(robot, arm, singularity)
         with self._lock:
             if robot is not self.robot:
                 return None
@@ -278,6 +280,41 @@ class PageSession:
         self.push({"type": "ik", "q": [float(v) for v in step.q], **message, "ik": {
             "plain_speed": finite(step.plain_speed), "damped_speed": finite(step.damped_speed),
             "stalled": step.stalled, "residual": step.residual, "phase": phase}})
+
+
+_shared_lock = threading.Lock()
+_homes: "weakref.WeakKeyDictionary[Any, tuple[float, ...]]" = weakref.WeakKeyDictionary()
+_sets: "weakref.WeakKeyDictionary[Any, dict[str, SingularSets]]" = weakref.WeakKeyDictionary()
+SETS_PER_ARM = 4  # derivations remembered per compiled arm (one, unless its cache entry changes)
+
+
+def home_of(arm: Any) -> list[float]:
+    """``home_configuration`` of a compiled arm, computed once per arm: every page session showing the same robot
+    shares the :class:`NumericRobot` (``compiled_robot`` caches it), so a room's followers share this too."""
+    with _shared_lock:
+        home = _homes.get(arm)
+    if home is None:
+        home = tuple(home_configuration(arm.compiled))
+        with _shared_lock:
+            _homes[arm] = home
+    return list(home)
+
+
+def singular_sets_of(robot: Robot, arm: Any, singularity: dict[str, Any]) -> SingularSets:
+    """The named singular sets of ``robot`` (compiled as ``arm``) from its derivation, built once per arm and
+    derivation (parsing and lambdifying the factors takes milliseconds; a room's followers all ask for the same).
+    A :class:`SingularSets` is read-only, so sessions share it."""
+    key = json.dumps(singularity, sort_keys=True, separators=(",", ":"))
+    with _shared_lock:
+        sets = _sets.get(arm, {}).get(key)
+    if sets is None:
+        sets = SingularSets.from_derivation(robot, singularity, length=arm.characteristic_length(home_of(arm)))
+        with _shared_lock:
+            known = _sets.setdefault(arm, {})
+            if len(known) >= SETS_PER_ARM:
+                known.pop(next(iter(known)))
+            known[key] = sets
+    return sets
 
 
 def finite(value: float, cap: float = 1e12) -> float:

@@ -93,3 +93,31 @@ def test_a_degenerate_camera_is_refused_as_viser_refuses_it(server):
         camera.up_direction = (0.0, 0.0, 0.0)
     with pytest.raises(ValueError):
         camera.position = (float("nan"), 0.0, 0.0)
+
+
+def test_page_sessions_of_one_robot_share_its_home_and_named_singular_sets():
+    """A room's followers all show the same robot: the home configuration and the singular sets built from its
+    derivation are computed once per compiled arm, and each session still answers with its own numbers."""
+    from app.model import load_robot
+    from app.numeric.evaluate import compiled_robot
+    from app.numeric.metrics import home_configuration
+    from app.viewer.session import PageSession, home_of, singular_sets_of
+
+    robot = load_robot("planar-2r")
+    arm = compiled_robot(robot)
+    assert home_of(arm) == home_configuration(arm.compiled)
+    # the planar 2R is singular where sin(θ2) = 0 (stretched or folded)
+    singularity = {"factors": [{"expr": "sin(q2)", "latex": "\\sin q_2"}],
+                   "conditions": [{"latex": "q_2 = 0", "description": "boundary singularity: the arm is stretched"}]}
+    first = singular_sets_of(robot, arm, singularity)
+    assert singular_sets_of(load_robot("planar-2r"), arm, dict(singularity)) is first
+    assert first.sets[0].value(0.3, 0.0) == pytest.approx(0.0) and first.sets[0].value(0.3, 1.0) == pytest.approx(0.8414709848)
+    a, b = PageSession("a", lambda m: None), PageSession("b", lambda m: None)
+    for session in (a, b):
+        session.set_robot(robot)
+    assert a.q.tolist() == b.q.tolist() == home_configuration(arm.compiled)
+    at_home = a.set_singularity(robot, singularity)
+    b.set_state([0.2, 0.01])  # nearly stretched
+    stretched = b.set_singularity(robot, singularity)
+    assert a.singular_sets is b.singular_sets is first
+    assert at_home["singularity"] is None and stretched["singularity"]["title"] == "boundary singularity"
