@@ -371,6 +371,7 @@ class Room:
                 self._staging_ready.clear()
                 await self._staging_ready.wait()
             envelope, target, again = self._staging.popleft()
+            targets = self._same_state_queued(envelope, {target} if target is not None else None, again)
             try:
                 rendered = await self.stage.render(envelope)
             except asyncio.CancelledError:
@@ -378,13 +379,27 @@ class Room:
             except Exception:  # noqa: BLE001 - logged; the pages fall back to evaluating on their own sessions
                 log.exception("room %s: the stage could not render state %s", self.code, envelope.seq)
                 rendered = envelope
-            for member in ([target] if target is not None else list(self.members.values())):
+            for member in (list(targets) if targets is not None else list(self.members.values())):
                 if member.staged and self.members.get(member.id) is member:
                     if again:  # the member has this state already (plain, or evaluated before the stage knew more)
                         if member.outbox.last_seq > (envelope.seq or 0):
                             continue  # a newer state has reached it since: never step a page back
                         member.outbox.rewind(envelope.seq or 0)
                     member.outbox.put(rendered)
+
+    def _same_state_queued(self, envelope: Envelope, targets: set[Member] | None, again: bool) -> set[Member] | None:
+        """Take the other queued renders of ``envelope``'s state (a burst of joins queues one per member) out of the
+        queue: one render serves them all.  The members it goes to, None for every staged member."""
+        if envelope.seq is None:
+            return targets
+        kept: deque = deque()
+        for item in self._staging:
+            if item[0].seq == envelope.seq and item[2] == again:
+                targets = None if targets is None or item[1] is None else targets | {item[1]}
+            else:
+                kept.append(item)
+        self._staging = kept
+        return targets
 
     def _close_stage(self) -> None:
         if self._stage_task is not None:

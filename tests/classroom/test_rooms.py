@@ -403,3 +403,53 @@ def test_in_memory_bus():
     record, got, seqs, gone, codes, after = run(scenario())
     assert record == {"b": 2} and got == [after] and seqs == [1, 2, 3] and gone is None and codes == []
     assert Envelope.from_wire(after.to_wire()) == after
+
+
+# -- the stage: a burst of joins at one state is rendered once ----------------------------------------------
+class CountingStage:
+    """A stand-in for app.viewer.stage.RoomStage: 'renders' a state by marking it, counting the renders."""
+
+    def __init__(self, room):
+        self.renders: list[int | None] = []
+        self.pages: set = set()
+
+    async def render(self, envelope: Envelope) -> Envelope:
+        self.renders.append(envelope.seq)
+        await asyncio.sleep(0.01)  # the stage's thread takes a while: more joins queue meanwhile
+        return Envelope(envelope.kind, envelope.text[:-1] + ',"evaluated":true}', envelope.audience, envelope.seq, envelope.robot_rev)
+
+    def add(self, page) -> None:
+        self.pages.add(page)
+
+    def remove(self, page) -> None:
+        self.pages.discard(page)
+
+    def close(self) -> None:
+        pass
+
+
+def test_followers_joining_at_one_state_share_one_render_of_it():
+    stages: list[CountingStage] = []
+
+    def make(room):
+        stages.append(CountingStage(room))
+        return stages[-1]
+
+    async def scenario():
+        registry = RoomRegistry(clock=ManualClock(), max_rate_hz=None, stages=make)
+        created = await registry.create()
+        room = await registry.open(created["code"])
+        instructor = await room.join("instructor", created["token"])
+        seq = await room.drive(instructor, {"robot": "planar-2r", "q": [0.1, 0.2]})
+        followers = [await room.join("student", name=f"s{i}", page=object()) for i in range(20)]
+        await asyncio.sleep(0.3)
+        later = await room.drive(instructor, {"q": [0.3, 0.4]})
+        await asyncio.sleep(0.3)
+        return seq, later, stages[0].renders, [texts(m) for m in followers]
+
+    seq, later, renders, received = run(scenario())
+    assert renders.count(seq) <= 2, renders  # the first join's render, then one for the 19 that queued meanwhile
+    assert renders.count(later) == 1
+    for messages in received:
+        states = [m for m in messages if m["type"] == "state"]
+        assert [m["seq"] for m in states] == [seq, later] and all(m.get("evaluated") is True for m in states)
