@@ -120,9 +120,11 @@ async def lecture(url: str, pid: int, students: int, processes: int, seconds: fl
             if child.poll() is None:
                 child.kill()
     logs = [entry for out in outputs for entry in json.load(open(out))]
+    figures = summarize(logs, sent)
     return {"students": students, "joined": joined, "sent": sent, "server_cpu_per_s": cpu,
             "cpu_ms_per_state": 1000.0 * cpu_all / sent["sent"], "load_average": load_average, "flooded": flooded,
-            "figures": summarize(logs, sent)}
+            # a starved server skips states (gaps) and spends less per room state: per state delivered compares fairly
+            "cpu_ms_per_delivered": 1000.0 * cpu_all / max(1, figures["numbers"]), "figures": figures}
 
 
 def summarize(logs: list[dict], sent: dict) -> dict:
@@ -150,11 +152,11 @@ def print_report(results: list[dict], base: dict, args) -> None:
           f"{args.processes} client processes; each student: page session + room socket + 3D view, all read")
     print(f"  baseline (1 follower alone): {b['rate_min']:.1f} updates/s, lag p50 {b['lag_p50']:.0f} ms p95 {b['lag_p95']:.0f} ms, "
           f"server CPU {base['server_cpu_per_s']:.2f} s/s, {base['cpu_ms_per_state']:.1f} ms per state")
-    print(f"  {'N':>4} {'CPU ms/state':>12} {'upd/s min':>10} {'median':>7} {'lag p50':>8} {'p95':>6} {'max':>6} {'numbers p95':>12} {'CPU s/s':>8} "
+    print(f"  {'N':>4} {'CPU ms/state':>12} {'/delivered':>10} {'upd/s min':>10} {'median':>7} {'lag p50':>8} {'p95':>6} {'max':>6} {'numbers p95':>12} {'CPU s/s':>8} "
           f"{'gaps':>5} {'final':>7} {'scenes':>7} {'plain':>6} {'load':>5}")
     for r in results:
         f = r["figures"]
-        print(f"  {r['students']:>4}{'' if r.get('joined', r['students']) >= r['students'] else '*'} {r['cpu_ms_per_state']:>12.1f} {f['rate_min']:>10.1f} {f['rate_median']:>7.1f} {f['lag_p50']:>8.0f} {f['lag_p95']:>6.0f} "
+        print(f"  {r['students']:>4}{'' if r.get('joined', r['students']) >= r['students'] else '*'} {r['cpu_ms_per_state']:>12.1f} {r['cpu_ms_per_delivered']:>10.2f} {f['rate_min']:>10.1f} {f['rate_median']:>7.1f} {f['lag_p50']:>8.0f} {f['lag_p95']:>6.0f} "
               f"{f['lag_max']:>6.0f} {f['numbers_lag_p95']:>12.0f} {r['server_cpu_per_s']:>8.2f} {f['gaps']:>5} "
               f"{f['final']:>3}/{f['count']:<3} {f['scenes_matched'] / max(1, f['numbers']):>6.0%} {f['plain']:>6} {r['load_average']:>5.1f}")
         if f["errors"]:
@@ -163,7 +165,8 @@ def print_report(results: list[dict], base: dict, args) -> None:
     if short:
         print("  * not every student joined: " + ", ".join(short))
     print("  (CPU ms/state: the server's CPU time from the first state until every follower had the last, per room state; "
-          f"× {RATE_HZ:g} Hz / 1000 = the cores the lecture needs when the machine gives them)")
+          f"× {RATE_HZ:g} Hz / 1000 = the cores the lecture needs when the machine gives them; /delivered: the same CPU "
+          "time per evaluated state a follower received)")
     print("  (lag: room sent_at → the student has the numbers and the scene update; scenes: states whose scene update was "
           "matched — viser merges updates to one node within its ~60 Hz batch; plain: states that came without their "
           "evaluation; load: the machine's load average, other work included)")
