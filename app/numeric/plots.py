@@ -4,6 +4,10 @@ Both run the vectorised chain of :func:`app.numeric.batch.batch_kinematics`
 over all configurations at once; the measures are those of
 :mod:`app.numeric.metrics` (singular values of the task rows of J,
 manipulability σ_1 ⋯ σ_k, condition number σ_1 / σ_k capped at 1e12).
+A sweep step is *singular* when its σ_k is round-off: at most
+:data:`app.numeric.metrics.ROUND_OFF` (1e-12) times its σ_1, the threshold
+below which ``/api/evaluate`` prints a singular value as 0; its σ_k is then
+reported as 0, not as the digits (1e-17 … 1e-15) of whichever SVD ran.
 
 >>> from app.model import load_robot
 >>> from app.numeric.model import NumericRobot
@@ -20,7 +24,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from app.numeric.kinematics import check_vector
-from app.numeric.metrics import CONDITION_CAP
+from app.numeric.metrics import CONDITION_CAP, ROUND_OFF
 from app.numeric.model import NumericRobot
 
 MAX_SWEEP_STEPS = 2000
@@ -34,8 +38,9 @@ class Sweep(NamedTuple):
     values: np.ndarray  # (N,) the values of q_j
     singular_values: np.ndarray  # (N, k)
     manipulability: np.ndarray  # (N,)
-    smallest_singular_value: np.ndarray  # (N,)
+    smallest_singular_value: np.ndarray  # (N,) σ_k, 0 where it is round-off
     condition_number: np.ndarray  # (N,)
+    singular: np.ndarray  # (N,) bool: σ_k ≤ ROUND_OFF σ_1 (module docstring)
 
 
 class Workspace(NamedTuple):
@@ -64,6 +69,20 @@ def condition_numbers(sv: np.ndarray) -> np.ndarray:
         return np.where(capped, CONDITION_CAP, first / np.where(capped, 1.0, last))
 
 
+def round_off_singular(sv: np.ndarray) -> np.ndarray:
+    """Per row of an (N, k) stack of singular values σ_1 ≥ … ≥ σ_k: is σ_k round-off, ≤ ROUND_OFF σ_1?  (N,) bool.
+
+    Relative, so the verdict does not depend on the units of the lengths; no
+    singular values at all (no task rows) counts as singular.
+
+    >>> round_off_singular(np.array([[1.0, 6e-17], [2.0, 1e-6], [0.0, 0.0]])).tolist()
+    [True, False, True]
+    """
+    if sv.shape[1] == 0:
+        return np.ones(sv.shape[0], dtype=bool)
+    return sv[:, -1] <= ROUND_OFF * sv[:, 0]
+
+
 def joint_sweep(robot: NumericRobot, q: Sequence[float], joint: int, steps: int = 100) -> Sweep:
     """Sweep joint ``joint`` (1-based) over its limits in ``steps`` evenly spaced values, the other joints at ``q``.
 
@@ -82,8 +101,9 @@ def joint_sweep(robot: NumericRobot, q: Sequence[float], joint: int, steps: int 
     Q[:, joint - 1] = values
     batch = robot.batch_kinematics(Q)
     sv = task_singular_values(robot, batch.jacobian)
-    smallest = sv[:, -1] if sv.shape[1] else np.zeros(steps)
-    return Sweep(joint, values, sv, np.prod(sv, axis=1), smallest, condition_numbers(sv))
+    singular = round_off_singular(sv)
+    smallest = np.where(singular, 0.0, sv[:, -1]) if sv.shape[1] else np.zeros(steps)
+    return Sweep(joint, values, sv, np.prod(sv, axis=1), smallest, condition_numbers(sv), singular)
 
 
 def workspace_sample(robot: NumericRobot, samples: int = 5000, seed: int = 0) -> Workspace:

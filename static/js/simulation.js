@@ -92,12 +92,15 @@ export function createSimulationPanel(root, page) {
   controls.sweep = h("button", {type: "button", class: "button button-small sweep-run"}, "Sweep");
   controls.sweepStatus = h("span", {class: "sweep-status", role: "status"});
   const sweepPlotBox = h("div", {class: "plot plot-sweep"});
+  const sweepFigure = h("figure", {class: "plot-figure"}, sweepPlotBox);
+  // a sweep singular at every step has no curve to show, only round-off: it is said in words instead
+  controls.sweepSingular = h("p", {class: "sweep-singular", role: "note", hidden: true});
   const sweepSection = h("section", {class: "sim-section sweep", "aria-label": "Joint sweep"},
     h("div", {class: "sim-controls"},
       h("h3", {class: "sim-heading"}, "Joint sweep"),
       h("label", {class: "sim-field"}, "Sweep", controls.sweepJoint, "over its limits, the others at the sliders"),
       controls.sweep, controls.sweepStatus),
-    h("figure", {class: "plot-figure"}, sweepPlotBox));
+    controls.sweepSingular, sweepFigure);
 
   controls.workspaceSamples = h("select", {class: "workspace-samples", "aria-label": "Workspace samples"},
     WORKSPACE_SAMPLES.map((n) => h("option", {value: n, selected: n === 5000}, `${n.toLocaleString("en")} samples`)));
@@ -418,8 +421,13 @@ export function createSimulationPanel(root, page) {
       const answer = await postJSON("/api/sweep", {robot: page.robotPayload(), q, joint: sweepJoint + 1, steps: SWEEP_STEPS}, {signal: job.signal});
       if (job !== sweepController) return;
       sweepQ = q;
-      sweepPlot.setData([answer.values, answer.manipulability, answer.smallest_singular_value]);
+      // μ at a singular step is a product of round-off (1e-17…): plotted as the 0 it is, as σ_min already comes
+      const mu = answer.manipulability.map((value, i) => (answer.singular[i] ? 0 : value));
+      sweepPlot.setData([answer.values, mu, answer.smallest_singular_value]);
       sweepPlot.setMarker(page.state.q[sweepJoint]);
+      controls.sweepSingular.hidden = !answer.singular_throughout;
+      controls.sweepSingular.textContent = answer.singular_throughout ? singularThroughoutText(answer) : "";
+      sweepFigure.hidden = answer.singular_throughout;
       controls.sweepStatus.textContent = sweepSummary(answer);
       controls.sweepStatus.classList.remove("sim-error");
     } catch (error) {
@@ -526,15 +534,25 @@ function unitsLabel(accepted, kind) {
   return types.size > 1 ? "τ (N·m, N)" : types.has("P") ? "f (N)" : "τ (N·m)";
 }
 
-/** Where the sweep comes near a singularity: the local minima of σ_min below 5 % of its largest value. */
+/** Where the sweep comes near a singularity: the local minima of σ_min below 5 % of its largest value.  The server
+ * reports σ_min as 0 at a singular step (round-off: at most 1e-12 σ_1), so a sweep singular throughout has no dips. */
 function sweepSummary(answer) {
   const sigma = answer.smallest_singular_value;
   const top = Math.max(...sigma);
   const dips = answer.values.filter((_, i) => sigma[i] <= (sigma[i - 1] ?? Infinity) && sigma[i] <= (sigma[i + 1] ?? Infinity)
     && sigma[i] < 0.05 * top);
-  if (!(top > 0)) return `singular all along ${answer.variable}'s range (σ_min = 0)`;
+  if (answer.singular_throughout || !(top > 0)) return `singular all along ${answer.variable}'s range`;
   if (!dips.length) return `σ_min stays above ${formatBrief(0.05 * top)} (5 % of its largest value): no singularity along ${answer.variable}`;
   return `near singular (σ_min dips toward 0) at ${answer.variable} ≈ ${dips.map((v) => formatBrief(v)).join(", ")}`;
+}
+
+/** The words shown instead of the plot when every step of the sweep is singular. */
+function singularThroughoutText(answer) {
+  const [low, high] = answer.limits.map((value) => formatBrief(value));
+  return `Singular along the whole sweep: with the other joints where the sliders put them, the Jacobian loses rank at `
+    + `every value of ${answer.variable} from ${low} to ${high} (σ_min is round-off, at most 10⁻¹² σ_1, at all `
+    + `${answer.values.length} steps), so no value of ${answer.variable} leaves this singularity. Move another joint `
+    + `out of it to see the curves.`;
 }
 
 function roundTo(value, decimals) {

@@ -149,6 +149,17 @@ def test_sweep_is_the_batch_numerics(client):
     assert max(answer["condition_number"]) <= 1e12 and np.array(answer["singular_values"]).shape == (41, 6)
 
 
+def test_sweep_says_when_it_is_singular_throughout(client):
+    """The spherical wrist at q5 = 0 (z3 and z5 in line) is singular whatever q1 is; at q5 = 0.3 it never is."""
+    body = {"robot": "articulated-6r-spherical-wrist", "q": [0.1, 0.2, 0.3, 0.4, 0.0, 0.5], "joint": 1, "steps": 50}
+    answer = client.post("/api/sweep", json=body).json()
+    assert answer["singular_throughout"] is True and answer["singular"] == [True] * 50
+    assert answer["smallest_singular_value"] == [0.0] * 50  # round-off reads 0, as /api/evaluate prints it
+    body["q"][4] = 0.3
+    answer = client.post("/api/sweep", json=body).json()
+    assert answer["singular_throughout"] is False and not any(answer["singular"])
+
+
 def test_workspace_is_seeded(client):
     body = {"robot": "scara", "samples": 3000, "seed": 11}
     a, b = client.post("/api/workspace", json=body).json(), client.post("/api/workspace", json=body).json()

@@ -14,6 +14,7 @@ from app.model.spec import builtin_robot_ids
 from app.numeric.metrics import CONDITION_CAP
 from app.numeric.model import NumericRobot
 from app.numeric.plots import MAX_WORKSPACE_SAMPLES, joint_sweep, workspace_sample
+from tests.oracles import NumericDHRobot, first_principles_jacobian
 
 BUILTIN = builtin_robot_ids()
 
@@ -58,6 +59,34 @@ def test_sweep_through_a_singularity():
     assert sweep.values[middle] == 0.0
     assert sweep.smallest_singular_value[middle] < 1e-12 and sweep.condition_number[middle] == CONDITION_CAP
     assert sweep.condition_number.max() == CONDITION_CAP and np.all(np.isfinite(sweep.condition_number))
+
+
+# the articulated 6R's numbers (robots/articulated-6r-spherical-wrist.yaml), written out for the oracle
+SIX_R = NumericDHRobot(
+    "standard", ["R"] * 6, [0.0, 0.5, 0.4, 0.0, 0.0, 0.0], [np.pi / 2, 0.0, 0.0, -np.pi / 2, np.pi / 2, 0.0],
+    [0.4, 0.0, 0.0, 0.0, 0.0, 0.1], [0.0] * 6, [1.0] * 6, [[0.0, 0.0, 0.0]] * 6, [np.eye(3).tolist()] * 6)
+
+
+@pytest.mark.parametrize("joint", [1, 2, 3, 4, 6])
+def test_a_sweep_singular_throughout_is_flagged_at_every_step(joint):
+    """The spherical wrist at q5 = 0 (z3 and z5 in line): singular whatever the swept joint does; σ_min reads 0."""
+    q = [0.1, 0.2, 0.3, 0.4, 0.0, 0.5]
+    sweep = joint_sweep(arm("articulated-6r-spherical-wrist"), q, joint, steps=60)
+    assert sweep.singular.all() and np.all(sweep.smallest_singular_value == 0.0)
+    for value in sweep.values[::15]:  # the oracle's own Jacobian: σ_6 is round-off there
+        at = list(q)
+        at[joint - 1] = float(value)
+        sv = np.linalg.svd(first_principles_jacobian(SIX_R, at), compute_uv=False)
+        assert sv[-1] < 1e-12 * sv[0]
+
+
+def test_a_sweep_near_but_off_a_singularity_is_not_flagged():
+    """q5 = 1e-4: σ_min is small (≈ 1e-4 × wrist lever) but real, so no step is called singular; the planar 2R
+    swept over q2 is singular at q2 = 0 only: its limits ±3.14159 stop 2.7e-6 short of ±π, where sin q2 is small but real."""
+    sweep = joint_sweep(arm("articulated-6r-spherical-wrist"), [0.1, 0.2, 0.3, 0.4, 1e-4, 0.5], 1, steps=60)
+    assert not sweep.singular.any() and sweep.smallest_singular_value.min() > 1e-7
+    planar = joint_sweep(arm("planar-2r"), [0.4, 0.0], joint=2, steps=201)
+    np.testing.assert_array_equal(np.flatnonzero(planar.singular), [100])
 
 
 @pytest.mark.parametrize("name", BUILTIN)

@@ -21,6 +21,8 @@ from scipy.integrate import solve_ivp
 from app.model import load_robot
 from app.numeric.model import NumericRobot
 
+from tests.oracles import NumericDHRobot, first_principles_jacobian
+
 from .support import SCREENSHOTS, get_json, scene_of, wait_until
 from .test_page import open_page, set_joint, sid_of, slider_values, wait_for_robot, wait_for_scene
 
@@ -331,6 +333,39 @@ def test_the_joint_sweep_plots_manipulability_and_the_smallest_singular_value(pa
     expected = P["l1"] * P["l2"] * math.sin(1.5)
     page.wait_for_function("(mu) => Math.abs(window.dhlab.simulation.plotData().sweep[1][0] - mu) < 1e-9", arg=expected, timeout=TIMEOUT)
     np.testing.assert_allclose(simulation(page, "s.plotData().sweep")[1], expected, atol=1e-9)
+    assert page.errors == []
+
+
+def test_a_sweep_singular_throughout_says_so_instead_of_plotting_round_off(page):
+    """The 6R's spherical wrist at q5 = 0: z3 and z5 in line, so J has rank 5 whatever q2 is (the oracle below
+    checks it on the numbers of the robot file); the page says so in words and shows no curve of round-off."""
+    q = [0.1, 0.2, 0.3, 0.4, 0.0, 0.5]
+    six_r = NumericDHRobot("standard", ["R"] * 6, [0.0, 0.5, 0.4, 0.0, 0.0, 0.0],
+                           [math.pi / 2, 0.0, 0.0, -math.pi / 2, math.pi / 2, 0.0], [0.4, 0.0, 0.0, 0.0, 0.0, 0.1],
+                           [0.0] * 6, [1.0] * 6, [[0.0] * 3] * 6, [np.eye(3).tolist()] * 6)
+    for q2 in np.linspace(-3.1, 3.1, 7):
+        sv = np.linalg.svd(first_principles_jacobian(six_r, [q[0], q2, *q[2:]]), compute_uv=False)
+        assert sv[-1] < 1e-12 * sv[0]
+    open_page(page, "#robot=articulated-6r-spherical-wrist&q=" + ",".join(map(str, q)))
+    wait_for_robot(page, "Articulated 6R with spherical wrist", 6)
+    note = page.locator("#simulation .sweep-singular")
+    note.wait_for(state="visible", timeout=TIMEOUT)
+    text = note.inner_text()
+    assert "Singular along the whole sweep" in text and "q2" in text and "200 steps" in text
+    assert not page.locator("#simulation .plot-sweep").is_visible()
+    assert "singular all along q2" in page.locator("#simulation .sweep-status").inner_text()
+    assert "dips" not in page.locator("#simulation .sweep-status").inner_text()
+    _, mu, sigma = simulation(page, "s.plotData().sweep")
+    assert max(mu) == 0.0 and max(sigma) == 0.0
+    page.locator("#simulation .sweep").scroll_into_view_if_needed()
+    page.locator("#simulation .sweep").screenshot(path=str(SCREENSHOTS / "simulation-sweep-singular.png"))
+
+    # the wrist bent out of line: a real curve again, and no words about a singularity throughout
+    set_joint(page, 4, 0.5)
+    note.wait_for(state="hidden", timeout=TIMEOUT)
+    page.locator("#simulation .plot-sweep").wait_for(state="visible", timeout=TIMEOUT)
+    _, _, sigma = simulation(page, "s.plotData().sweep")
+    assert min(sigma) >= 0.0 and max(sigma) > 1e-3
     assert page.errors == []
 
 

@@ -110,6 +110,8 @@ class SweepResponse(BaseModel):
     smallest_singular_value: list[float]
     condition_number: list[float]
     singular_values: list[list[float]]
+    singular: list[bool]
+    singular_throughout: bool
 
 
 class WorkspaceRequest(BaseModel):
@@ -247,7 +249,7 @@ async def simulate(body: SimulateRequest, request: Request) -> JSONResponse:
 def sweep(body: SweepRequest) -> JSONResponse:
     """Sweep one joint (1-based) from its lower to its upper limit in ``steps`` values, the others fixed at q: the
     manipulability, smallest singular value, condition number (capped at 1e12) and all singular values of the task
-    rows of J at each value (batch numerics)."""
+    rows of J at each value (batch numerics), and which steps are singular (σ_min round-off, at most 1e-12 σ_1)."""
     robot = robot_from_request(body.robot)
     problems = _vector_problems(robot, "q", body.q)
     if body.joint > robot.dof:
@@ -267,6 +269,8 @@ def sweep(body: SweepRequest) -> JSONResponse:
         "smallest_singular_value": result.smallest_singular_value.tolist(),
         "condition_number": result.condition_number.tolist(),
         "singular_values": result.singular_values.tolist(),
+        "singular": result.singular.tolist(),
+        "singular_throughout": bool(result.singular.all()),
     })
 
 
