@@ -26,7 +26,10 @@ const KNOBS = [
   {name: "lc4", label: ["l", "c4"], unit: "m", range: (p) => [0, 2 * p.l4], step: 0.001, what: "centre of mass of link 4, behind its joint"},
 ];
 const SOLVE_ORDER = ["lc4", "lc3", "m4", "m3"];
-const FALLBACK_Q = [0.5, 1.2];  // when the main view's robot is not a 2-joint arm
+const FALLBACK_Q = [0.5, 1.2];  // when the main view's robot is not a 2-joint arm, or sits where q1 = q2 (below)
+// the five-bar's c_ijk go with sin(q2 − q1): at q1 = q2 (or q2 − q1 = ±π) they all read 0 by coincidence, hiding the
+// coupling the lab is about; a main view found there when the lab opens is not followed until its q moves
+const COINCIDENCE = 1e-6;
 const PUSH_DELAY_MS = 250;
 const COUPLING_COLOUR = "#b45309";
 
@@ -37,6 +40,7 @@ export function createLabView(root, page) {
   let baseSpec = null;       // the built-in five-bar spec
   let shownInMain = false;   // "Show in 3D" put the lab's five-bar in the main view
   let pushTimer = null;
+  let coincidentQ = null;    // the main view's q (q1 = q2) the lab opened at, and shows FALLBACK_Q instead of
   const evaluator = latestOnly(evaluateAll);
 
   const status = h("p", {class: "lab-status", role: "status", "aria-live": "polite"}, "Open the tab to load the three drives.");
@@ -80,6 +84,10 @@ export function createLabView(root, page) {
     const current = page.state.spec;
     if (current?.name === baseSpec.name) {  // the main view already shows a five-bar: start from its values
       for (const {name} of KNOBS) if (Number.isFinite(current.parameters?.[name])) params[name] = current.parameters[name];
+    }
+    const opening = page.state.q;
+    if (page.robot()?.dof === 2 && opening?.length === 2 && Math.abs(Math.sin(opening[1] - opening[0])) < COINCIDENCE) {
+      coincidentQ = opening.slice();
     }
     buildControls();
     for (const entry of drives.values()) buildColumn(entry);
@@ -221,13 +229,18 @@ export function createLabView(root, page) {
   function labQ() {
     const robot = page.robot();
     const q = page.state.q;
-    if (robot?.dof === 2 && Array.isArray(q) && q.length === 2 && q.every(Number.isFinite)) return {q: q.slice(), fromPage: true};
+    const twoJoints = robot?.dof === 2 && Array.isArray(q) && q.length === 2 && q.every(Number.isFinite);
+    if (twoJoints && coincidentQ && q.every((value, i) => value === coincidentQ[i])) {
+      return {q: FALLBACK_Q.slice(), fromPage: false, coincident: q.slice()};
+    }
+    coincidentQ = null;  // the main view's q moved (or its robot changed): from now on the lab follows it
+    if (twoJoints) return {q: q.slice(), fromPage: true};
     return {q: FALLBACK_Q.slice(), fromPage: false};
   }
 
   async function evaluateAll() {
     if (!drives.size) return;
-    const {q, fromPage} = labQ();
+    const {q, fromPage, coincident} = labQ();
     const requests = [...drives.values()].map(async (entry) => {
       const body = {robot: entry.drive.id, q, christoffel: true};
       if (entry.drive.key === "five-bar") body.parameters = knobParameters();
@@ -238,7 +251,7 @@ export function createLabView(root, page) {
       }
     });
     const results = await Promise.all(requests);
-    qLine.replaceChildren(...qText(q, fromPage));
+    qLine.replaceChildren(...qText(q, fromPage, coincident));
     for (const {entry, answer, error} of results) {
       if (error) {
         entry.parts.numeric.replaceChildren(h("p", {class: "lab-error"}, error.message));
@@ -250,8 +263,13 @@ export function createLabView(root, page) {
     renderFiveBarNumbers();
   }
 
-  function qText(q, fromPage) {
+  function qText(q, fromPage, coincident) {
     const values = `q = (${q.map((v) => formatNumber(v)).join(", ")}) rad`;
+    if (coincident) {
+      return ["Numbers at ", h("strong", {}, values), `, not at the main view's q = (${coincident.map((v) => formatNumber(v)).join(", ")}):`
+        + " where q1 = q2 every c", h("sub", {}, "ijk"), " of the five-bar is 0 by coincidence (they go with sin(q2 − q1)),"
+        + " which would hide its coupling. Move the main view's sliders and the numbers follow them."];
+    }
     return fromPage
       ? ["Numbers at the main view's ", h("strong", {}, values), " (its sliders move them; q2 is relative in the direct drive, absolute in the other two)."]
       : ["The main view's robot is not a 2-joint arm: numbers at ", h("strong", {}, values), "."];

@@ -203,3 +203,24 @@ def figure(page, corner) -> None:
     page.set_viewport_size({"width": 1920, "height": 2400})  # the whole lab, for a look at every section
     page.wait_for_timeout(500)
     page.locator("#view-lab").screenshot(path=str(SCREENSHOTS / "lab-whole.png"))
+
+
+def test_the_lab_does_not_open_at_the_coincidence_q1_equals_q2(page):
+    """The main view at q1 = q2: the five-bar's c_ijk (K sin(q2 − q1)) would all read 0 there by coincidence, so the
+    lab opens at its own q = (0.5, 1.2), says why, and follows the main view's q once it moves."""
+    open_page(page, "#robot=planar-2r&q=0.7,0.7")
+    wait_for_robot(page, "Planar 2R", 2)
+    page.click("#tab-lab")
+    d12, c = wait_for_closed_form(page, [0.5, 1.2])
+    assert np.abs(c).max() > 1e-3 and abs(d12) > 1e-3  # the closed form's K sin 0.7, K cos 0.7
+    largest = page.inner_text(".lab-verdict").split("max |c")[1]
+    assert page.get_attribute(".lab-verdict", "data-verdict") == "coupled" and float(largest.split("=")[1]) > 1e-3
+    line = page.inner_text(".lab-q")
+    assert "(0.5, 1.2)" in line and "coincidence" in line and "(0.7, 0.7)" in line
+    page.locator("#view-lab .lab-q").screenshot(path=str(SCREENSHOTS / "lab-opening-q.png"))
+    # the main view's q moves: the lab follows it, and no longer explains a q of its own
+    q = [0.2, 0.9]
+    assert page.evaluate(f"window.dhlab.page.setJointValues({{q: {q}}})")
+    wait_for_closed_form(page, q)
+    page.wait_for_function("!document.querySelector('.lab-q').textContent.includes('coincidence')", timeout=TIMEOUT)
+    assert page.errors == []
