@@ -202,14 +202,24 @@ function verdict(reply) {
   ];
   const example = reply.counterexample;
   if (example) {
-    const at = Object.entries(example.q).map(([name, value]) => `${name} = ${format(value)}`).join(", ");
     parts.push(h("div", {class: "checker-counterexample"},
-      h("p", {}, "They differ at ", h("span", {class: "checker-q"}, at), ":"),
+      h("p", {}, ...whereTheyDiffer(example)),
       h("dl", {class: "checker-values"},
         h("dt", {}, "expected"), h("dd", {class: "checker-expected"}, format(example.expected)),
         h("dt", {}, "yours"), h("dd", {class: "checker-yours"}, format(example.answer)))));
   }
   return h("div", {class: "checker-verdict wrong"}, parts);
+}
+
+/** "They differ at q1 = …:" — or, for an entry with no joint variable (a constant of D, an A_i's 1), the parameter
+ *  values they were compared at, or that they are two different numbers: never an empty "at :". */
+function whereTheyDiffer(example) {
+  const listed = (values) => Object.entries(values ?? {}).map(([name, value]) => `${name} = ${format(value)}`).join(", ");
+  const at = listed(example.q);
+  if (at) return ["They differ at ", h("span", {class: "checker-q"}, at), ":"];
+  const parameters = listed(example.parameters);
+  if (parameters) return ["Neither depends on q; at ", h("span", {class: "checker-parameters"}, parameters), " they are:"];
+  return ["They are two different numbers:"];
 }
 
 function problemElement(error) {
