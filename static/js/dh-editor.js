@@ -2,8 +2,10 @@
 // links, bodies and gravity as JSON. The server validates every cell; its problem `errors[].loc`
 // (a JSON path into the spec) outlines the cell and shows the message beside it.
 
+import {askConventionSwitch, fixedTransformNote} from "./convention-switch.js";
 import {h} from "./dom.js";
 import {parseNumber} from "./format.js";
+import {canonicalJSON} from "./state.js";
 
 const CELLS = ["q", "a", "alpha", "d", "theta"];
 const INERTIAL_KEYS = ["links", "bodies", "gravity"];
@@ -12,6 +14,7 @@ const INLINE_JSON_WIDTH = 72;
 
 export function createEditor(root, {getSpec, edit}) {
   let serverErrors = [];
+  let conversionNote = null;  // {text, spec}: what a conversion left out, shown while the table is the converted one
 
   /**
    * Apply one edit through the owner (undo, send, persist). Typing in one `field` groups into one undo
@@ -27,7 +30,7 @@ export function createEditor(root, {getSpec, edit}) {
     const focusedId = document.activeElement?.id;
     const inertialsDraft = root.querySelector(".inertials textarea.local-invalid")?.value;
     root.replaceChildren(
-      metaFields(spec),
+      ...metaFields(spec),
       h("div", {class: "general-errors", role: "alert"}),
       h("div", {class: "table-scroll"}, jointTable(spec)),
       h("div", {class: "editor-actions"},
@@ -48,14 +51,36 @@ export function createEditor(root, {getSpec, edit}) {
     });
     const convention = h("select", {
       id: "spec-convention", dataset: {loc: '["convention"]'},
-      onchange: (event) => change("convention", (s) => { s.convention = event.target.value; }, {structural: true}),
+      onchange: (event) => switchConvention(event.target),
     },
     h("option", {value: "standard"}, "standard (Spong)"),
     h("option", {value: "modified"}, "modified (Craig)"));
     convention.value = spec.convention ?? "standard";
-    return h("div", {class: "editor-meta"},
+    const note = conversionNote && canonicalJSON(conversionNote.spec) === canonicalJSON(spec)
+      ? h("p", {class: "convention-note", role: "status"}, conversionNote.text) : null;
+    return [h("div", {class: "editor-meta"},
       h("label", {class: "field"}, h("span", {class: "field-label"}, "Name"), name),
-      h("label", {class: "field"}, h("span", {class: "field-label"}, "DH convention"), convention));
+      h("label", {class: "field"}, h("span", {class: "field-label"}, "DH convention"), convention)), note ?? ""];
+  }
+
+  /** The convention select asks first: reinterpret the cells, or convert the robot (convention-switch.js). */
+  async function switchConvention(select) {
+    const spec = getSpec();
+    const to = select.value;
+    select.value = spec.convention ?? "standard";  // unchanged until the student has chosen
+    const result = await askConventionSwitch(structuredClone(spec), to);
+    if (result?.choice === "reinterpret") {
+      conversionNote = null;
+      change("convention", (s) => { s.convention = to; }, {structural: true});
+    } else if (result?.choice === "convert") {
+      const converted = result.answer.robot;
+      conversionNote = {text: fixedTransformNote(result.answer), spec: structuredClone(converted)};
+      change("convention", (s) => {
+        for (const key of Object.keys(s)) delete s[key];
+        Object.assign(s, structuredClone(converted));
+      }, {structural: true});
+    }
+    document.getElementById("spec-convention")?.focus();
   }
 
   // ---- DH table ----
