@@ -118,7 +118,7 @@ def step_problem(latex: str) -> str | None:
 _ENVIRONMENT = re.compile(r"\\begin\{([A-Za-z*]+)\}(?:\{[^{}]*\})?((?:(?!\\begin\{).)*?)\\end\{\1\}", re.S)
 
 
-def _width(latex: str) -> int:
+def math_width(latex: str) -> int:
     """A rough count of the characters a piece of math takes on the line: a matrix or aligned block is as wide as
     its widest row, a fraction as its wider part, scripts count half."""
     previous = None
@@ -167,13 +167,13 @@ def break_lines(latex: str, width: int = LINE_WIDTH) -> str:
     >>> break_lines("x = a + b")
     'x = a + b'
     """
-    if _width(latex) <= width:
+    if math_width(latex) <= width:
         return latex
     latex = _unpair_delimiters(latex)
     cuts = _cuts(latex)
     lines, start = [], 0
     for position, end in zip(cuts, cuts[1:] + [len(latex)]):
-        if _width(latex[start:end]) > width and _width(latex[start:position]) >= width // 3:
+        if math_width(latex[start:end]) > width and math_width(latex[start:position]) >= width // 3:
             lines.append(latex[start:position].strip())
             start = position
     lines.append(latex[start:].strip())
@@ -202,7 +202,7 @@ def _unpair_delimiters(latex: str) -> str:
     return "".join(out)
 
 
-def _aligned_rows(latex: str) -> list[str] | None:
+def aligned_rows(latex: str) -> list[str] | None:
     """The rows of a step that is one ``aligned`` block, without their alignment marks; else None."""
     match = re.fullmatch(r"\\begin\{aligned\}(.*)\\end\{aligned\}", latex.strip(), re.S)
     if match is None:
@@ -230,8 +230,8 @@ def display(latex: str) -> str:
     if problem is not None:
         return (r"\begin{quote}\small (This step is shown as source: " + escape_text(problem) + r".)\\ \texttt{"
                 + escape_text(latex) + r"}\end{quote}")
-    rows = _aligned_rows(latex)
-    if rows is not None and max(_width(row) for row in rows) > LINE_WIDTH:
+    rows = aligned_rows(latex)
+    if rows is not None and max(math_width(row) for row in rows) > LINE_WIDTH:
         return "\n".join(rf"\[ \dhlabfit{{{break_lines(row)}}} \]" for row in rows)
     return rf"\[ \dhlabfit{{{break_lines(latex) if rows is None else latex}}} \]"
 

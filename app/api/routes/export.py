@@ -1,4 +1,5 @@
-"""Exports (GET /api/robots/{id}/export, POST /api/export) and convention conversion (POST /api/convert).
+"""Exports (GET /api/robots/{id}/export, POST /api/export), convention conversion (POST /api/convert) and the page's
+layout of wide steps (POST /api/layout, the exports' line breaking).
 
 The derivations an export needs go through the derivation service (cached,
 guarded workers, staged: the export waits until every part has ended and uses
@@ -27,6 +28,7 @@ from app.api.problems import ProblemError
 from app.api.robot_input import robot_from_request
 from app.api.schemas import Matrix, RobotInput, Step, problem_responses
 from app.export import FORMATS, MEDIA_TYPES, Export, export_derivation, export_task, robot_slug
+from app.export.layout import layout_task
 from app.model.spec import builtin_robot_ids
 from app.symbolic.conventions import conversion_task
 
@@ -61,6 +63,21 @@ class ConvertResponse(BaseModel):
     base: Matrix | None
     steps: list[Step]
     same_T: bool
+
+
+class LayoutItem(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    latex: str = Field(max_length=40000, description="a step's LaTeX, as a derivation answer gives it")
+    fit: float = Field(gt=0, le=1, description="the column's width over the step's rendered width (pixels, as measured)")
+
+
+class LayoutRequest(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"steps": [{"latex": "x = a + b + c", "fit": 0.5}]}]})
+    steps: list[LayoutItem] = Field(min_length=1, max_length=200)
+
+
+class LayoutResponse(BaseModel):
+    steps: list[list[dict[str, Any]]] = Field(description='per step, its blocks: {"math": latex} or {"prose": [[kind, text]]}')
 
 
 _TEXT = {"schema": {"type": "string"}}
@@ -131,3 +148,12 @@ async def convert(body: ConvertRequest, request: Request) -> dict:
     other table cannot hold, the link data re-expressed in the new frames, and the proof that T0^n is the same."""
     robot = await run_in_threadpool(robot_from_request, body.robot)
     return await _in_worker(request, "conversion", "the conversion", conversion_task, (robot, body.to))
+
+
+@router.post("/api/layout", response_model=LayoutResponse, responses=ERRORS, tags=["derivations"])
+async def layout(body: LayoutRequest, request: Request) -> dict:
+    """Steps too wide for the page's column, laid out to fit it (app.export.layout): long sums broken into aligned
+    lines, a wide matrix entry by entry, a table of conditions as math and wrapping prose. In the worker pool, with
+    the derivations' time and queue limits."""
+    items = [(item.latex, item.fit) for item in body.steps]
+    return {"steps": await _in_worker(request, "layout", "the layout", layout_task, (items,))}
