@@ -30,7 +30,8 @@ from app.export.text import scan
 
 MIN_WIDTH = 8  # no column is laid out narrower than this many characters
 
-_FINAL_MATRIX = re.compile(r"(?P<name>[^=]*?)\s*=\s*\\begin\{bmatrix\}(?P<body>.*)\\end\{bmatrix\}\s*$", re.S)
+_FINAL_MATRIX = re.compile(
+    r"(?P<name>[^=]*?)\s*=\s*(?:(?P<product>[^=]*?)\s*=\s*)?\\begin\{bmatrix\}(?P<body>.*)\\end\{bmatrix\}\s*$", re.S)
 _CONDITIONS = re.compile(r"\\begin\{array\}\{ll\}(?P<body>.*)\\end\{array\}", re.S)
 
 
@@ -75,7 +76,11 @@ def matrix_entries(latex: str) -> tuple[str, list[str]] | None:
                 entries.append(f"{_entry_name(match.group('name'), k, j, wide)} = {entry.strip()}")
     if zeros:
         entries.append(r"\text{every other entry is } 0")
-    return latex[:cut].strip(), entries
+    before = latex[:cut].strip()
+    if match.group("product"):  # T_0^6 = A_1 ⋯ A_6 = [ … ]: the product stays a line of its own
+        product = f"{match.group('name').strip()} = {match.group('product').strip()}"
+        before = f"{before},\\quad {product}" if before else product
+    return before, entries
 
 
 def _final_matrix(latex: str) -> tuple[int, re.Match] | None:
@@ -143,6 +148,8 @@ def page_blocks(latex: str, width: int) -> list[dict]:
         return blocks
     if math_width(latex) <= limit:
         return [{"math": latex}]
+    if latex.lstrip().startswith(r"\text{"):  # a sentence with some math in it: prose, which wraps
+        return [{"prose": _prose(latex)}]
     entries = matrix_entries(latex) if matrix_width(latex) > limit else None
     if entries is not None:
         before, lines = entries

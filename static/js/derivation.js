@@ -7,6 +7,7 @@
 import {locatedErrors, postJSON, problemOf} from "./api.js";
 import {checkableResults, createChecker} from "./checker.js";
 import {copyText, debounce, flashLabel, h} from "./dom.js";
+import {createStepFitter} from "./fit.js";
 import {canonicalJSON} from "./state.js";
 import {renderDisplay} from "./math.js";
 
@@ -26,7 +27,11 @@ const PART_NAMES = {
 
 export function createDerivationPanel(root, progressElement) {
   const progress = createProgress(progressElement);
-  const renderer = createStepRenderer();
+  const fitter = createStepFitter();
+  const renderer = createStepRenderer((step) => fitter.fit(step));
+  // a resized column (the drag handle, the window) lays the wide steps out again
+  const refit = debounce(() => fitter.refit(root.querySelectorAll("details.step[open]")), 200);
+  new ResizeObserver(refit).observe(root);
   const cache = new Map();  // "kind:robot" → answer
   let current = null;       // {key, controller}
   let currentStep = null;
@@ -200,6 +205,7 @@ export function createDerivationPanel(root, progressElement) {
     if (open) openedByPage.add(details);
     details.addEventListener("toggle", () => {
       if (!openedByPage.delete(details) && details.open) renderer.renderNow(details);  // opened by the user
+      if (details.open && details._rendered) requestAnimationFrame(() => fitter.fit(details));  // measured once shown
     });
     details.addEventListener("click", () => chooseStep(details));
     return details;
@@ -264,7 +270,7 @@ export function createDerivationPanel(root, progressElement) {
  * KaTeX for many steps would block the page for a second: render open steps first, in idle slices,
  * and pause while the user is dragging or typing (one formula cannot be split).
  */
-function createStepRenderer() {
+function createStepRenderer(rendered) {
   let queue = [];
   let scheduled = false;
   let lastInput = 0;
@@ -277,10 +283,14 @@ function createStepRenderer() {
     const target = step.querySelector(".step-math");
     if (step._latex.length <= LARGE_LATEX) {
       renderDisplay(step._latex, target);
+      rendered(step);
       return;
     }
     target.textContent = "Rendering…";  // paint the feedback before the long render
-    setTimeout(() => renderDisplay(step._latex, target), 30);
+    setTimeout(() => {
+      renderDisplay(step._latex, target);
+      rendered(step);
+    }, 30);
   }
 
   function work(deadline) {

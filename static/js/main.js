@@ -2,6 +2,7 @@
 
 import {getJSON, locatedErrors} from "./api.js";
 import {createBanner, createIkInfo} from "./banner.js";
+import {createColumnResizer} from "./column-resize.js";
 import {createConventionsView} from "./conventions.js";
 import {createDerivationPanel} from "./derivation.js";
 import {createEditor} from "./dh-editor.js";
@@ -517,6 +518,7 @@ window.dhlab = {
 };
 
 createPhoneSections(document.querySelectorAll("[data-phone-section]"));
+window.dhlab.derivationColumn = createColumnResizer($(".layout"), $(".column-left"), $(".column-right"));
 
 // ---- views built on the page API (one line each) ----
 window.dhlab.lab = createLabView($("#view-lab"), page);
