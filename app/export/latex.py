@@ -11,7 +11,9 @@ is pure ASCII, so it needs no inputenc.  Its parts:
   at top-level + and − into aligned lines, an ``aligned`` block whose rows are
   too wide becomes one display a row, and anything still wider than the line
   (a 6 × 6 Jacobian) is scaled down to the line width by ``\dhlabfit``
-  (``\resizebox``, only when it does not fit).
+  (``\resizebox``, only when it does not fit); a matrix too large to read so
+  (wider than two lines, as a 6-axis C) is written entry by entry instead,
+  ``C_{kj} = …`` a display (:func:`matrix_entries`).
 
 The steps' LaTeX is written for KaTeX; each step is checked before it goes in
 (balanced braces, ``\left``/``\right`` and environments, only known commands,
@@ -45,6 +47,7 @@ from app.model.robot import Robot
 from app.symbolic.notation import Notation, float_text
 
 PACKAGES = ("amsmath", "amssymb", "graphicx", "geometry")
+ENTRY_BY_ENTRY = 2  # a matrix wider than this many lines would shrink below half size: written entry by entry
 LINE_WIDTH = 125  # rough number of characters of math (by _width) that fit on a line at \small with 1.8 cm margins
 SAFE_MACROS = {
     "begin", "end", "left", "right", "frac", "tfrac", "dfrac", "sqrt", "text", "mathrm", "operatorname", "dot", "ddot",
@@ -223,13 +226,96 @@ def aligned_rows(latex: str) -> list[str] | None:
     return [row.strip() for row in rows if row.strip()]
 
 
+_FINAL_MATRIX = re.compile(
+    r"(?P<name>[^=]*?)\s*=\s*(?:(?P<product>[^=]*?)\s*=\s*)?\\begin\{bmatrix\}(?P<body>.*)\\end\{bmatrix\}\s*$", re.S)
+
+def split_top(latex: str, separator: str) -> list[str]:
+    """``latex`` cut at each top-level ``separator`` token (``\\\\`` or ``&``), outside braces and environments."""
+    pieces, start = [], 0
+    for token in scan(latex):
+        if token.top and token.text == separator:
+            pieces.append(latex[start:token.start])
+            start = token.start + len(token.text)
+    pieces.append(latex[start:])
+    return pieces
+
+
+def _entry_name(name: str, k: int, j: int, wide: bool) -> str:
+    """C, k, j → C_{kj}; D(q) → D_{kj}; T_{0}^{6} → (T_{0}^{6})_{kj}; indices with a comma past 9."""
+    name = re.sub(r"\(q\)$", "", name.strip())
+    index = f"{k},{j}" if wide else f"{k}{j}"
+    return f"{name}_{{{index}}}" if re.fullmatch(r"[A-Za-z]", name) else rf"\left({name}\right)_{{{index}}}"
+
+
+def matrix_entries(latex: str) -> tuple[str, list[str]] | None:
+    r"""A step that ends with a matrix ``X = \begin{bmatrix}…\end{bmatrix}``: (what comes before it, without its
+    trailing separator, or ""; the entries as ``X_{kj} = …``, the zero ones left out and named in one last line).
+    None for any other step (no final matrix, or a matrix of matrices).
+
+    >>> matrix_entries(r"C_{kj} = \sum_i c_{ijk}\dot q_i,\quad C = \begin{bmatrix}x & 0 \\ y & z\end{bmatrix}")
+    ('C_{kj} = \\sum_i c_{ijk}\\dot q_i', ['C_{11} = x', 'C_{21} = y', 'C_{22} = z', '\\text{every other entry is } 0'])
+    """
+    final = _final_matrix(latex)
+    if final is None:
+        return None
+    cut, match = final
+    rows = [split_top(row, "&") for row in split_top(match.group("body"), r"\\")]
+    wide = len(rows) > 9 or max(len(row) for row in rows) > 9
+    entries, zeros = [], 0
+    for k, row in enumerate(rows, start=1):
+        for j, entry in enumerate(row, start=1):
+            if entry.strip() == "0":
+                zeros += 1
+            else:
+                entries.append(f"{_entry_name(match.group('name'), k, j, wide)} = {entry.strip()}")
+    if zeros:
+        entries.append(r"\text{every other entry is } 0")
+    before = latex[:cut].strip()
+    if match.group("product"):  # T_0^6 = A_1 ⋯ A_6 = [ … ]: the product stays a line of its own
+        product = f"{match.group('name').strip()} = {match.group('product').strip()}"
+        before = f"{before},\\quad {product}" if before else product
+    return before, entries
+
+
+def _final_matrix(latex: str) -> tuple[int, re.Match] | None:
+    r"""Where the final ``X = \begin{bmatrix}…\end{bmatrix}`` of a step starts (0, or the position of the top-level
+    ``,\quad`` before it) and its match (name, body); None when the step does not end with one such matrix."""
+    if not latex.rstrip().endswith(r"\end{bmatrix}"):
+        return None
+    try:
+        tokens = scan(latex)
+    except ValueError:  # unbalanced: not a step of dhlab's (the exports show it as source)
+        return None
+    cut, rest = 0, latex.strip()
+    for index in range(len(tokens) - 2, -1, -1):  # the last top-level ",\quad" (or ",\;"): what follows may be it
+        token = tokens[index]
+        if token.top and token.text == "," and tokens[index + 1].text in (r"\quad", r"\qquad", r"\;"):
+            cut, rest = token.start, latex[tokens[index + 1].start + len(tokens[index + 1].text):].strip()
+            break
+    match = _FINAL_MATRIX.fullmatch(rest)
+    if match is None or r"\begin{bmatrix}" in match.group("body") or not match.group("name").strip():
+        return None
+    return cut, match
+
+
+def matrix_width(latex: str) -> int:
+    """The width of the final matrix of a step (0 when it has none)."""
+    final = _final_matrix(latex)
+    return math_width(r"\begin{bmatrix}" + final[1].group("body") + r"\end{bmatrix}") if final else 0
+
+
 def display(latex: str) -> str:
-    """A step's math as one or more displays: long sums broken, wide rows split, anything too wide scaled."""
+    """A step's math as one or more displays: long sums broken, wide rows split, a matrix too large to read
+    (over :data:`ENTRY_BY_ENTRY` line widths) entry by entry, anything still too wide scaled."""
     latex = ascii_math(latex)
     problem = step_problem(latex)
     if problem is not None:
         return (r"\begin{quote}\small (This step is shown as source: " + escape_text(problem) + r".)\\ \texttt{"
                 + escape_text(latex) + r"}\end{quote}")
+    entries = matrix_entries(latex) if matrix_width(latex) > ENTRY_BY_ENTRY * LINE_WIDTH else None
+    if entries is not None:
+        before, lines = entries
+        return "\n".join(rf"\[ \dhlabfit{{{break_lines(line)}}} \]" for line in ([before] if before else []) + lines)
     rows = aligned_rows(latex)
     if rows is not None and max(math_width(row) for row in rows) > LINE_WIDTH:
         return "\n".join(rf"\[ \dhlabfit{{{break_lines(row)}}} \]" for row in rows)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import re
 
+from app.export.latex import ENTRY_BY_ENTRY, LINE_WIDTH, matrix_entries, matrix_width
 from app.export.text import dh_cells, dh_headers, provenance, title_parts
 from app.model.expressions import symbol
 from app.model.robot import Robot
@@ -47,6 +48,15 @@ def _title(title: str) -> str:
     return "".join(f"${text}$" if kind == "math" else escape_markdown(text) for kind, text in title_parts(title))
 
 
+def _displays(latex: str) -> list[str]:
+    """A step's math as displays: one, or a matrix too large to read entry by entry, as in the LaTeX document."""
+    entries = matrix_entries(latex) if matrix_width(latex) > ENTRY_BY_ENTRY * LINE_WIDTH else None
+    if entries is None:
+        return [latex]
+    before, lines = entries
+    return ([before] if before else []) + lines
+
+
 def markdown_document(robot: Robot, kinematics: dict, dynamics: dict | None = None, robot_id: str = "robot") -> str:
     """The Markdown document of the kinematics (and dynamics) derivation of ``robot``."""
     notation = Notation(robot.joint_variables)
@@ -76,6 +86,7 @@ def markdown_document(robot: Robot, kinematics: dict, dynamics: dict | None = No
     for heading, steps in parts:
         lines += ["---", "", f"**{heading}**", ""]
         for step in steps:
-            latex = " ".join(step["latex"].split()).replace("$$", "$ $")
-            lines += [f"## {_title(step['title'])}", "", "$$", latex, "$$", ""]
+            lines += [f"## {_title(step['title'])}", ""]
+            for latex in _displays(step["latex"]):
+                lines += ["$$", " ".join(latex.split()).replace("$$", "$ $"), "$$", ""]
     return "\n".join(lines)
