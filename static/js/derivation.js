@@ -31,7 +31,12 @@ export function createDerivationPanel(root, progressElement) {
   const renderer = createStepRenderer((step) => fitter.fit(step));
   // a resized column (the drag handle, the window) lays the wide steps out again
   const refit = debounce(() => fitter.refit(root.querySelectorAll("details.step[open]")), 200);
-  new ResizeObserver(refit).observe(root);
+  let columnWidth = 0;
+  new ResizeObserver(() => {  // only a new width: the column also grows taller as steps render
+    if (root.clientWidth === columnWidth) return;
+    columnWidth = root.clientWidth;
+    refit();
+  }).observe(root);
   const cache = new Map();  // "kind:robot" → answer
   let current = null;       // {key, controller}
   let currentStep = null;
