@@ -289,6 +289,11 @@ def _hint(robot: Robot, expected: sympy.Expr, answer: sympy.Expr, difference: sy
     text = lambda e: textbook_text(e, q, robot.numbers)  # noqa: E731
     if expected == 0:
         return f"the right value is 0; yours is {text(answer)}"
+    if answer == 0:  # not "off by a factor of 0"
+        names = sorted(s.name for s in expected.free_symbols)
+        if not names:
+            return f"yours is 0; the right value is {text(expected)}"
+        return f"yours is 0, but this entry is not: it depends on {', '.join(names)}"
     if canonical_polynomial(expected + answer) == 0:
         return "the sign is flipped: your answer is the negative of the right one"
     ratio = _constant_ratio(robot, expected, answer)

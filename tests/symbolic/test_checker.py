@@ -101,6 +101,7 @@ def test_planar_2r_dynamics(target, answer, correct):
         ("l1*s1 + l2*s12", "swapped"),
         ("l1*c1", "missing"),
         ("l1*c1 + l2*c12 + l2*c2", "should not be there"),
+        ("0", "yours is 0, but this entry is not: it depends on l1, l2, q1, q2"),  # not "off by a factor of 0"
     ],
 )
 def test_mutations_get_a_hint_that_locates_the_slip(answer, hint):
