@@ -60,7 +60,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.numeric.ik import DAMPING, ik_step, pose_error
+from app.numeric.ik import DAMPING, ik_step, pose_error, rotation_vector
 from app.numeric.kinematics import check_vector, end_pose
 
 if TYPE_CHECKING:
@@ -473,7 +473,7 @@ def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tu
     return result, aligned
 
 
-def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
+def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[float]], np.ndarray, set[str]]:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     centre = _apply(T, s.centre_in_tool)
     p = _apply(_inverse(C[0]), centre)
@@ -500,50 +500,67 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[tuple
             if aligned:
                 notes.add("s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given")
             for t4, t5, t6 in angles:
-                v = [t1, t2, v3, t4, t5, t6]
-                found.append((v, _wrist_arm_branch(s, v, centre)))
-    return found, notes
+                found.append([t1, t2, v3, t4, t5, t6])
+    return found, centre, notes
 
 
 def _side(x: float, positive: str, negative: str) -> str:
     return positive if x > 1e-12 else negative if x < -1e-12 else "singular"
 
 
-def _wrist_arm_branch(s: SphericalWrist, v: list[float], centre: np.ndarray) -> dict[str, str]:
-    """The branch names, from the geometry of the solution, with z_i the axis of joint i and o_i a point on it.
+def _sides(x: np.ndarray, positive: str, negative: str) -> list[str]:
+    return [_side(value, positive, negative) for value in x.tolist()]
+
+
+def _triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """(a × b)·c row by row for (N, 3) arrays, without numpy's general ``cross`` (slow on small arrays)."""
+    return _dots(a[:, [1, 2, 0]] * b[:, [2, 0, 1]] - a[:, [2, 0, 1]] * b[:, [1, 2, 0]], c)
+
+
+def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return (a * b).sum(axis=1)
+
+
+def _axes(frames: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """o_i, z_i of joint i (1-based) for every solution: the origin and z of the frame just before Z_i."""
+    return frames[:, i - 1, :3, 3], frames[:, i - 1, :3, 2]
+
+
+def _wrist_arm_branches(s: SphericalWrist, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
+    """The branch names, from the geometry of each solution, with z_i the axis of joint i and o_i a point on it.
 
     shoulder "right" when (z1 × z2)·(o_c − o1) > 0, else "left"; elbow "up"
     when the elbow (axis 3) lies on the +z1 side of the shoulder–wrist-centre
     line in the plane ⟂ z2 (a boom: "forward" when (o_c − o3)·z3 > 0); wrist
     "flip" when z5·(z4 × z6) > 0.  For the PUMA 560 these are the l/r, u/d,
     n/f configurations of Robotics Toolbox's ``ikine_a`` (tests/numeric/test_ik_closed.py).
+    ``frames`` are :func:`batch_axis_frames` of the solutions.
     """
-    F = axis_frames(s.chain, v)
-    (o1, z1), (o2, z2), (o3, z3) = [(Fi[:3, 3], Fi[:3, 2]) for Fi in F[:3]]
-    z4, z5, z6 = (Fi[:3, 2] for Fi in F[3:])
-    branch = {"shoulder": _side(_triple(z1, z2, centre - o1), "right", "left")}
+    (o1, z1), (o2, z2), (o3, z3) = (_axes(frames, i) for i in (1, 2, 3))
+    z4, z5, z6 = (_axes(frames, i)[1] for i in (4, 5, 6))
+    shoulder = _sides(_triples(z1, z2, centre - o1), "right", "left")
     if s.chain.kinds[2] == "P":
-        branch["boom"] = _side(float((centre - o3) @ z3), "forward", "reversed")
+        key, arm = "boom", _sides(_dots(centre - o3, z3), "forward", "reversed")
     else:
-        branch["elbow"] = _elbow_side(o2, z2, o3, centre, z1)
-    branch["wrist"] = _side(_triple(z4, z6, z5), "flip", "noflip")
-    return branch
+        key, arm = "elbow", _elbow_sides(o2, z2, o3, np.broadcast_to(centre, o3.shape), z1)
+    wrist = _sides(_triples(z4, z6, z5), "flip", "noflip")
+    return [{"shoulder": a, key: b, "wrist": c} for a, b, c in zip(shoulder, arm, wrist)]
 
 
-def _elbow_side(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, up: np.ndarray) -> str:
-    """"up" when the elbow lies on the +up side of the shoulder–wrist line, in the plane ⟂ axis through the shoulder."""
+def _elbow_sides(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, up: np.ndarray) -> list[str]:
+    """"up" when the elbow lies on the +up side of the shoulder–wrist line, in the plane ⟂ axis through the shoulder (row by row)."""
     e = elbow - shoulder
-    e -= (e @ axis) * axis
+    e = e - _dots(e, axis)[:, None] * axis
     d = wrist - shoulder
-    d -= (d @ axis) * axis
-    size = float(np.linalg.norm(d))
-    if size < 1e-12:
-        return "singular"
-    d /= size
-    return _side(float((e - (e @ d) * d) @ up), "up", "down")
+    d = d - _dots(d, axis)[:, None] * axis
+    size = np.sqrt(_dots(d, d))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = d / size[:, None]
+    x = _dots(e - _dots(e, d)[:, None] * d, up)
+    return ["singular" if length < 1e-12 else _side(value, "up", "down") for length, value in zip(size.tolist(), x.tolist())]
 
 
-def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
+def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[float]], np.ndarray, set[str]]:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     k = np.array([0.0, 0.0, 1.0])
     point = _apply(T, s.point_in_tool)
@@ -583,24 +600,21 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[tuple[lis
             for t2, t3 in pairs:
                 before4 = before2 @ _rz(t2) @ C[2] @ _rz(t3) @ C[3]
                 N = before4[:3, :3].T @ after4[:3, :3]
-                v = [t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6]
-                found.append((v, _parallel_axes_branch(s, v, point)))
-    return found, notes
+                found.append([t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6])
+    return found, point, notes
 
 
-def _parallel_axes_branch(s: ParallelAxes, v: list[float], point: np.ndarray) -> dict[str, str]:
-    """As :func:`_wrist_arm_branch`, with axis 6's wrist point for the shoulder and axis 4's point for the elbow."""
-    F = axis_frames(s.chain, v)
-    (o1, z1), (o2, z2), (o3, _), (o4, z4) = [(Fi[:3, 3], Fi[:3, 2]) for Fi in F[:4]]
-    z5, z6 = F[4][:3, 2], F[5][:3, 2]
-    return {
-        "shoulder": _side(_triple(z1, z2, point - o1), "right", "left"),
-        "elbow": _elbow_side(o2, z2, o3, o4, z1),
-        "wrist": _side(_triple(z4, z6, z5), "flip", "noflip"),
-    }
+def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarray) -> list[dict[str, str]]:
+    """As :func:`_wrist_arm_branches`, with axis 6's wrist point for the shoulder and axis 4's point for the elbow."""
+    (o1, z1), (o2, z2), (o3, _), (o4, z4) = (_axes(frames, i) for i in (1, 2, 3, 4))
+    z5, z6 = _axes(frames, 5)[1], _axes(frames, 6)[1]
+    shoulder = _sides(_triples(z1, z2, point - o1), "right", "left")
+    elbow = _elbow_sides(o2, z2, o3, o4, z1)
+    wrist = _sides(_triples(z4, z6, z5), "flip", "noflip")
+    return [{"shoulder": a, "elbow": b, "wrist": c} for a, b, c in zip(shoulder, elbow, wrist)]
 
 
-def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
+def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], np.ndarray, set[str]]:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     centre = _apply(T, s.centre_in_tool)
     p = _apply(_inverse(C[0]), centre)
@@ -617,60 +631,146 @@ def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[tuple[list[float], dic
             K2 = C[0] @ _rz(t1) @ C[1] @ _rz(t2) @ C[2]
             M = K2[:3, :3].T @ T[:3, :3] @ C[3][:3, :3].T
             v.append(math.atan2(M[1, 0], M[0, 0]))
-        F = axis_frames(s.chain, v)
-        o1, z1, o2 = F[0][:3, 3], F[0][:3, 2], F[1][:3, 3]
-        d = centre - o1
-        side = _triple(d - (d @ z1) * z1, o2 - o1, z1)
-        found.append((v, {"elbow": _side(side, "up", "down")}))
-    return found, notes
+        found.append(v)
+    return found, centre, notes
+
+
+def _planar_branches(s: Planar, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
+    """elbow "up" when axis 2 lies to the left of the line from axis 1 to the target point, seen down z1."""
+    (o1, z1), (o2, _) = _axes(frames, 1), _axes(frames, 2)
+    d = centre - o1
+    return [{"elbow": side} for side in _sides(_triples(d - _dots(d, z1)[:, None] * z1, o2 - o1, z1), "up", "down")]
 
 
 # -- from motion values to joint values, and the result -----------------------------------------------------
-def _to_joints(chain: JointChain, v: list[float], limits: tuple[tuple[float, float], ...]) -> np.ndarray:
-    """q = G⁻¹ (v − v_0), each joint that may turn by 2π put at its representative within limits nearest 0."""
-    q = chain.G_inverse @ (np.asarray(v, dtype=float) - chain.v0)
-    for j, (lower, upper) in enumerate(limits):
-        if not chain.shiftable[j]:
-            continue
-        base = math.remainder(q[j], TWO_PI)
-        candidates = [base + TWO_PI * k for k in (-2, -1, 0, 1, 2)]
-        inside = [c for c in candidates if lower - 1e-12 <= c <= upper + 1e-12]
-        q[j] = min(inside, key=abs) if inside else base
-    return q
+@dataclass(frozen=True)
+class ChainFactors:
+    """Z_i(v) C_i = w0 P0_i + w1 P1_i + P2_i, so that N poses are a few array operations and n batched products.
+
+    Revolute: Rot_z(v) = cos v diag(1, 1, 0, 0) + sin v [e2 e1ᵀ − e1 e2ᵀ] + diag(0, 0, 1, 1), (w0, w1) = (cos v, sin v);
+    prismatic: Trans_z(d) = d e3 e4ᵀ + I, (w0, w1) = (d, 0).  C_0 is folded into joint 1's factors.
+    """
+
+    first: np.ndarray  # C_0, the frame before Z_1
+    P0: np.ndarray  # (n, 4, 4)
+    P1: np.ndarray
+    P2: np.ndarray
+    revolute: np.ndarray  # (n,) bool
+    G_inverse_T: np.ndarray  # (G⁻¹)ᵀ: Q = (V − v_0) (G⁻¹)ᵀ row by row
+    G_T: np.ndarray
+    shiftable: np.ndarray  # (n,) bool
 
 
-def _residual(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> float:
-    error = pose_error(arm.end_pose(q.tolist()), T)[list(arm.task_rows)]
-    return float(np.linalg.norm(error))
+def chain_factors(chain: JointChain) -> ChainFactors:
+    cos_part, sin_part, rest = np.diag([1.0, 1.0, 0.0, 0.0]), np.zeros((4, 4)), np.diag([0.0, 0.0, 1.0, 1.0])
+    sin_part[0, 1], sin_part[1, 0] = -1.0, 1.0
+    slide = np.zeros((4, 4))
+    slide[2, 3] = 1.0
+    P0, P1, P2 = [], [], []
+    for i, (kind, C) in enumerate(zip(chain.kinds, chain.constants[1:])):
+        before = chain.constants[0] if i == 0 else np.eye(4)
+        if kind == "R":
+            parts = (cos_part, sin_part, rest)
+        else:
+            parts = (slide, np.zeros((4, 4)), np.eye(4))
+        for store, part in zip((P0, P1, P2), parts):
+            store.append(before @ part @ C)
+    G_inverse = chain.G_inverse
+    return ChainFactors(chain.constants[0], np.array(P0), np.array(P1), np.array(P2), np.array([k == "R" for k in chain.kinds]),
+                        G_inverse.T.copy(), np.linalg.inv(G_inverse).T.copy(), np.array(chain.shiftable))
 
 
-def _within(arm: NumericRobot, q: np.ndarray) -> bool:
-    lower, upper = np.array(arm.limits).T
-    return bool(np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12))
+def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
+    """(N, n + 1, 4, 4): for N rows of motion values, the frame just before each Z_i (z = joint i's axis), then T0^n.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> chain = joint_chain(compile_robot(load_robot("puma560")))
+    >>> v = np.array([[0.3, -0.4, 0.5, 0.6, 0.7, 0.8]])
+    >>> bool(np.allclose(batch_axis_frames(chain_factors(chain), v)[0], axis_frames(chain, v[0]) + [chain_pose(chain, v[0])]))
+    True
+    """
+    if factors.revolute.all():
+        W0, W1 = np.cos(V), np.sin(V)
+    else:
+        W0, W1 = np.where(factors.revolute, np.cos(V), V), np.where(factors.revolute, np.sin(V), 0.0)
+    F = W0[:, :, None, None] * factors.P0 + W1[:, :, None, None] * factors.P1 + factors.P2
+    N, n = V.shape
+    frames = np.empty((N, n + 1, 4, 4))
+    frames[:, 0] = factors.first
+    T = frames[:, 1] = F[:, 0]
+    for i in range(1, n):
+        T = frames[:, i + 1] = T @ F[:, i]
+    return frames
 
 
-def _already(q: np.ndarray, solutions: list[IKSolution], shiftable: tuple[bool, ...]) -> bool:
-    """Is q one of ``solutions`` (every joint within SAME, angles of shiftable joints modulo 2π)?"""
-    if not solutions:
-        return False
-    d = np.array([s.q for s in solutions]) - q
+def _to_joints(factors: ChainFactors, V: np.ndarray, lower: np.ndarray, upper: np.ndarray, v0: np.ndarray) -> np.ndarray:
+    """Q = G⁻¹ (v − v_0) row by row, each joint that may turn by 2π put at its representative within limits nearest 0."""
+    Q = (V - v0) @ factors.G_inverse_T
+    if not factors.shiftable.any():
+        return Q
+    base = Q - TWO_PI * np.round(Q / TWO_PI)  # math.remainder(q, 2π)
+    candidates = base[:, :, None] + TWO_PI * np.arange(-2.0, 3.0)
+    inside = (candidates >= (lower - 1e-12)[:, None]) & (candidates <= (upper + 1e-12)[:, None])
+    nearest = np.take_along_axis(candidates, np.argmin(np.where(inside, np.abs(candidates), np.inf), axis=2)[:, :, None], axis=2)[:, :, 0]
+    return np.where(factors.shiftable, np.where(inside.any(axis=2), nearest, base), Q)
+
+
+def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> np.ndarray:
+    """‖pose_error(T0^n, T)[task rows]‖ for each of N poses (:func:`app.numeric.ik.pose_error`, row by row)."""
+    error = np.empty((len(ends), 6))
+    error[:, :3] = T[:3, 3] - ends[:, :3, 3]
+    R = T[:3, :3] @ ends[:, :3, :3].transpose(0, 2, 1)
+    axis = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)  # 2 sin θ · u
+    cos_angle = (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0) / 2.0
+    sin_angle = 0.5 * np.sqrt(_dots(axis, axis))
+    angle = np.arctan2(sin_angle, cos_angle)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        error[:, 3:] = np.where((angle < 1e-9)[:, None], 0.5 * axis, angle[:, None] * axis / (2.0 * sin_angle)[:, None])
+    for i in np.flatnonzero(math.pi - angle < 1e-6).tolist():  # near a half turn: the careful formula
+        error[i, 3:] = rotation_vector(R[i])
+    rows = error[:, list(task_rows)]
+    return np.sqrt(_dots(rows, rows))
+
+
+def _duplicates(Q: np.ndarray, shiftable: np.ndarray) -> list[list[bool]]:
+    """close[i][j]: rows i and j are one solution (every joint within SAME, angles of shiftable joints modulo 2π)."""
+    d = Q[:, None, :] - Q[None, :, :]
     d = np.where(shiftable, np.remainder(d + math.pi, TWO_PI) - math.pi, d)
-    return bool(np.min(np.max(np.abs(d), axis=1)) < SAME)
+    return (np.abs(d).max(axis=2) < SAME).tolist()
 
 
-_STRUCTURES: dict[int, tuple[Any, Any]] = {}
+_SOLVERS: dict[type, tuple[Any, Any]] = {
+    SphericalWrist: (_solve_spherical_wrist, _wrist_arm_branches),
+    ParallelAxes: (_solve_parallel_axes, _parallel_axes_branches),
+    Planar: (_solve_planar, _planar_branches),
+}
+_STRUCTURES: dict[int, tuple[Any, Any, ChainFactors | None]] = {}
+
+
+def _entry(arm: NumericRobot) -> tuple[Any, Any, ChainFactors | None]:
+    """(a weak reference to the compiled model, its closed-form structure, the structure's chain factors), built once per model."""
+    model = arm.compiled
+    entry = _STRUCTURES.get(id(model))
+    if entry is not None and entry[0]() is model:
+        return entry
+    structure = closed_form_structure(joint_chain(model))
+    key = id(model)
+    entry = (weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure,
+             None if structure is None else chain_factors(structure.chain))
+    _STRUCTURES[key] = entry
+    return entry
 
 
 def structure_of(arm: NumericRobot) -> SphericalWrist | ParallelAxes | Planar | None:
     """The closed-form structure of a compiled robot, found once per compiled model."""
-    model = arm.compiled
-    entry = _STRUCTURES.get(id(model))
-    if entry is not None and entry[0]() is model:
-        return entry[1]
-    structure = closed_form_structure(joint_chain(model))
-    key = id(model)
-    _STRUCTURES[key] = (weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure)
-    return structure
+    return _entry(arm)[1]
+
+
+def _factors_of(arm: NumericRobot) -> ChainFactors:
+    factors = _entry(arm)[2]
+    assert factors is not None
+    return factors
 
 
 def check_pose(T: Any) -> np.ndarray:
@@ -714,23 +814,56 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     structure = structure_of(arm)
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
-    solver = {SphericalWrist: _solve_spherical_wrist, ParallelAxes: _solve_parallel_axes, Planar: _solve_planar}[type(structure)]
-    found, notes = solver(structure, T)
-    chain = structure.chain
-    solutions: list[IKSolution] = []
-    accept = ACCEPT * max(1.0, chain.length)
-    for v, branch in found:
-        q = _to_joints(chain, v, arm.limits)
-        if not np.all(np.isfinite(q)):
-            continue  # pragma: no cover - every step above is finite by construction
-        residual = _residual(arm, q, T)
-        if not residual <= accept or _already(q, solutions, chain.shiftable):
-            continue
-        solutions.append(IKSolution(tuple(float(x) for x in q), branch, _within(arm, q), residual))
+    solver, namer = _SOLVERS[type(structure)]
+    found, point, notes = solver(structure, T)
+    solutions = _closed_form_solutions(arm, structure, found, point, T, namer)
     if not solutions:
         notes.add("unreachable: no configuration reaches this pose")
     solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
     return IKResult(tuple(solutions), "closed-form", structure.description, tuple(sorted(notes)))
+
+
+def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[float]], point: np.ndarray, T: np.ndarray,
+                           namer: Any) -> list[IKSolution]:
+    """The roots as solutions: joint values, one batched forward kinematics for residuals and branch names, duplicates dropped."""
+    if not found:
+        return []
+    chain = structure.chain
+    factors = _factors_of(arm)
+    lower, upper = np.array(arm.limits).T
+    Q = _to_joints(factors, np.array(found, dtype=float), lower, upper, chain.v0)
+    frames = batch_axis_frames(factors, Q @ factors.G_T + chain.v0)  # forward kinematics of the joint values themselves
+    residuals = _residuals(frames[:, -1], T, arm.task_rows)
+    within = ((Q >= lower - 1e-12) & (Q <= upper + 1e-12)).all(axis=1).tolist()
+    accept = ACCEPT * max(1.0, chain.length)
+    good = (np.isfinite(Q).all(axis=1) & (residuals <= accept)).tolist()
+    close = _duplicates(Q, factors.shiftable)
+    kept: list[int] = []
+    for i, ok in enumerate(good):
+        if ok and not any(close[i][j] for j in kept):
+            kept.append(i)
+    branches = namer(structure, frames[kept], point)
+    rows, values = Q[kept].tolist(), residuals[kept].tolist()
+    return [IKSolution(tuple(rows[k]), branches[k], within[i], values[k]) for k, i in enumerate(kept)]
+
+
+def _residual(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> float:
+    error = pose_error(arm.end_pose(q.tolist()), T)[list(arm.task_rows)]
+    return float(np.linalg.norm(error))
+
+
+def _within(arm: NumericRobot, q: np.ndarray) -> bool:
+    lower, upper = np.array(arm.limits).T
+    return bool(np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12))
+
+
+def _already(q: np.ndarray, solutions: list[IKSolution], shiftable: tuple[bool, ...]) -> bool:
+    """Is q one of ``solutions`` (every joint within SAME, angles of shiftable joints modulo 2π)?"""
+    if not solutions:
+        return False
+    d = np.array([s.q for s in solutions]) - q
+    d = np.where(shiftable, np.remainder(d + math.pi, TWO_PI) - math.pi, d)
+    return bool(np.min(np.max(np.abs(d), axis=1)) < SAME)
 
 
 def _descend(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> np.ndarray | None:
