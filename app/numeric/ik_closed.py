@@ -56,6 +56,7 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -265,9 +266,28 @@ class TwoLink:
     def u(self, v: float) -> np.ndarray:
         return _apply(self.C_a @ _joint_motion("P" if self.prismatic else "R", v), self.w)
 
+    @cached_property
+    def _u_terms(self) -> tuple[float, float, float, float, float, float]:
+        """u_xy(v) = b + cos v c + sin v s (revolute b; R_z(v) w = cos v (w_x, w_y, 0) + sin v (−w_y, w_x, 0) + (0, 0, w_z))
+        or b + v c, s = 0 (prismatic b: Trans_z(v) w = w + v k), as plain floats (b_x, b_y, c_x, c_y, s_x, s_y)."""
+        R, t, (wx, wy, wz) = self.C_a[:3, :3], self.C_a[:3, 3], self.w.tolist()
+        if self.prismatic:
+            b, c, s = R @ self.w + t, R[:, 2], np.zeros(3)
+        else:
+            b, c, s = R[:, 2] * wz + t, R @ [wx, wy, 0.0], R @ [-wy, wx, 0.0]
+        return (float(b[0]), float(b[1]), float(c[0]), float(c[1]), float(s[0]), float(s[1]))
+
+    def _u_xy(self, v: float) -> tuple[float, float]:
+        bx, by, cx, cy, sx, sy = self._u_terms
+        if self.prismatic:
+            return bx + v * cx, by + v * cy
+        c, s = math.cos(v), math.sin(v)
+        return bx + c * cx + s * sx, by + c * cy + s * sy
+
     def solve(self, p: np.ndarray, tolerance: float) -> tuple[list[tuple[float, float]], str]:
         """The (θ_a, v_b) pairs and the kind of the v_b roots ("two", "double", "free", "none"); θ_a free → "free-a" added."""
-        r2 = float(p[0] ** 2 + p[1] ** 2)
+        px, py = float(p[0]), float(p[1])
+        r2 = px * px + py * py
         if self.prismatic:
             a, b, c = self.coefficients
             disc = b * b - 4.0 * a * (c - r2)
@@ -281,12 +301,12 @@ class TwoLink:
             roots, kind = cos_sin_roots(A, B, r2 - K, tolerance * max(1.0, abs(K)))
         pairs = []
         for v in roots:
-            u = self.u(v)
-            if math.hypot(u[0], u[1]) <= tolerance:  # the point on axis a (then so is p): θ_a is free
+            ux, uy = self._u_xy(v)
+            if math.hypot(ux, uy) <= tolerance:  # the point on axis a (then so is p): θ_a is free
                 kind += "+free-a"
                 pairs.append((0.0, v))
             else:
-                pairs.append((_angle(p) - _angle(u), v))
+                pairs.append((math.atan2(py, px) - math.atan2(uy, ux), v))
         return pairs, kind
 
 
@@ -326,6 +346,32 @@ class SphericalWrist:
     axis2: np.ndarray  # n: the axis of joint 2 in the frame after Z_1 (C_1's z)
     height: float  # h + n·t_1: the fixed coordinate of the wrist centre along axis 2, from the frame after Z_1
     description: str
+
+    @cached_property
+    def plan(self) -> WristPlan:
+        """Everything the solver needs that depends on the table only, computed once."""
+        C = self.chain.constants
+        return WristPlan(
+            1e-9 * self.chain.length, tuple(self.centre_in_tool.tolist()), _rows(C[0]), tuple(self.axis2.tolist()), _rows(C[1]),
+            chain_factors(self.chain), C[6][:3, :3].T.copy(), wrist_terms(C[4][:3, :3], C[5][:3, :3]))
+
+
+@dataclass(frozen=True)
+class WristPlan:
+    """The constants of :func:`_solve_spherical_wrist`, as plain floats where the per-target work is scalar."""
+
+    tolerance: float
+    centre_in_tool: tuple[float, float, float]
+    base: tuple[tuple[float, ...], ...]  # rows (R | t) of C_0
+    axis2: tuple[float, float, float]
+    after1: tuple[tuple[float, ...], ...]  # rows of C_1
+    arm_factors: ChainFactors  # for R_0^3 C_3 of joints 1–3
+    tool_rotation_T: np.ndarray  # R(C_6)ᵀ
+    wrist: WristTerms
+
+
+def _rows(C: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    return tuple(tuple(row) for row in C[:3].tolist())
 
 
 @dataclass(frozen=True)
@@ -441,6 +487,30 @@ def _parallel_axes(chain: JointChain, tol: float) -> ParallelAxes | None:
 
 
 # -- the solvers --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class WristTerms:
+    """The constants of :func:`wrist_angles` for one wrist (R4, R5), as plain floats.
+
+    f = R4ᵀ k, g = R5 k; M_33 = fᵀ R_z(θ5) g = a cos θ5 + b sin θ5 + c; the
+    direction R4 R_z(θ5) g (its x, y) = v0 + cos θ5 v1 + sin θ5 v2 and
+    R5ᵀ R_z(θ5)ᵀ f = w0 + cos θ5 w1 + sin θ5 w2.
+    """
+
+    R4: np.ndarray
+    R5: np.ndarray
+    abc: tuple[float, float, float]
+    v: tuple[float, ...]  # v0x, v0y, v1x, v1y, v2x, v2y
+    w: tuple[float, ...]
+
+
+def wrist_terms(R4: np.ndarray, R5: np.ndarray) -> WristTerms:
+    f, g = R4[2], R5[:, 2]  # R4ᵀ k, R5 k
+    v = (R4[:, 2] * g[2], R4 @ [g[0], g[1], 0.0], R4 @ [-g[1], g[0], 0.0])
+    w = (R5[2] * f[2], R5.T @ [f[0], f[1], 0.0], R5.T @ [f[1], -f[0], 0.0])
+    abc = (float(f[0] * g[0] + f[1] * g[1]), float(f[1] * g[0] - f[0] * g[1]), float(f[2] * g[2]))
+    return WristTerms(R4, R5, abc, tuple(float(x) for u in v for x in u[:2]), tuple(float(x) for u in w for x in u[:2]))
+
+
 def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tuple[float, float, float]], bool]:
     """θ4, θ5, θ6 with M = R_z(θ4) R4 R_z(θ5) R5 R_z(θ6) (Euler angles of the wrist), and whether s5 = 0.
 
@@ -453,55 +523,76 @@ def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tu
     >>> [tuple(round(x, 9) for x in s) for s in wrist_angles(M, R, Rb)[0]][0]
     (0.3, 0.5, 0.7)
     """
-    k = np.array([0.0, 0.0, 1.0])
-    f, g = R4.T @ k, R5 @ k
-    roots, kind = cos_sin_roots(f[0] * g[0] + f[1] * g[1], f[1] * g[0] - f[0] * g[1], M[2, 2] - f[2] * g[2], 1e-12)
+    return _wrist_angles(np.asarray(M, dtype=float).tolist(), wrist_terms(R4, R5))
+
+
+def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[float, float, float]], bool]:
+    """:func:`wrist_angles` with M as nested lists and the wrist's constants precomputed."""
+    a, b, c = terms.abc
+    m33 = M[2][2]
+    roots, kind = cos_sin_roots(a, b, m33 - c, 1e-12)
     if kind == "none":  # |M_33| rounded past the reach of R4 R5: the nearest root
-        roots = [math.atan2(f[1] * g[0] - f[0] * g[1], f[0] * g[0] + f[1] * g[1]) + (0.0 if M[2, 2] - f[2] * g[2] > 0 else math.pi)]
+        roots = [math.atan2(b, a) + (0.0 if m33 - c > 0 else math.pi)]
+    v0x, v0y, v1x, v1y, v2x, v2y = terms.v
+    w0x, w0y, w1x, w1y, w2x, w2y = terms.w
     result, aligned = [], False
     for t5 in roots:
-        R5z = _rz(t5)[:3, :3]
-        v = R4 @ R5z @ g
-        if math.hypot(v[0], v[1]) <= ALIGNED:
+        c5, s5 = math.cos(t5), math.sin(t5)
+        vx, vy = v0x + c5 * v1x + s5 * v2x, v0y + c5 * v1y + s5 * v2y
+        if math.hypot(vx, vy) <= ALIGNED:
             aligned = True
-            N = M @ (R4 @ R5z @ R5).T  # = R_z(θ4) with θ6 = 0
+            N = np.array(M) @ (terms.R4 @ _rz(t5)[:3, :3] @ terms.R5).T  # = R_z(θ4) with θ6 = 0
             result.append((math.atan2(N[1, 0], N[0, 0]), t5, 0.0))
             continue
-        t4 = _angle(M @ k) - _angle(v)
-        t6 = _angle(R5.T @ R5z.T @ f) - _angle(M.T @ k)
+        t4 = math.atan2(M[1][2], M[0][2]) - math.atan2(vy, vx)
+        t6 = math.atan2(w0y + c5 * w1y + s5 * w2y, w0x + c5 * w1x + s5 * w2x) - math.atan2(M[2][1], M[2][0])
         result.append((t4, t5, t6))
     return result, aligned
 
 
 def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[float]], np.ndarray, set[str]]:
-    C, tol = s.chain.constants, 1e-9 * s.chain.length
-    centre = _apply(T, s.centre_in_tool)
-    p = _apply(_inverse(C[0]), centre)
-    n = s.axis2
-    t1_roots, t1_kind = cos_sin_roots(n[0] * p[0] + n[1] * p[1], n[0] * p[1] - n[1] * p[0], s.height - n[2] * p[2], tol)
+    """Decoupling in plain floats (per target only a handful of numbers), the wrist's M for every arm solution in one batch."""
+    plan = s.plan
+    tol = plan.tolerance
+    (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z) = T[:3].tolist()
+    cx, cy, cz = plan.centre_in_tool
+    centre = (r00 * cx + r01 * cy + r02 * cz + x, r10 * cx + r11 * cy + r12 * cz + y, r20 * cx + r21 * cy + r22 * cz + z)
+    p = _inverse_apply(plan.base, centre)
+    n0, n1, n2 = plan.axis2
+    t1_roots, t1_kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], s.height - n2 * p[2], tol)
     notes: set[str] = set()
     if t1_kind == "free":
         notes.add("wrist centre on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
     elif t1_kind == "double":
         notes.add("wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
-    found = []
+    arms = []
     for t1 in t1_roots:
-        p1 = _apply(_inverse(C[1]) @ _rz(-t1), p)  # the wrist centre seen from the frame of axis 2
+        c1, s1 = math.cos(t1), math.sin(t1)
+        p1 = _inverse_apply(plan.after1, (c1 * p[0] + s1 * p[1], c1 * p[1] - s1 * p[0], p[2]))  # seen from axis 2's frame
         pairs, kind = s.pair.solve(p1, tol)
         if kind.startswith("double"):
             notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide" if s.chain.kinds[2] == "R"
                       else "the boom's two extensions coincide")
         if "free-a" in kind:
             notes.add("wrist centre on axis 2: θ2 is free, one representative θ2 = 0 is given")
-        for t2, v3 in pairs:
-            K3 = C[0] @ _rz(t1) @ C[1] @ _rz(t2) @ C[2] @ _joint_motion(s.chain.kinds[2], v3)
-            M = (K3 @ C[3])[:3, :3].T @ T[:3, :3] @ C[6][:3, :3].T
-            angles, aligned = wrist_angles(M, C[4][:3, :3], C[5][:3, :3])
+        arms += [[t1, t2, v3] for t2, v3 in pairs]
+    found = []
+    if arms:
+        K3C3 = batch_axis_frames(plan.arm_factors, np.array(arms))[:, 3, :3, :3]  # R_0^3 C_3 of each arm solution
+        Ms = (K3C3.transpose(0, 2, 1) @ (T[:3, :3] @ plan.tool_rotation_T)).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ
+        for arm, M in zip(arms, Ms):
+            angles, aligned = _wrist_angles(M, plan.wrist)
             if aligned:
                 notes.add("s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given")
-            for t4, t5, t6 in angles:
-                found.append([t1, t2, v3, t4, t5, t6])
-    return found, centre, notes
+            found += [arm + [t4, t5, t6] for t4, t5, t6 in angles]
+    return found, np.array(centre), notes
+
+
+def _inverse_apply(frame: tuple[tuple[float, ...], ...], p: tuple[float, float, float]) -> tuple[float, float, float]:
+    """C⁻¹ p = Rᵀ (p − t) in plain floats, ``frame`` the rows (R | t) of C."""
+    (a, b, c, x), (d, e, f, y), (g, h, i, z) = frame
+    u, v, w = p[0] - x, p[1] - y, p[2] - z
+    return a * u + d * v + g * w, b * u + e * v + h * w, c * u + f * v + i * w
 
 
 def _side(x: float, positive: str, negative: str) -> str:
@@ -683,6 +774,8 @@ def chain_factors(chain: JointChain) -> ChainFactors:
 def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     """(N, n + 1, 4, 4): for N rows of motion values, the frame just before each Z_i (z = joint i's axis), then T0^n.
 
+    Rows of m < n values give the first m frames and C_0 Z_1 C_1 ⋯ Z_m C_m.
+
     >>> from app.model import load_robot
     >>> from app.numeric.compile import compile_robot
     >>> chain = joint_chain(compile_robot(load_robot("puma560")))
@@ -690,12 +783,13 @@ def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     >>> bool(np.allclose(batch_axis_frames(chain_factors(chain), v)[0], axis_frames(chain, v[0]) + [chain_pose(chain, v[0])]))
     True
     """
-    if factors.revolute.all():
+    N, n = V.shape  # the first n joints (all of them, or the arm of a wrist-partitioned solver)
+    revolute = factors.revolute[:n]
+    if revolute.all():
         W0, W1 = np.cos(V), np.sin(V)
     else:
-        W0, W1 = np.where(factors.revolute, np.cos(V), V), np.where(factors.revolute, np.sin(V), 0.0)
-    F = W0[:, :, None, None] * factors.P0 + W1[:, :, None, None] * factors.P1 + factors.P2
-    N, n = V.shape
+        W0, W1 = np.where(revolute, np.cos(V), V), np.where(revolute, np.sin(V), 0.0)
+    F = W0[:, :, None, None] * factors.P0[:n] + W1[:, :, None, None] * factors.P1[:n] + factors.P2[:n]
     frames = np.empty((N, n + 1, 4, 4))
     frames[:, 0] = factors.first
     T = frames[:, 1] = F[:, 0]
