@@ -353,7 +353,9 @@ class SphericalWrist:
         C = self.chain.constants
         return WristPlan(
             1e-9 * self.chain.length, tuple(self.centre_in_tool.tolist()), _rows(C[0]), tuple(self.axis2.tolist()), _rows(C[1]),
-            chain_factors(self.chain), C[6][:3, :3].T.copy(), wrist_terms(C[4][:3, :3], C[5][:3, :3]))
+            chain_factors(self.chain), C[6][:3, :3].T.copy(), wrist_terms(C[4][:3, :3], C[5][:3, :3]),
+            tuple(C[2][:3, 3].tolist()), None if self.chain.kinds[2] == "R" else tuple(C[2][:3, 2].tolist()),
+            (float(C[1][2, 0]), float(C[1][2, 1])))
 
 
 @dataclass(frozen=True)
@@ -368,6 +370,9 @@ class WristPlan:
     arm_factors: ChainFactors  # for R_0^3 C_3 of joints 1–3
     tool_rotation_T: np.ndarray  # R(C_6)ᵀ
     wrist: WristTerms
+    elbow_offset: tuple[float, float, float]  # the translation of C_2
+    boom_axis: tuple[float, float, float] | None  # C_2 k for a prismatic joint 3
+    up: tuple[float, float]  # z1 seen from axis 2's frame (x, y): the third row of C_1's rotation
 
 
 def _rows(C: np.ndarray) -> tuple[tuple[float, ...], ...]:
@@ -523,11 +528,15 @@ def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tu
     >>> [tuple(round(x, 9) for x in s) for s in wrist_angles(M, R, Rb)[0]][0]
     (0.3, 0.5, 0.7)
     """
-    return _wrist_angles(np.asarray(M, dtype=float).tolist(), wrist_terms(R4, R5))
+    return _wrist_angles(np.asarray(M, dtype=float).tolist(), wrist_terms(R4, R5))[:2]
 
 
-def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[float, float, float]], bool]:
-    """:func:`wrist_angles` with M as nested lists and the wrist's constants precomputed."""
+def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[float, float, float]], bool, list[float]]:
+    """:func:`wrist_angles` with M as nested lists and the wrist's constants precomputed; also z5·(z4 × z6) per root.
+
+    Seen from the frame R_0^3 C_3 R_z(θ4): z4 = k, z5 = R4 k and z6 = R4 R_z(θ5) g = v, so that
+    z5·(z4 × z6) = (R4 k)·(−v_y, v_x, 0), the wrist flip of :func:`_wrist_arm_branch`.
+    """
     a, b, c = terms.abc
     m33 = M[2][2]
     roots, kind = cos_sin_roots(a, b, m33 - c, 1e-12)
@@ -535,10 +544,12 @@ def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[f
         roots = [math.atan2(b, a) + (0.0 if m33 - c > 0 else math.pi)]
     v0x, v0y, v1x, v1y, v2x, v2y = terms.v
     w0x, w0y, w1x, w1y, w2x, w2y = terms.w
-    result, aligned = [], False
+    kx, ky = terms.R4[0, 2], terms.R4[1, 2]
+    result, aligned, flips = [], False, []
     for t5 in roots:
         c5, s5 = math.cos(t5), math.sin(t5)
         vx, vy = v0x + c5 * v1x + s5 * v2x, v0y + c5 * v1y + s5 * v2y
+        flips.append(vx * ky - vy * kx)
         if math.hypot(vx, vy) <= ALIGNED:
             aligned = True
             N = np.array(M) @ (terms.R4 @ _rz(t5)[:3, :3] @ terms.R5).T  # = R_z(θ4) with θ6 = 0
@@ -547,11 +558,14 @@ def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[f
         t4 = math.atan2(M[1][2], M[0][2]) - math.atan2(vy, vx)
         t6 = math.atan2(w0y + c5 * w1y + s5 * w2y, w0x + c5 * w1x + s5 * w2x) - math.atan2(M[2][1], M[2][0])
         result.append((t4, t5, t6))
-    return result, aligned
+    return result, aligned, flips
 
 
-def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[float]], np.ndarray, set[str]]:
-    """Decoupling in plain floats (per target only a handful of numbers), the wrist's M for every arm solution in one batch."""
+def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[float]], list[dict[str, str]] | None, np.ndarray, set[str]]:
+    """Decoupling in plain floats (per target only a handful of numbers), the wrist's M for every arm solution in one batch.
+
+    The branch names (:func:`_wrist_arm_branch`) follow from the same numbers, each seen from a convenient frame.
+    """
     plan = s.plan
     tol = plan.tolerance
     (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z) = T[:3].tolist()
@@ -565,9 +579,11 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[
         notes.add("wrist centre on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
     elif t1_kind == "double":
         notes.add("wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
-    arms = []
+    arms, arm_names = [], []
     for t1 in t1_roots:
         c1, s1 = math.cos(t1), math.sin(t1)
+        # from C_0's frame: z1 = k, o1 = 0, z2 = R_z(θ1) n, the wrist centre p
+        shoulder = _side((c1 * n0 - s1 * n1) * p[1] - (s1 * n0 + c1 * n1) * p[0], "right", "left")
         p1 = _inverse_apply(plan.after1, (c1 * p[0] + s1 * p[1], c1 * p[1] - s1 * p[0], p[2]))  # seen from axis 2's frame
         pairs, kind = s.pair.solve(p1, tol)
         if kind.startswith("double"):
@@ -575,17 +591,42 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[
                       else "the boom's two extensions coincide")
         if "free-a" in kind:
             notes.add("wrist centre on axis 2: θ2 is free, one representative θ2 = 0 is given")
-        arms += [[t1, t2, v3] for t2, v3 in pairs]
-    found = []
+        for t2, v3 in pairs:
+            arms.append([t1, t2, v3])
+            arm_names.append((shoulder, _arm_side(plan, t2, p1)))
+    found: list[list[float]] = []
+    names: list[dict[str, str]] = []
     if arms:
-        K3C3 = batch_axis_frames(plan.arm_factors, np.array(arms))[:, 3, :3, :3]  # R_0^3 C_3 of each arm solution
+        K3C3 = batch_end_poses(plan.arm_factors, np.array(arms))[:, :3, :3]  # R_0^3 C_3 of each arm solution
         Ms = (K3C3.transpose(0, 2, 1) @ (T[:3, :3] @ plan.tool_rotation_T)).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ
-        for arm, M in zip(arms, Ms):
-            angles, aligned = _wrist_angles(M, plan.wrist)
+        key = "boom" if s.chain.kinds[2] == "P" else "elbow"
+        for arm, (shoulder, side), M in zip(arms, arm_names, Ms):
+            angles, aligned, flips = _wrist_angles(M, plan.wrist)
             if aligned:
                 notes.add("s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given")
             found += [arm + [t4, t5, t6] for t4, t5, t6 in angles]
-    return found, np.array(centre), notes
+            names += [{"shoulder": shoulder, key: side, "wrist": _side(flip, "flip", "noflip")} for flip in flips]
+    return found, names, np.array(centre), notes
+
+
+def _arm_side(plan: WristPlan, t2: float, p1: tuple[float, float, float]) -> str:
+    """The elbow (or boom) name of :func:`_wrist_arm_branch`, from axis 2's frame: o2 = 0, z2 = k, the wrist centre p1,
+
+    o3 = R_z(θ2) t_2 (t_2 the translation of C_2), z3 = R_z(θ2) C_2 k and z1 = C_1ᵀ k (the third row of C_1's rotation).
+    """
+    c2, s2 = math.cos(t2), math.sin(t2)
+    tx, ty, tz = plan.elbow_offset
+    ex, ey = c2 * tx - s2 * ty, s2 * tx + c2 * ty
+    if plan.boom_axis is not None:
+        ax, ay, az = plan.boom_axis
+        return _side((p1[0] - ex) * (c2 * ax - s2 * ay) + (p1[1] - ey) * (s2 * ax + c2 * ay) + (p1[2] - tz) * az, "forward", "reversed")
+    size = math.hypot(p1[0], p1[1])
+    if size < 1e-12:
+        return "singular"
+    dx, dy = p1[0] / size, p1[1] / size
+    along = ex * dx + ey * dy
+    up_x, up_y = plan.up
+    return _side((ex - along * dx) * up_x + (ey - along * dy) * up_y, "up", "down")
 
 
 def _inverse_apply(frame: tuple[tuple[float, ...], ...], p: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -651,7 +692,7 @@ def _elbow_sides(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wris
     return ["singular" if length < 1e-12 else _side(value, "up", "down") for length, value in zip(size.tolist(), x.tolist())]
 
 
-def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[float]], np.ndarray, set[str]]:
+def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[float]], None, np.ndarray, set[str]]:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     k = np.array([0.0, 0.0, 1.0])
     point = _apply(T, s.point_in_tool)
@@ -692,7 +733,7 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[floa
                 before4 = before2 @ _rz(t2) @ C[2] @ _rz(t3) @ C[3]
                 N = before4[:3, :3].T @ after4[:3, :3]
                 found.append([t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6])
-    return found, point, notes
+    return found, None, point, notes
 
 
 def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarray) -> list[dict[str, str]]:
@@ -705,7 +746,7 @@ def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarr
     return [{"shoulder": a, "elbow": b, "wrist": c} for a, b, c in zip(shoulder, elbow, wrist)]
 
 
-def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], np.ndarray, set[str]]:
+def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], None, np.ndarray, set[str]]:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     centre = _apply(T, s.centre_in_tool)
     p = _apply(_inverse(C[0]), centre)
@@ -723,7 +764,7 @@ def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], np.ndarr
             M = K2[:3, :3].T @ T[:3, :3] @ C[3][:3, :3].T
             v.append(math.atan2(M[1, 0], M[0, 0]))
         found.append(v)
-    return found, centre, notes
+    return found, None, centre, notes
 
 
 def _planar_branches(s: Planar, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
@@ -783,13 +824,8 @@ def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     >>> bool(np.allclose(batch_axis_frames(chain_factors(chain), v)[0], axis_frames(chain, v[0]) + [chain_pose(chain, v[0])]))
     True
     """
-    N, n = V.shape  # the first n joints (all of them, or the arm of a wrist-partitioned solver)
-    revolute = factors.revolute[:n]
-    if revolute.all():
-        W0, W1 = np.cos(V), np.sin(V)
-    else:
-        W0, W1 = np.where(revolute, np.cos(V), V), np.where(revolute, np.sin(V), 0.0)
-    F = W0[:, :, None, None] * factors.P0[:n] + W1[:, :, None, None] * factors.P1[:n] + factors.P2[:n]
+    F = _factor_matrices(factors, V)
+    N, n = V.shape
     frames = np.empty((N, n + 1, 4, 4))
     frames[:, 0] = factors.first
     T = frames[:, 1] = F[:, 0]
@@ -798,16 +834,46 @@ def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     return frames
 
 
-def _to_joints(factors: ChainFactors, V: np.ndarray, lower: np.ndarray, upper: np.ndarray, v0: np.ndarray) -> np.ndarray:
-    """Q = G⁻¹ (v − v_0) row by row, each joint that may turn by 2π put at its representative within limits nearest 0."""
+def batch_end_poses(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
+    """(N, 4, 4): T0^n for N rows of motion values (the last of :func:`batch_axis_frames`, without the others)."""
+    F = _factor_matrices(factors, V)
+    T = F[:, 0]
+    for i in range(1, V.shape[1]):
+        T = T @ F[:, i]
+    return T
+
+
+def _factor_matrices(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
+    """(N, n, 4, 4): Z_i(v_i) C_i (C_0 Z_1 C_1 for the first) for the first n = V.shape[1] joints."""
+    n = V.shape[1]  # all joints, or the arm of a wrist-partitioned solver
+    revolute = factors.revolute[:n]
+    if revolute.all():
+        W0, W1 = np.cos(V), np.sin(V)
+    else:
+        W0, W1 = np.where(revolute, np.cos(V), V), np.where(revolute, np.sin(V), 0.0)
+    return W0[:, :, None, None] * factors.P0[:n] + W1[:, :, None, None] * factors.P1[:n] + factors.P2[:n]
+
+
+def _to_joints(factors: ChainFactors, V: np.ndarray, low: np.ndarray, high: np.ndarray, v0: np.ndarray) -> np.ndarray:
+    """Q = G⁻¹ (v − v_0) row by row, each joint that may turn by 2π put at its representative within limits nearest 0.
+
+    ``low``, ``high``: the limits widened by 1e-12.  The representatives are base + 2πk, k = −2 … 2, base = q mod 2π in
+    [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.
+    """
     Q = (V - v0) @ factors.G_inverse_T
     if not factors.shiftable.any():
         return Q
-    base = Q - TWO_PI * np.round(Q / TWO_PI)  # math.remainder(q, 2π)
-    candidates = base[:, :, None] + TWO_PI * np.arange(-2.0, 3.0)
-    inside = (candidates >= (lower - 1e-12)[:, None]) & (candidates <= (upper + 1e-12)[:, None])
-    nearest = np.take_along_axis(candidates, np.argmin(np.where(inside, np.abs(candidates), np.inf), axis=2)[:, :, None], axis=2)[:, :, 0]
-    return np.where(factors.shiftable, np.where(inside.any(axis=2), nearest, base), Q)
+    base = Q - TWO_PI * np.round(Q / TWO_PI)  # math.remainder(q, 2π), but for the rounding of q / 2π:
+    for i, j in np.argwhere(np.abs(base) > math.pi - 1e-9).tolist():  # near ±π that decides the sign, so ask it
+        base[i, j] = math.remainder(Q[i, j], TWO_PI)
+    candidates = base[:, :, None] + _TURNS
+    inside = (candidates >= low[:, None]) & (candidates <= high[:, None])
+    pick = np.where(inside, np.abs(candidates), np.inf).argmin(axis=2)
+    chosen = np.where(inside.any(axis=2), base + _TURNS[pick], base)
+    return chosen if factors.shiftable.all() else np.where(factors.shiftable, chosen, Q)
+
+
+_TURNS = TWO_PI * np.arange(-2.0, 3.0)
 
 
 def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> np.ndarray:
@@ -815,16 +881,23 @@ def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> n
     error = np.empty((len(ends), 6))
     error[:, :3] = T[:3, 3] - ends[:, :3, 3]
     R = T[:3, :3] @ ends[:, :3, :3].transpose(0, 2, 1)
-    axis = np.stack([R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1)  # 2 sin θ · u
-    cos_angle = (R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2] - 1.0) / 2.0
+    axis = (R - R.transpose(0, 2, 1))[:, [2, 0, 1], [1, 2, 0]]  # (R32 − R23, R13 − R31, R21 − R12) = 2 sin θ · u
+    cos_angle = (np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0
     sin_angle = 0.5 * np.sqrt(_dots(axis, axis))
     angle = np.arctan2(sin_angle, cos_angle)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        error[:, 3:] = np.where((angle < 1e-9)[:, None], 0.5 * axis, angle[:, None] * axis / (2.0 * sin_angle)[:, None])
-    for i in np.flatnonzero(math.pi - angle < 1e-6).tolist():  # near a half turn: the careful formula
-        error[i, 3:] = rotation_vector(R[i])
-    rows = error[:, list(task_rows)]
+    small = angle < 1e-9
+    if small.all():  # every root a solution: first order, R ≈ I + [φ]×
+        error[:, 3:] = 0.5 * axis
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            error[:, 3:] = np.where(small[:, None], 0.5 * axis, angle[:, None] * axis / (2.0 * sin_angle)[:, None])
+        for i in np.flatnonzero(math.pi - angle < 1e-6).tolist():  # near a half turn: the careful formula
+            error[i, 3:] = rotation_vector(R[i])
+    rows = error if task_rows == _ALL_ROWS else error[:, list(task_rows)]
     return np.sqrt(_dots(rows, rows))
+
+
+_ALL_ROWS = (0, 1, 2, 3, 4, 5)
 
 
 def _duplicates(Q: np.ndarray, shiftable: np.ndarray) -> list[list[bool]]:
@@ -839,19 +912,21 @@ _SOLVERS: dict[type, tuple[Any, Any]] = {
     ParallelAxes: (_solve_parallel_axes, _parallel_axes_branches),
     Planar: (_solve_planar, _planar_branches),
 }
-_STRUCTURES: dict[int, tuple[Any, Any, ChainFactors | None]] = {}
+_STRUCTURES: dict[int, tuple[Any, Any, Any, Any]] = {}
 
 
-def _entry(arm: NumericRobot) -> tuple[Any, Any, ChainFactors | None]:
-    """(a weak reference to the compiled model, its closed-form structure, the structure's chain factors), built once per model."""
+def _entry(arm: NumericRobot) -> tuple[Any, Any, Any, Any]:
+    """(a weak reference to the compiled model, its closed-form structure, the structure's chain factors, the limits widened
+    by 1e-12 as arrays), built once per model."""
     model = arm.compiled
     entry = _STRUCTURES.get(id(model))
     if entry is not None and entry[0]() is model:
         return entry
     structure = closed_form_structure(joint_chain(model))
     key = id(model)
+    lower, upper = np.array(model.limits, dtype=float).reshape(-1, 2).T
     entry = (weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure,
-             None if structure is None else chain_factors(structure.chain))
+             None if structure is None else chain_factors(structure.chain), (lower - 1e-12, upper + 1e-12))
     _STRUCTURES[key] = entry
     return entry
 
@@ -859,12 +934,6 @@ def _entry(arm: NumericRobot) -> tuple[Any, Any, ChainFactors | None]:
 def structure_of(arm: NumericRobot) -> SphericalWrist | ParallelAxes | Planar | None:
     """The closed-form structure of a compiled robot, found once per compiled model."""
     return _entry(arm)[1]
-
-
-def _factors_of(arm: NumericRobot) -> ChainFactors:
-    factors = _entry(arm)[2]
-    assert factors is not None
-    return factors
 
 
 def check_pose(T: Any) -> np.ndarray:
@@ -883,19 +952,48 @@ def check_pose(T: Any) -> np.ndarray:
         raise ValueError("T must be a 4 × 4 matrix of numbers") from None
     if array.shape != (4, 4):
         raise ValueError(f"T must be a 4 × 4 matrix, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    values = array.ravel().tolist()  # plain floats: sixteen numbers are checked faster than numpy calls
+    if not all(map(math.isfinite, values)):
         raise ValueError("T must contain only finite numbers")
-    if np.max(np.abs(array[:3, 3])) > MAX_REACH:
+    if max(abs(values[3]), abs(values[7]), abs(values[11])) > MAX_REACH:
         raise ValueError(f"T's position must be within {MAX_REACH:g} of the base (a robot arm's reach)")
-    if np.max(np.abs(array[3] - [0.0, 0.0, 0.0, 1.0])) > 1e-9:
+    if max(abs(values[12]), abs(values[13]), abs(values[14]), abs(values[15] - 1.0)) > 1e-9:
         raise ValueError("T's last row must be 0 0 0 1")
-    R = array[:3, :3]
-    off, det = float(np.linalg.norm(R.T @ R - np.eye(3))), float(np.linalg.det(R))
+    R = (values[0:3], values[4:7], values[8:11])
+    gram = [[sum(R[k][i] * R[k][j] for k in range(3)) - (i == j) for j in range(3)] for i in range(3)]  # RᵀR − I
+    off, det = math.sqrt(sum(x * x for row in gram for x in row)), _det(R)
     if off > 1e-6 or abs(det - 1.0) > 1e-6:
         raise ValueError(f"T's rotation block is not a rotation (‖RᵀR − I‖ = {off:.3g}, det R = {det:.3g})")
-    U, _, Vt = np.linalg.svd(R)  # the nearest rotation: rounding in the input does not become a residual
-    array[:3, :3] = U @ Vt
+    array[:3, :3] = nearest_rotation(R)  # rounding in the input does not become a residual
     return array
+
+
+def _det(R: Any) -> float:
+    (a, b, c), (d, e, f), (g, h, i) = R
+    return a * (e * i - f * h) + b * (f * g - d * i) + c * (d * h - e * g)
+
+
+def nearest_rotation(R: Any) -> list[list[float]]:
+    """The rotation nearest R (the polar factor U Vᵀ of R = U Σ Vᵀ), for R within 1e-6 of one (‖RᵀR − I‖ ≤ 1e-6, det > 0).
+
+    Newton's iteration for the polar decomposition, X ← (X + X⁻ᵀ)/2 with X⁻ᵀ = cof X / det X (the rows of cof X the
+    cross products of the other two rows of X), keeps U Vᵀ and takes each singular value 1 + ε to 1 + ε²/2: two steps
+    reach rounding from 1e-6.
+
+    >>> R = nearest_rotation([[1.0, 1e-7, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> U, _, Vt = np.linalg.svd([[1.0, 1e-7, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> float(np.abs(np.array(R) - U @ Vt).max()) < 1e-15
+    True
+    """
+    (a, b, c), (d, e, f), (g, h, i) = R
+    for _ in range(2):
+        A, B, C = e * i - f * h, f * g - d * i, d * h - e * g  # row 2 × row 3
+        D, E, F = h * c - i * b, i * a - g * c, g * b - h * a  # row 3 × row 1
+        G, H, I = b * f - c * e, c * d - a * f, a * e - b * d  # row 1 × row 2
+        k = 0.5 / (a * A + b * B + c * C)
+        a, b, c, d, e, f, g, h, i = (0.5 * a + k * A, 0.5 * b + k * B, 0.5 * c + k * C, 0.5 * d + k * D, 0.5 * e + k * E,
+                                     0.5 * f + k * F, 0.5 * g + k * G, 0.5 * h + k * H, 0.5 * i + k * I)
+    return [[a, b, c], [d, e, f], [g, h, i]]
 
 
 def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
@@ -909,26 +1007,29 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
     solver, namer = _SOLVERS[type(structure)]
-    found, point, notes = solver(structure, T)
-    solutions = _closed_form_solutions(arm, structure, found, point, T, namer)
+    found, names, point, notes = solver(structure, T)
+    solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)))
     if not solutions:
         notes.add("unreachable: no configuration reaches this pose")
     solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
     return IKResult(tuple(solutions), "closed-form", structure.description, tuple(sorted(notes)))
 
 
-def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[float]], point: np.ndarray, T: np.ndarray,
-                           namer: Any) -> list[IKSolution]:
-    """The roots as solutions: joint values, one batched forward kinematics for residuals and branch names, duplicates dropped."""
+def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[float]], T: np.ndarray,
+                           names: list[dict[str, str]] | Any) -> list[IKSolution]:
+    """The roots as solutions: joint values, one batched forward kinematics for the residuals, duplicates dropped.
+
+    ``names``: the branch names of the roots, or a function giving them from :func:`batch_axis_frames` of the solutions.
+    """
     if not found:
         return []
     chain = structure.chain
-    factors = _factors_of(arm)
-    lower, upper = np.array(arm.limits).T
-    Q = _to_joints(factors, np.array(found, dtype=float), lower, upper, chain.v0)
-    frames = batch_axis_frames(factors, Q @ factors.G_T + chain.v0)  # forward kinematics of the joint values themselves
-    residuals = _residuals(frames[:, -1], T, arm.task_rows)
-    within = ((Q >= lower - 1e-12) & (Q <= upper + 1e-12)).all(axis=1).tolist()
+    _, _, factors, (low, high) = _entry(arm)
+    Q = _to_joints(factors, np.array(found, dtype=float), low, high, chain.v0)
+    V = Q @ factors.G_T + chain.v0  # forward kinematics of the joint values themselves
+    frames = batch_axis_frames(factors, V) if callable(names) else None
+    residuals = _residuals(batch_end_poses(factors, V) if frames is None else frames[:, -1], T, arm.task_rows)
+    within = ((Q >= low) & (Q <= high)).all(axis=1).tolist()
     accept = ACCEPT * max(1.0, chain.length)
     good = (np.isfinite(Q).all(axis=1) & (residuals <= accept)).tolist()
     close = _duplicates(Q, factors.shiftable)
@@ -936,9 +1037,9 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
     for i, ok in enumerate(good):
         if ok and not any(close[i][j] for j in kept):
             kept.append(i)
-    branches = namer(structure, frames[kept], point)
-    rows, values = Q[kept].tolist(), residuals[kept].tolist()
-    return [IKSolution(tuple(rows[k]), branches[k], within[i], values[k]) for k, i in enumerate(kept)]
+    branches = names(frames[kept]) if frames is not None else [names[i] for i in kept]
+    rows, values = Q.tolist(), residuals.tolist()
+    return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
 
 
 def _residual(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> float:
