@@ -791,6 +791,8 @@ class ChainFactors:
     G_inverse_T: np.ndarray  # (G⁻¹)ᵀ: Q = (V − v_0) (G⁻¹)ᵀ row by row
     G_T: np.ndarray
     shiftable: np.ndarray  # (n,) bool
+    v0: np.ndarray
+    direct: bool  # G = I and v_0 = 0: the motion values are the joint values
 
 
 def chain_factors(chain: JointChain) -> ChainFactors:
@@ -809,7 +811,8 @@ def chain_factors(chain: JointChain) -> ChainFactors:
             store.append(before @ part @ C)
     G_inverse = chain.G_inverse
     return ChainFactors(chain.constants[0], np.array(P0), np.array(P1), np.array(P2), np.array([k == "R" for k in chain.kinds]),
-                        G_inverse.T.copy(), np.linalg.inv(G_inverse).T.copy(), np.array(chain.shiftable))
+                        G_inverse.T.copy(), np.linalg.inv(G_inverse).T.copy(), np.array(chain.shiftable), chain.v0,
+                        bool(np.array_equal(G_inverse, np.eye(len(chain.kinds))) and not chain.v0.any()))
 
 
 def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
@@ -854,18 +857,20 @@ def _factor_matrices(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     return W0[:, :, None, None] * factors.P0[:n] + W1[:, :, None, None] * factors.P1[:n] + factors.P2[:n]
 
 
-def _to_joints(factors: ChainFactors, V: np.ndarray, low: np.ndarray, high: np.ndarray, v0: np.ndarray) -> np.ndarray:
+def _to_joints(factors: ChainFactors, V: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
     """Q = G⁻¹ (v − v_0) row by row, each joint that may turn by 2π put at its representative within limits nearest 0.
 
     ``low``, ``high``: the limits widened by 1e-12.  The representatives are base + 2πk, k = −2 … 2, base = q mod 2π in
     [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.
     """
-    Q = (V - v0) @ factors.G_inverse_T
+    Q = V if factors.direct else (V - factors.v0) @ factors.G_inverse_T
     if not factors.shiftable.any():
         return Q
     base = Q - TWO_PI * np.round(Q / TWO_PI)  # math.remainder(q, 2π), but for the rounding of q / 2π:
-    for i, j in np.argwhere(np.abs(base) > math.pi - 1e-9).tolist():  # near ±π that decides the sign, so ask it
-        base[i, j] = math.remainder(Q[i, j], TWO_PI)
+    near = np.abs(base) > math.pi - 1e-9
+    if near.any():  # near ±π that rounding decides the sign, so ask math.remainder
+        for i, j in np.argwhere(near).tolist():
+            base[i, j] = math.remainder(Q[i, j], TWO_PI)
     candidates = base[:, :, None] + _TURNS
     inside = (candidates >= low[:, None]) & (candidates <= high[:, None])
     pick = np.where(inside, np.abs(candidates), np.inf).argmin(axis=2)
@@ -878,15 +883,18 @@ _TURNS = TWO_PI * np.arange(-2.0, 3.0)
 
 def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> np.ndarray:
     """‖pose_error(T0^n, T)[task rows]‖ for each of N poses (:func:`app.numeric.ik.pose_error`, row by row)."""
-    error = np.empty((len(ends), 6))
-    error[:, :3] = T[:3, 3] - ends[:, :3, 3]
+    dp = T[:3, 3] - ends[:, :3, 3]
     R = T[:3, :3] @ ends[:, :3, :3].transpose(0, 2, 1)
     axis = (R - R.transpose(0, 2, 1))[:, [2, 0, 1], [1, 2, 0]]  # (R32 − R23, R13 − R31, R21 − R12) = 2 sin θ · u
-    cos_angle = (np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0
-    sin_angle = 0.5 * np.sqrt(_dots(axis, axis))
-    angle = np.arctan2(sin_angle, cos_angle)
+    axis2 = _dots(axis, axis)
+    sin_angle = 0.5 * np.sqrt(axis2)
+    angle = np.arctan2(sin_angle, (np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0)
     small = angle < 1e-9
-    if small.all():  # every root a solution: first order, R ≈ I + [φ]×
+    if task_rows == _ALL_ROWS and small.all():  # every root a solution: first order, R ≈ I + [φ]×, Δφ = axis / 2
+        return np.sqrt(_dots(dp, dp) + 0.25 * axis2)
+    error = np.empty((len(ends), 6))
+    error[:, :3] = dp
+    if small.all():
         error[:, 3:] = 0.5 * axis
     else:
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -903,7 +911,8 @@ _ALL_ROWS = (0, 1, 2, 3, 4, 5)
 def _duplicates(Q: np.ndarray, shiftable: np.ndarray) -> list[list[bool]]:
     """close[i][j]: rows i and j are one solution (every joint within SAME, angles of shiftable joints modulo 2π)."""
     d = Q[:, None, :] - Q[None, :, :]
-    d = np.where(shiftable, np.remainder(d + math.pi, TWO_PI) - math.pi, d)
+    wrapped = np.remainder(d + math.pi, TWO_PI) - math.pi
+    d = wrapped if shiftable.all() else np.where(shiftable, wrapped, d)
     return (np.abs(d).max(axis=2) < SAME).tolist()
 
 
@@ -1025,13 +1034,13 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
         return []
     chain = structure.chain
     _, _, factors, (low, high) = _entry(arm)
-    Q = _to_joints(factors, np.array(found, dtype=float), low, high, chain.v0)
-    V = Q @ factors.G_T + chain.v0  # forward kinematics of the joint values themselves
+    Q = _to_joints(factors, np.array(found, dtype=float), low, high)
+    V = Q if factors.direct else Q @ factors.G_T + chain.v0  # forward kinematics of the joint values themselves
     frames = batch_axis_frames(factors, V) if callable(names) else None
     residuals = _residuals(batch_end_poses(factors, V) if frames is None else frames[:, -1], T, arm.task_rows)
     within = ((Q >= low) & (Q <= high)).all(axis=1).tolist()
     accept = ACCEPT * max(1.0, chain.length)
-    good = (np.isfinite(Q).all(axis=1) & (residuals <= accept)).tolist()
+    good = (residuals <= accept).tolist()  # a root not finite has no finite residual
     close = _duplicates(Q, factors.shiftable)
     kept: list[int] = []
     for i, ok in enumerate(good):
