@@ -857,10 +857,33 @@ def _factor_matrices(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     return W0[:, :, None, None] * factors.P0[:n] + W1[:, :, None, None] * factors.P1[:n] + factors.P2[:n]
 
 
-def _to_joints(factors: ChainFactors, V: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True)
+class Limits:
+    """A robot's joint limits, widened by 1e-12, and what they leave :func:`_to_joints` to choose.
+
+    A joint whose limits lie within (−π, π) admits no representative but base (|base + 2πk| ≥ π for k ≠ 0); one whose
+    limits contain [−π, π] admits base, of least |·| but for base = π, where −π = π − 2π comes first (a tie).  When every
+    joint that may turn by 2π is one of these, the choice is ``simple``.
+    """
+
+    low: np.ndarray
+    high: np.ndarray
+    simple: bool
+    ties: np.ndarray  # (n,) bool: the joints with limits containing [−π, π]
+
+
+def limits_of(model: Compiled, shiftable: tuple[bool, ...]) -> Limits:
+    lower, upper = np.array(model.limits, dtype=float).reshape(-1, 2).T
+    low, high = lower - 1e-12, upper + 1e-12
+    narrow, wide = (low > -math.pi) & (high < math.pi), (low <= -math.pi) & (high >= math.pi)
+    turning = np.array(shiftable, dtype=bool)
+    return Limits(low, high, bool((narrow | wide | ~turning).all()), wide & turning)
+
+
+def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarray:
     """Q = G⁻¹ (v − v_0) row by row, each joint that may turn by 2π put at its representative within limits nearest 0.
 
-    ``low``, ``high``: the limits widened by 1e-12.  The representatives are base + 2πk, k = −2 … 2, base = q mod 2π in
+    The representatives are base + 2πk, k = −2 … 2, base = q mod 2π in
     [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.
     """
     Q = V if factors.direct else (V - factors.v0) @ factors.G_inverse_T
@@ -871,8 +894,11 @@ def _to_joints(factors: ChainFactors, V: np.ndarray, low: np.ndarray, high: np.n
     if near.any():  # near ±π that rounding decides the sign, so ask math.remainder
         for i, j in np.argwhere(near).tolist():
             base[i, j] = math.remainder(Q[i, j], TWO_PI)
+    if limits.simple:  # no joint's limits leave a choice (:class:`Limits`): base, but for the ties
+        chosen = base if not limits.ties.any() else np.where(limits.ties & (base == math.pi), -math.pi, base)
+        return chosen if factors.shiftable.all() else np.where(factors.shiftable, chosen, Q)
     candidates = base[:, :, None] + _TURNS
-    inside = (candidates >= low[:, None]) & (candidates <= high[:, None])
+    inside = (candidates >= limits.low[:, None]) & (candidates <= limits.high[:, None])
     pick = np.where(inside, np.abs(candidates), np.inf).argmin(axis=2)
     chosen = np.where(inside.any(axis=2), base + _TURNS[pick], base)
     return chosen if factors.shiftable.all() else np.where(factors.shiftable, chosen, Q)
@@ -925,17 +951,17 @@ _STRUCTURES: dict[int, tuple[Any, Any, Any, Any]] = {}
 
 
 def _entry(arm: NumericRobot) -> tuple[Any, Any, Any, Any]:
-    """(a weak reference to the compiled model, its closed-form structure, the structure's chain factors, the limits widened
-    by 1e-12 as arrays), built once per model."""
+    """(a weak reference to the compiled model, its closed-form structure, the structure's chain factors, its
+    :class:`Limits`), built once per model."""
     model = arm.compiled
     entry = _STRUCTURES.get(id(model))
     if entry is not None and entry[0]() is model:
         return entry
     structure = closed_form_structure(joint_chain(model))
     key = id(model)
-    lower, upper = np.array(model.limits, dtype=float).reshape(-1, 2).T
     entry = (weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure,
-             None if structure is None else chain_factors(structure.chain), (lower - 1e-12, upper + 1e-12))
+             None if structure is None else chain_factors(structure.chain),
+             None if structure is None else limits_of(model, structure.chain.shiftable))
     _STRUCTURES[key] = entry
     return entry
 
@@ -1033,8 +1059,9 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
     if not found:
         return []
     chain = structure.chain
-    _, _, factors, (low, high) = _entry(arm)
-    Q = _to_joints(factors, np.array(found, dtype=float), low, high)
+    _, _, factors, limits = _entry(arm)
+    low, high = limits.low, limits.high
+    Q = _to_joints(factors, np.array(found, dtype=float), limits)
     V = Q if factors.direct else Q @ factors.G_T + chain.v0  # forward kinematics of the joint values themselves
     frames = batch_axis_frames(factors, V) if callable(names) else None
     residuals = _residuals(batch_end_poses(factors, V) if frames is None else frames[:, -1], T, arm.task_rows)
