@@ -793,6 +793,9 @@ class ChainFactors:
     shiftable: np.ndarray  # (n,) bool
     v0: np.ndarray
     direct: bool  # G = I and v_0 = 0: the motion values are the joint values
+    all_revolute: bool  # the flags of the arrays above as plain bools (numpy's all/any cost more than the work they guard)
+    any_shiftable: bool
+    all_shiftable: bool
 
 
 def chain_factors(chain: JointChain) -> ChainFactors:
@@ -812,7 +815,8 @@ def chain_factors(chain: JointChain) -> ChainFactors:
     G_inverse = chain.G_inverse
     return ChainFactors(chain.constants[0], np.array(P0), np.array(P1), np.array(P2), np.array([k == "R" for k in chain.kinds]),
                         G_inverse.T.copy(), np.linalg.inv(G_inverse).T.copy(), np.array(chain.shiftable), chain.v0,
-                        bool(np.array_equal(G_inverse, np.eye(len(chain.kinds))) and not chain.v0.any()))
+                        bool(np.array_equal(G_inverse, np.eye(len(chain.kinds))) and not chain.v0.any()),
+                        all(k == "R" for k in chain.kinds), any(chain.shiftable), all(chain.shiftable))
 
 
 def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
@@ -849,12 +853,13 @@ def batch_end_poses(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
 def _factor_matrices(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     """(N, n, 4, 4): Z_i(v_i) C_i (C_0 Z_1 C_1 for the first) for the first n = V.shape[1] joints."""
     n = V.shape[1]  # all joints, or the arm of a wrist-partitioned solver
-    revolute = factors.revolute[:n]
-    if revolute.all():
+    P0, P1, P2 = (factors.P0, factors.P1, factors.P2) if n == len(factors.P0) else (factors.P0[:n], factors.P1[:n], factors.P2[:n])
+    if factors.all_revolute:
         W0, W1 = np.cos(V), np.sin(V)
     else:
+        revolute = factors.revolute[:n]
         W0, W1 = np.where(revolute, np.cos(V), V), np.where(revolute, np.sin(V), 0.0)
-    return W0[:, :, None, None] * factors.P0[:n] + W1[:, :, None, None] * factors.P1[:n] + factors.P2[:n]
+    return W0[:, :, None, None] * P0 + W1[:, :, None, None] * P1 + P2
 
 
 @dataclass(frozen=True)
@@ -870,6 +875,7 @@ class Limits:
     high: np.ndarray
     simple: bool
     ties: np.ndarray  # (n,) bool: the joints with limits containing [−π, π]
+    any_ties: bool
 
 
 def limits_of(model: Compiled, shiftable: tuple[bool, ...]) -> Limits:
@@ -877,7 +883,7 @@ def limits_of(model: Compiled, shiftable: tuple[bool, ...]) -> Limits:
     low, high = lower - 1e-12, upper + 1e-12
     narrow, wide = (low > -math.pi) & (high < math.pi), (low <= -math.pi) & (high >= math.pi)
     turning = np.array(shiftable, dtype=bool)
-    return Limits(low, high, bool((narrow | wide | ~turning).all()), wide & turning)
+    return Limits(low, high, bool((narrow | wide | ~turning).all()), wide & turning, bool((wide & turning).any()))
 
 
 def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarray:
@@ -887,7 +893,7 @@ def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarr
     [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.
     """
     Q = V if factors.direct else (V - factors.v0) @ factors.G_inverse_T
-    if not factors.shiftable.any():
+    if not factors.any_shiftable:
         return Q
     base = Q - TWO_PI * np.round(Q / TWO_PI)  # math.remainder(q, 2π), but for the rounding of q / 2π:
     near = np.abs(base) > math.pi - 1e-9
@@ -895,13 +901,13 @@ def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarr
         for i, j in np.argwhere(near).tolist():
             base[i, j] = math.remainder(Q[i, j], TWO_PI)
     if limits.simple:  # no joint's limits leave a choice (:class:`Limits`): base, but for the ties
-        chosen = base if not limits.ties.any() else np.where(limits.ties & (base == math.pi), -math.pi, base)
-        return chosen if factors.shiftable.all() else np.where(factors.shiftable, chosen, Q)
+        chosen = base if not limits.any_ties else np.where(limits.ties & (base == math.pi), -math.pi, base)
+        return chosen if factors.all_shiftable else np.where(factors.shiftable, chosen, Q)
     candidates = base[:, :, None] + _TURNS
     inside = (candidates >= limits.low[:, None]) & (candidates <= limits.high[:, None])
     pick = np.where(inside, np.abs(candidates), np.inf).argmin(axis=2)
     chosen = np.where(inside.any(axis=2), base + _TURNS[pick], base)
-    return chosen if factors.shiftable.all() else np.where(factors.shiftable, chosen, Q)
+    return chosen if factors.all_shiftable else np.where(factors.shiftable, chosen, Q)
 
 
 _TURNS = TWO_PI * np.arange(-2.0, 3.0)
@@ -934,11 +940,11 @@ def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> n
 _ALL_ROWS = (0, 1, 2, 3, 4, 5)
 
 
-def _duplicates(Q: np.ndarray, shiftable: np.ndarray) -> list[list[bool]]:
-    """close[i][j]: rows i and j are one solution (every joint within SAME, angles of shiftable joints modulo 2π)."""
+def _duplicates(Q: np.ndarray, shiftable: np.ndarray | None) -> list[list[bool]]:
+    """close[i][j]: rows i and j are one solution (every joint within SAME, angles of shiftable joints modulo 2π; None: all)."""
     d = Q[:, None, :] - Q[None, :, :]
     wrapped = np.remainder(d + math.pi, TWO_PI) - math.pi
-    d = wrapped if shiftable.all() else np.where(shiftable, wrapped, d)
+    d = wrapped if shiftable is None else np.where(shiftable, wrapped, d)
     return (np.abs(d).max(axis=2) < SAME).tolist()
 
 
@@ -1068,7 +1074,7 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
     within = ((Q >= low) & (Q <= high)).all(axis=1).tolist()
     accept = ACCEPT * max(1.0, chain.length)
     good = (residuals <= accept).tolist()  # a root not finite has no finite residual
-    close = _duplicates(Q, factors.shiftable)
+    close = _duplicates(Q, None if factors.all_shiftable else factors.shiftable)
     kept: list[int] = []
     for i, ok in enumerate(good):
         if ok and not any(close[i][j] for j in kept):
