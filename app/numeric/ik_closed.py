@@ -1001,8 +1001,11 @@ def check_pose(T: Any) -> np.ndarray:
     if max(abs(values[12]), abs(values[13]), abs(values[14]), abs(values[15] - 1.0)) > 1e-9:
         raise ValueError("T's last row must be 0 0 0 1")
     R = (values[0:3], values[4:7], values[8:11])
-    gram = [[sum(R[k][i] * R[k][j] for k in range(3)) - (i == j) for j in range(3)] for i in range(3)]  # RᵀR − I
-    off, det = math.sqrt(sum(x * x for row in gram for x in row)), _det(R)
+    (a, b, c), (d, e, f), (g, h, i) = R
+    diagonal = (a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, c * c + f * f + i * i - 1.0)  # RᵀR − I
+    across = (a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i)
+    off = math.sqrt(sum(x * x for x in diagonal) + 2.0 * sum(x * x for x in across))
+    det = _det(R)
     if off > 1e-6 or abs(det - 1.0) > 1e-6:
         raise ValueError(f"T's rotation block is not a rotation (‖RᵀR − I‖ = {off:.3g}, det R = {det:.3g})")
     array[:3, :3] = nearest_rotation(R)  # rounding in the input does not become a residual
