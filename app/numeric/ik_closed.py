@@ -56,11 +56,12 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.numeric.ik import DAMPING, ik_step, pose_error
+from app.numeric.ik import DAMPING, ik_step, pose_error, rotation_vector
 from app.numeric.kinematics import check_vector, end_pose
 
 if TYPE_CHECKING:
@@ -265,9 +266,28 @@ class TwoLink:
     def u(self, v: float) -> np.ndarray:
         return _apply(self.C_a @ _joint_motion("P" if self.prismatic else "R", v), self.w)
 
+    @cached_property
+    def _u_terms(self) -> tuple[float, float, float, float, float, float]:
+        """u_xy(v) = b + cos v c + sin v s (revolute b; R_z(v) w = cos v (w_x, w_y, 0) + sin v (−w_y, w_x, 0) + (0, 0, w_z))
+        or b + v c, s = 0 (prismatic b: Trans_z(v) w = w + v k), as plain floats (b_x, b_y, c_x, c_y, s_x, s_y)."""
+        R, t, (wx, wy, wz) = self.C_a[:3, :3], self.C_a[:3, 3], self.w.tolist()
+        if self.prismatic:
+            b, c, s = R @ self.w + t, R[:, 2], np.zeros(3)
+        else:
+            b, c, s = R[:, 2] * wz + t, R @ [wx, wy, 0.0], R @ [-wy, wx, 0.0]
+        return (float(b[0]), float(b[1]), float(c[0]), float(c[1]), float(s[0]), float(s[1]))
+
+    def _u_xy(self, v: float) -> tuple[float, float]:
+        bx, by, cx, cy, sx, sy = self._u_terms
+        if self.prismatic:
+            return bx + v * cx, by + v * cy
+        c, s = math.cos(v), math.sin(v)
+        return bx + c * cx + s * sx, by + c * cy + s * sy
+
     def solve(self, p: np.ndarray, tolerance: float) -> tuple[list[tuple[float, float]], str]:
         """The (θ_a, v_b) pairs and the kind of the v_b roots ("two", "double", "free", "none"); θ_a free → "free-a" added."""
-        r2 = float(p[0] ** 2 + p[1] ** 2)
+        px, py = float(p[0]), float(p[1])
+        r2 = px * px + py * py
         if self.prismatic:
             a, b, c = self.coefficients
             disc = b * b - 4.0 * a * (c - r2)
@@ -281,12 +301,12 @@ class TwoLink:
             roots, kind = cos_sin_roots(A, B, r2 - K, tolerance * max(1.0, abs(K)))
         pairs = []
         for v in roots:
-            u = self.u(v)
-            if math.hypot(u[0], u[1]) <= tolerance:  # the point on axis a (then so is p): θ_a is free
+            ux, uy = self._u_xy(v)
+            if math.hypot(ux, uy) <= tolerance:  # the point on axis a (then so is p): θ_a is free
                 kind += "+free-a"
                 pairs.append((0.0, v))
             else:
-                pairs.append((_angle(p) - _angle(u), v))
+                pairs.append((math.atan2(py, px) - math.atan2(uy, ux), v))
         return pairs, kind
 
 
@@ -326,6 +346,37 @@ class SphericalWrist:
     axis2: np.ndarray  # n: the axis of joint 2 in the frame after Z_1 (C_1's z)
     height: float  # h + n·t_1: the fixed coordinate of the wrist centre along axis 2, from the frame after Z_1
     description: str
+
+    @cached_property
+    def plan(self) -> WristPlan:
+        """Everything the solver needs that depends on the table only, computed once."""
+        C = self.chain.constants
+        return WristPlan(
+            1e-9 * self.chain.length, tuple(self.centre_in_tool.tolist()), _rows(C[0]), tuple(self.axis2.tolist()), _rows(C[1]),
+            chain_factors(self.chain), C[6][:3, :3].T.copy(), wrist_terms(C[4][:3, :3], C[5][:3, :3]),
+            tuple(C[2][:3, 3].tolist()), None if self.chain.kinds[2] == "R" else tuple(C[2][:3, 2].tolist()),
+            (float(C[1][2, 0]), float(C[1][2, 1])))
+
+
+@dataclass(frozen=True)
+class WristPlan:
+    """The constants of :func:`_solve_spherical_wrist`, as plain floats where the per-target work is scalar."""
+
+    tolerance: float
+    centre_in_tool: tuple[float, float, float]
+    base: tuple[tuple[float, ...], ...]  # rows (R | t) of C_0
+    axis2: tuple[float, float, float]
+    after1: tuple[tuple[float, ...], ...]  # rows of C_1
+    arm_factors: ChainFactors  # for R_0^3 C_3 of joints 1–3
+    tool_rotation_T: np.ndarray  # R(C_6)ᵀ
+    wrist: WristTerms
+    elbow_offset: tuple[float, float, float]  # the translation of C_2
+    boom_axis: tuple[float, float, float] | None  # C_2 k for a prismatic joint 3
+    up: tuple[float, float]  # z1 seen from axis 2's frame (x, y): the third row of C_1's rotation
+
+
+def _rows(C: np.ndarray) -> tuple[tuple[float, ...], ...]:
+    return tuple(tuple(row) for row in C[:3].tolist())
 
 
 @dataclass(frozen=True)
@@ -441,6 +492,30 @@ def _parallel_axes(chain: JointChain, tol: float) -> ParallelAxes | None:
 
 
 # -- the solvers --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class WristTerms:
+    """The constants of :func:`wrist_angles` for one wrist (R4, R5), as plain floats.
+
+    f = R4ᵀ k, g = R5 k; M_33 = fᵀ R_z(θ5) g = a cos θ5 + b sin θ5 + c; the
+    direction R4 R_z(θ5) g (its x, y) = v0 + cos θ5 v1 + sin θ5 v2 and
+    R5ᵀ R_z(θ5)ᵀ f = w0 + cos θ5 w1 + sin θ5 w2.
+    """
+
+    R4: np.ndarray
+    R5: np.ndarray
+    abc: tuple[float, float, float]
+    v: tuple[float, ...]  # v0x, v0y, v1x, v1y, v2x, v2y
+    w: tuple[float, ...]
+
+
+def wrist_terms(R4: np.ndarray, R5: np.ndarray) -> WristTerms:
+    f, g = R4[2], R5[:, 2]  # R4ᵀ k, R5 k
+    v = (R4[:, 2] * g[2], R4 @ [g[0], g[1], 0.0], R4 @ [-g[1], g[0], 0.0])
+    w = (R5[2] * f[2], R5.T @ [f[0], f[1], 0.0], R5.T @ [f[1], -f[0], 0.0])
+    abc = (float(f[0] * g[0] + f[1] * g[1]), float(f[1] * g[0] - f[0] * g[1]), float(f[2] * g[2]))
+    return WristTerms(R4, R5, abc, tuple(float(x) for u in v for x in u[:2]), tuple(float(x) for u in w for x in u[:2]))
+
+
 def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tuple[float, float, float]], bool]:
     """θ4, θ5, θ6 with M = R_z(θ4) R4 R_z(θ5) R5 R_z(θ6) (Euler angles of the wrist), and whether s5 = 0.
 
@@ -453,40 +528,63 @@ def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tu
     >>> [tuple(round(x, 9) for x in s) for s in wrist_angles(M, R, Rb)[0]][0]
     (0.3, 0.5, 0.7)
     """
-    k = np.array([0.0, 0.0, 1.0])
-    f, g = R4.T @ k, R5 @ k
-    roots, kind = cos_sin_roots(f[0] * g[0] + f[1] * g[1], f[1] * g[0] - f[0] * g[1], M[2, 2] - f[2] * g[2], 1e-12)
+    return _wrist_angles(np.asarray(M, dtype=float).tolist(), wrist_terms(R4, R5))[:2]
+
+
+def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[float, float, float]], bool, list[float]]:
+    """:func:`wrist_angles` with M as nested lists and the wrist's constants precomputed; also z5·(z4 × z6) per root.
+
+    Seen from the frame R_0^3 C_3 R_z(θ4): z4 = k, z5 = R4 k and z6 = R4 R_z(θ5) g = v, so that
+    z5·(z4 × z6) = (R4 k)·(−v_y, v_x, 0), the wrist flip of :func:`_wrist_arm_branch`.
+    """
+    a, b, c = terms.abc
+    m33 = M[2][2]
+    roots, kind = cos_sin_roots(a, b, m33 - c, 1e-12)
     if kind == "none":  # |M_33| rounded past the reach of R4 R5: the nearest root
-        roots = [math.atan2(f[1] * g[0] - f[0] * g[1], f[0] * g[0] + f[1] * g[1]) + (0.0 if M[2, 2] - f[2] * g[2] > 0 else math.pi)]
-    result, aligned = [], False
+        roots = [math.atan2(b, a) + (0.0 if m33 - c > 0 else math.pi)]
+    v0x, v0y, v1x, v1y, v2x, v2y = terms.v
+    w0x, w0y, w1x, w1y, w2x, w2y = terms.w
+    kx, ky = terms.R4[0, 2], terms.R4[1, 2]
+    result, aligned, flips = [], False, []
     for t5 in roots:
-        R5z = _rz(t5)[:3, :3]
-        v = R4 @ R5z @ g
-        if math.hypot(v[0], v[1]) <= ALIGNED:
+        c5, s5 = math.cos(t5), math.sin(t5)
+        vx, vy = v0x + c5 * v1x + s5 * v2x, v0y + c5 * v1y + s5 * v2y
+        flips.append(vx * ky - vy * kx)
+        if math.hypot(vx, vy) <= ALIGNED:
             aligned = True
-            N = M @ (R4 @ R5z @ R5).T  # = R_z(θ4) with θ6 = 0
+            N = np.array(M) @ (terms.R4 @ _rz(t5)[:3, :3] @ terms.R5).T  # = R_z(θ4) with θ6 = 0
             result.append((math.atan2(N[1, 0], N[0, 0]), t5, 0.0))
             continue
-        t4 = _angle(M @ k) - _angle(v)
-        t6 = _angle(R5.T @ R5z.T @ f) - _angle(M.T @ k)
+        t4 = math.atan2(M[1][2], M[0][2]) - math.atan2(vy, vx)
+        t6 = math.atan2(w0y + c5 * w1y + s5 * w2y, w0x + c5 * w1x + s5 * w2x) - math.atan2(M[2][1], M[2][0])
         result.append((t4, t5, t6))
-    return result, aligned
+    return result, aligned, flips
 
 
-def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
-    C, tol = s.chain.constants, 1e-9 * s.chain.length
-    centre = _apply(T, s.centre_in_tool)
-    p = _apply(_inverse(C[0]), centre)
-    n = s.axis2
-    t1_roots, t1_kind = cos_sin_roots(n[0] * p[0] + n[1] * p[1], n[0] * p[1] - n[1] * p[0], s.height - n[2] * p[2], tol)
+def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[float]], list[dict[str, str]] | None, np.ndarray, set[str]]:
+    """Decoupling in plain floats (per target only a handful of numbers), the wrist's M for every arm solution in one batch.
+
+    The branch names (:func:`_wrist_arm_branch`) follow from the same numbers, each seen from a convenient frame.
+    """
+    plan = s.plan
+    tol = plan.tolerance
+    (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z) = T[:3].tolist()
+    cx, cy, cz = plan.centre_in_tool
+    centre = (r00 * cx + r01 * cy + r02 * cz + x, r10 * cx + r11 * cy + r12 * cz + y, r20 * cx + r21 * cy + r22 * cz + z)
+    p = _inverse_apply(plan.base, centre)
+    n0, n1, n2 = plan.axis2
+    t1_roots, t1_kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], s.height - n2 * p[2], tol)
     notes: set[str] = set()
     if t1_kind == "free":
         notes.add("wrist centre on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
     elif t1_kind == "double":
         notes.add("wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
-    found = []
+    arms, arm_names = [], []
     for t1 in t1_roots:
-        p1 = _apply(_inverse(C[1]) @ _rz(-t1), p)  # the wrist centre seen from the frame of axis 2
+        c1, s1 = math.cos(t1), math.sin(t1)
+        # from C_0's frame: z1 = k, o1 = 0, z2 = R_z(θ1) n, the wrist centre p
+        shoulder = _side((c1 * n0 - s1 * n1) * p[1] - (s1 * n0 + c1 * n1) * p[0], "right", "left")
+        p1 = _inverse_apply(plan.after1, (c1 * p[0] + s1 * p[1], c1 * p[1] - s1 * p[0], p[2]))  # seen from axis 2's frame
         pairs, kind = s.pair.solve(p1, tol)
         if kind.startswith("double"):
             notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide" if s.chain.kinds[2] == "R"
@@ -494,56 +592,107 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[tuple
         if "free-a" in kind:
             notes.add("wrist centre on axis 2: θ2 is free, one representative θ2 = 0 is given")
         for t2, v3 in pairs:
-            K3 = C[0] @ _rz(t1) @ C[1] @ _rz(t2) @ C[2] @ _joint_motion(s.chain.kinds[2], v3)
-            M = (K3 @ C[3])[:3, :3].T @ T[:3, :3] @ C[6][:3, :3].T
-            angles, aligned = wrist_angles(M, C[4][:3, :3], C[5][:3, :3])
+            arms.append([t1, t2, v3])
+            arm_names.append((shoulder, _arm_side(plan, t2, p1)))
+    found: list[list[float]] = []
+    names: list[dict[str, str]] = []
+    if arms:
+        K3C3 = batch_end_poses(plan.arm_factors, np.array(arms))[:, :3, :3]  # R_0^3 C_3 of each arm solution
+        Ms = (K3C3.transpose(0, 2, 1) @ (T[:3, :3] @ plan.tool_rotation_T)).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ
+        key = "boom" if s.chain.kinds[2] == "P" else "elbow"
+        for arm, (shoulder, side), M in zip(arms, arm_names, Ms):
+            angles, aligned, flips = _wrist_angles(M, plan.wrist)
             if aligned:
                 notes.add("s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given")
-            for t4, t5, t6 in angles:
-                v = [t1, t2, v3, t4, t5, t6]
-                found.append((v, _wrist_arm_branch(s, v, centre)))
-    return found, notes
+            found += [arm + [t4, t5, t6] for t4, t5, t6 in angles]
+            names += [{"shoulder": shoulder, key: side, "wrist": _side(flip, "flip", "noflip")} for flip in flips]
+    return found, names, np.array(centre), notes
+
+
+def _arm_side(plan: WristPlan, t2: float, p1: tuple[float, float, float]) -> str:
+    """The elbow (or boom) name of :func:`_wrist_arm_branch`, from axis 2's frame: o2 = 0, z2 = k, the wrist centre p1,
+
+    o3 = R_z(θ2) t_2 (t_2 the translation of C_2), z3 = R_z(θ2) C_2 k and z1 = C_1ᵀ k (the third row of C_1's rotation).
+    """
+    c2, s2 = math.cos(t2), math.sin(t2)
+    tx, ty, tz = plan.elbow_offset
+    ex, ey = c2 * tx - s2 * ty, s2 * tx + c2 * ty
+    if plan.boom_axis is not None:
+        ax, ay, az = plan.boom_axis
+        return _side((p1[0] - ex) * (c2 * ax - s2 * ay) + (p1[1] - ey) * (s2 * ax + c2 * ay) + (p1[2] - tz) * az, "forward", "reversed")
+    size = math.hypot(p1[0], p1[1])
+    if size < 1e-12:
+        return "singular"
+    dx, dy = p1[0] / size, p1[1] / size
+    along = ex * dx + ey * dy
+    up_x, up_y = plan.up
+    return _side((ex - along * dx) * up_x + (ey - along * dy) * up_y, "up", "down")
+
+
+def _inverse_apply(frame: tuple[tuple[float, ...], ...], p: tuple[float, float, float]) -> tuple[float, float, float]:
+    """C⁻¹ p = Rᵀ (p − t) in plain floats, ``frame`` the rows (R | t) of C."""
+    (a, b, c, x), (d, e, f, y), (g, h, i, z) = frame
+    u, v, w = p[0] - x, p[1] - y, p[2] - z
+    return a * u + d * v + g * w, b * u + e * v + h * w, c * u + f * v + i * w
 
 
 def _side(x: float, positive: str, negative: str) -> str:
     return positive if x > 1e-12 else negative if x < -1e-12 else "singular"
 
 
-def _wrist_arm_branch(s: SphericalWrist, v: list[float], centre: np.ndarray) -> dict[str, str]:
-    """The branch names, from the geometry of the solution, with z_i the axis of joint i and o_i a point on it.
+def _sides(x: np.ndarray, positive: str, negative: str) -> list[str]:
+    return [_side(value, positive, negative) for value in x.tolist()]
+
+
+def _triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """(a × b)·c row by row for (N, 3) arrays, without numpy's general ``cross`` (slow on small arrays)."""
+    return _dots(a[:, [1, 2, 0]] * b[:, [2, 0, 1]] - a[:, [2, 0, 1]] * b[:, [1, 2, 0]], c)
+
+
+def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return (a * b).sum(axis=1)
+
+
+def _axes(frames: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
+    """o_i, z_i of joint i (1-based) for every solution: the origin and z of the frame just before Z_i."""
+    return frames[:, i - 1, :3, 3], frames[:, i - 1, :3, 2]
+
+
+def _wrist_arm_branches(s: SphericalWrist, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
+    """The branch names, from the geometry of each solution, with z_i the axis of joint i and o_i a point on it.
 
     shoulder "right" when (z1 × z2)·(o_c − o1) > 0, else "left"; elbow "up"
     when the elbow (axis 3) lies on the +z1 side of the shoulder–wrist-centre
     line in the plane ⟂ z2 (a boom: "forward" when (o_c − o3)·z3 > 0); wrist
     "flip" when z5·(z4 × z6) > 0.  For the PUMA 560 these are the l/r, u/d,
     n/f configurations of Robotics Toolbox's ``ikine_a`` (tests/numeric/test_ik_closed.py).
+    ``frames`` are :func:`batch_axis_frames` of the solutions.
     """
-    F = axis_frames(s.chain, v)
-    (o1, z1), (o2, z2), (o3, z3) = [(Fi[:3, 3], Fi[:3, 2]) for Fi in F[:3]]
-    z4, z5, z6 = (Fi[:3, 2] for Fi in F[3:])
-    branch = {"shoulder": _side(_triple(z1, z2, centre - o1), "right", "left")}
+    (o1, z1), (o2, z2), (o3, z3) = (_axes(frames, i) for i in (1, 2, 3))
+    z4, z5, z6 = (_axes(frames, i)[1] for i in (4, 5, 6))
+    shoulder = _sides(_triples(z1, z2, centre - o1), "right", "left")
     if s.chain.kinds[2] == "P":
-        branch["boom"] = _side(float((centre - o3) @ z3), "forward", "reversed")
+        key, arm = "boom", _sides(_dots(centre - o3, z3), "forward", "reversed")
     else:
-        branch["elbow"] = _elbow_side(o2, z2, o3, centre, z1)
-    branch["wrist"] = _side(_triple(z4, z6, z5), "flip", "noflip")
-    return branch
+        key, arm = "elbow", _elbow_sides(o2, z2, o3, np.broadcast_to(centre, o3.shape), z1)
+    wrist = _sides(_triples(z4, z6, z5), "flip", "noflip")
+    return [{"shoulder": a, key: b, "wrist": c} for a, b, c in zip(shoulder, arm, wrist)]
 
 
-def _elbow_side(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, up: np.ndarray) -> str:
-    """"up" when the elbow lies on the +up side of the shoulder–wrist line, in the plane ⟂ axis through the shoulder."""
+def _elbow_sides(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, up: np.ndarray) -> list[str]:
+    """"up" when the elbow lies on the +up side of the shoulder–wrist line, in the plane ⟂ axis through the shoulder (row by row)."""
     e = elbow - shoulder
-    e -= (e @ axis) * axis
+    e = e - _dots(e, axis)[:, None] * axis
     d = wrist - shoulder
-    d -= (d @ axis) * axis
-    size = float(np.linalg.norm(d))
-    if size < 1e-12:
-        return "singular"
-    d /= size
-    return _side(float((e - (e @ d) * d) @ up), "up", "down")
+    d = d - _dots(d, axis)[:, None] * axis
+    size = np.sqrt(_dots(d, d))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = d / size[:, None]
+    x = _dots(e - _dots(e, d)[:, None] * d, up)
+    return ["singular" if length < 1e-12 else _side(value, "up", "down") for length, value in zip(size.tolist(), x.tolist())]
 
 
-def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
+def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[float]], None, np.ndarray, set[str]]:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     k = np.array([0.0, 0.0, 1.0])
     point = _apply(T, s.point_in_tool)
@@ -583,24 +732,21 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[tuple[lis
             for t2, t3 in pairs:
                 before4 = before2 @ _rz(t2) @ C[2] @ _rz(t3) @ C[3]
                 N = before4[:3, :3].T @ after4[:3, :3]
-                v = [t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6]
-                found.append((v, _parallel_axes_branch(s, v, point)))
-    return found, notes
+                found.append([t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6])
+    return found, None, point, notes
 
 
-def _parallel_axes_branch(s: ParallelAxes, v: list[float], point: np.ndarray) -> dict[str, str]:
-    """As :func:`_wrist_arm_branch`, with axis 6's wrist point for the shoulder and axis 4's point for the elbow."""
-    F = axis_frames(s.chain, v)
-    (o1, z1), (o2, z2), (o3, _), (o4, z4) = [(Fi[:3, 3], Fi[:3, 2]) for Fi in F[:4]]
-    z5, z6 = F[4][:3, 2], F[5][:3, 2]
-    return {
-        "shoulder": _side(_triple(z1, z2, point - o1), "right", "left"),
-        "elbow": _elbow_side(o2, z2, o3, o4, z1),
-        "wrist": _side(_triple(z4, z6, z5), "flip", "noflip"),
-    }
+def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarray) -> list[dict[str, str]]:
+    """As :func:`_wrist_arm_branches`, with axis 6's wrist point for the shoulder and axis 4's point for the elbow."""
+    (o1, z1), (o2, z2), (o3, _), (o4, z4) = (_axes(frames, i) for i in (1, 2, 3, 4))
+    z5, z6 = _axes(frames, 5)[1], _axes(frames, 6)[1]
+    shoulder = _sides(_triples(z1, z2, point - o1), "right", "left")
+    elbow = _elbow_sides(o2, z2, o3, o4, z1)
+    wrist = _sides(_triples(z4, z6, z5), "flip", "noflip")
+    return [{"shoulder": a, "elbow": b, "wrist": c} for a, b, c in zip(shoulder, elbow, wrist)]
 
 
-def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[tuple[list[float], dict[str, str]]], set[str]]:
+def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], None, np.ndarray, set[str]]:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     centre = _apply(T, s.centre_in_tool)
     p = _apply(_inverse(C[0]), centre)
@@ -617,26 +763,328 @@ def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[tuple[list[float], dic
             K2 = C[0] @ _rz(t1) @ C[1] @ _rz(t2) @ C[2]
             M = K2[:3, :3].T @ T[:3, :3] @ C[3][:3, :3].T
             v.append(math.atan2(M[1, 0], M[0, 0]))
-        F = axis_frames(s.chain, v)
-        o1, z1, o2 = F[0][:3, 3], F[0][:3, 2], F[1][:3, 3]
-        d = centre - o1
-        side = _triple(d - (d @ z1) * z1, o2 - o1, z1)
-        found.append((v, {"elbow": _side(side, "up", "down")}))
-    return found, notes
+        found.append(v)
+    return found, None, centre, notes
+
+
+def _planar_branches(s: Planar, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
+    """elbow "up" when axis 2 lies to the left of the line from axis 1 to the target point, seen down z1."""
+    (o1, z1), (o2, _) = _axes(frames, 1), _axes(frames, 2)
+    d = centre - o1
+    return [{"elbow": side} for side in _sides(_triples(d - _dots(d, z1)[:, None] * z1, o2 - o1, z1), "up", "down")]
 
 
 # -- from motion values to joint values, and the result -----------------------------------------------------
-def _to_joints(chain: JointChain, v: list[float], limits: tuple[tuple[float, float], ...]) -> np.ndarray:
-    """q = G⁻¹ (v − v_0), each joint that may turn by 2π put at its representative within limits nearest 0."""
-    q = chain.G_inverse @ (np.asarray(v, dtype=float) - chain.v0)
-    for j, (lower, upper) in enumerate(limits):
-        if not chain.shiftable[j]:
-            continue
-        base = math.remainder(q[j], TWO_PI)
-        candidates = [base + TWO_PI * k for k in (-2, -1, 0, 1, 2)]
-        inside = [c for c in candidates if lower - 1e-12 <= c <= upper + 1e-12]
-        q[j] = min(inside, key=abs) if inside else base
-    return q
+@dataclass(frozen=True)
+class ChainFactors:
+    """Z_i(v) C_i = w0 P0_i + w1 P1_i + P2_i, so that N poses are a few array operations and n batched products.
+
+    Revolute: Rot_z(v) = cos v diag(1, 1, 0, 0) + sin v [e2 e1ᵀ − e1 e2ᵀ] + diag(0, 0, 1, 1), (w0, w1) = (cos v, sin v);
+    prismatic: Trans_z(d) = d e3 e4ᵀ + I, (w0, w1) = (d, 0).  C_0 is folded into joint 1's factors.
+    """
+
+    first: np.ndarray  # C_0, the frame before Z_1
+    P0: np.ndarray  # (n, 4, 4)
+    P1: np.ndarray
+    P2: np.ndarray
+    revolute: np.ndarray  # (n,) bool
+    G_inverse_T: np.ndarray  # (G⁻¹)ᵀ: Q = (V − v_0) (G⁻¹)ᵀ row by row
+    G_T: np.ndarray
+    shiftable: np.ndarray  # (n,) bool
+    v0: np.ndarray
+    direct: bool  # G = I and v_0 = 0: the motion values are the joint values
+    all_revolute: bool  # the flags of the arrays above as plain bools (numpy's all/any cost more than the work they guard)
+    any_shiftable: bool
+    all_shiftable: bool
+
+
+def chain_factors(chain: JointChain) -> ChainFactors:
+    cos_part, sin_part, rest = np.diag([1.0, 1.0, 0.0, 0.0]), np.zeros((4, 4)), np.diag([0.0, 0.0, 1.0, 1.0])
+    sin_part[0, 1], sin_part[1, 0] = -1.0, 1.0
+    slide = np.zeros((4, 4))
+    slide[2, 3] = 1.0
+    P0, P1, P2 = [], [], []
+    for i, (kind, C) in enumerate(zip(chain.kinds, chain.constants[1:])):
+        before = chain.constants[0] if i == 0 else np.eye(4)
+        if kind == "R":
+            parts = (cos_part, sin_part, rest)
+        else:
+            parts = (slide, np.zeros((4, 4)), np.eye(4))
+        for store, part in zip((P0, P1, P2), parts):
+            store.append(before @ part @ C)
+    G_inverse = chain.G_inverse
+    return ChainFactors(chain.constants[0], np.array(P0), np.array(P1), np.array(P2), np.array([k == "R" for k in chain.kinds]),
+                        G_inverse.T.copy(), np.linalg.inv(G_inverse).T.copy(), np.array(chain.shiftable), chain.v0,
+                        bool(np.array_equal(G_inverse, np.eye(len(chain.kinds))) and not chain.v0.any()),
+                        all(k == "R" for k in chain.kinds), any(chain.shiftable), all(chain.shiftable))
+
+
+def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
+    """(N, n + 1, 4, 4): for N rows of motion values, the frame just before each Z_i (z = joint i's axis), then T0^n.
+
+    Rows of m < n values give the first m frames and C_0 Z_1 C_1 ⋯ Z_m C_m.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> chain = joint_chain(compile_robot(load_robot("puma560")))
+    >>> v = np.array([[0.3, -0.4, 0.5, 0.6, 0.7, 0.8]])
+    >>> bool(np.allclose(batch_axis_frames(chain_factors(chain), v)[0], axis_frames(chain, v[0]) + [chain_pose(chain, v[0])]))
+    True
+    """
+    F = _factor_matrices(factors, V)
+    N, n = V.shape
+    frames = np.empty((N, n + 1, 4, 4))
+    frames[:, 0] = factors.first
+    T = frames[:, 1] = F[:, 0]
+    for i in range(1, n):
+        T = frames[:, i + 1] = T @ F[:, i]
+    return frames
+
+
+def batch_end_poses(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
+    """(N, 4, 4): T0^n for N rows of motion values (the last of :func:`batch_axis_frames`, without the others)."""
+    F = _factor_matrices(factors, V)
+    T = F[:, 0]
+    for i in range(1, V.shape[1]):
+        T = T @ F[:, i]
+    return T
+
+
+def _factor_matrices(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
+    """(N, n, 4, 4): Z_i(v_i) C_i (C_0 Z_1 C_1 for the first) for the first n = V.shape[1] joints."""
+    n = V.shape[1]  # all joints, or the arm of a wrist-partitioned solver
+    P0, P1, P2 = (factors.P0, factors.P1, factors.P2) if n == len(factors.P0) else (factors.P0[:n], factors.P1[:n], factors.P2[:n])
+    if factors.all_revolute:
+        W0, W1 = np.cos(V), np.sin(V)
+    else:
+        revolute = factors.revolute[:n]
+        W0, W1 = np.where(revolute, np.cos(V), V), np.where(revolute, np.sin(V), 0.0)
+    return W0[:, :, None, None] * P0 + W1[:, :, None, None] * P1 + P2
+
+
+@dataclass(frozen=True)
+class Limits:
+    """A robot's joint limits, widened by 1e-12, and what they leave :func:`_to_joints` to choose.
+
+    A joint whose limits lie within (−π, π) admits no representative but base (|base + 2πk| ≥ π for k ≠ 0); one whose
+    limits contain [−π, π] admits base, of least |·| but for base = π, where −π = π − 2π comes first (a tie).  When every
+    joint that may turn by 2π is one of these, the choice is ``simple``.
+    """
+
+    low: np.ndarray
+    high: np.ndarray
+    simple: bool
+    ties: np.ndarray  # (n,) bool: the joints with limits containing [−π, π]
+    any_ties: bool
+
+
+def limits_of(model: Compiled, shiftable: tuple[bool, ...]) -> Limits:
+    lower, upper = np.array(model.limits, dtype=float).reshape(-1, 2).T
+    low, high = lower - 1e-12, upper + 1e-12
+    narrow, wide = (low > -math.pi) & (high < math.pi), (low <= -math.pi) & (high >= math.pi)
+    turning = np.array(shiftable, dtype=bool)
+    return Limits(low, high, bool((narrow | wide | ~turning).all()), wide & turning, bool((wide & turning).any()))
+
+
+def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarray:
+    """Q = G⁻¹ (v − v_0) row by row, each joint that may turn by 2π put at its representative within limits nearest 0.
+
+    The representatives are base + 2πk, k = −2 … 2, base = q mod 2π in
+    [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.
+    """
+    Q = V if factors.direct else (V - factors.v0) @ factors.G_inverse_T
+    if not factors.any_shiftable:
+        return Q
+    base = Q - TWO_PI * np.round(Q / TWO_PI)  # math.remainder(q, 2π), but for the rounding of q / 2π:
+    near = np.abs(base) > math.pi - 1e-9
+    if near.any():  # near ±π that rounding decides the sign, so ask math.remainder
+        for i, j in np.argwhere(near).tolist():
+            base[i, j] = math.remainder(Q[i, j], TWO_PI)
+    if limits.simple:  # no joint's limits leave a choice (:class:`Limits`): base, but for the ties
+        chosen = base if not limits.any_ties else np.where(limits.ties & (base == math.pi), -math.pi, base)
+        return chosen if factors.all_shiftable else np.where(factors.shiftable, chosen, Q)
+    candidates = base[:, :, None] + _TURNS
+    inside = (candidates >= limits.low[:, None]) & (candidates <= limits.high[:, None])
+    pick = np.where(inside, np.abs(candidates), np.inf).argmin(axis=2)
+    chosen = np.where(inside.any(axis=2), base + _TURNS[pick], base)
+    return chosen if factors.all_shiftable else np.where(factors.shiftable, chosen, Q)
+
+
+_TURNS = TWO_PI * np.arange(-2.0, 3.0)
+
+
+def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> np.ndarray:
+    """‖pose_error(T0^n, T)[task rows]‖ for each of N poses (:func:`app.numeric.ik.pose_error`, row by row)."""
+    dp = T[:3, 3] - ends[:, :3, 3]
+    R = T[:3, :3] @ ends[:, :3, :3].transpose(0, 2, 1)
+    axis = (R - R.transpose(0, 2, 1))[:, [2, 0, 1], [1, 2, 0]]  # (R32 − R23, R13 − R31, R21 − R12) = 2 sin θ · u
+    axis2 = _dots(axis, axis)
+    sin_angle = 0.5 * np.sqrt(axis2)
+    angle = np.arctan2(sin_angle, (np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0)
+    small = angle < 1e-9
+    if task_rows == _ALL_ROWS and small.all():  # every root a solution: first order, R ≈ I + [φ]×, Δφ = axis / 2
+        return np.sqrt(_dots(dp, dp) + 0.25 * axis2)
+    error = np.empty((len(ends), 6))
+    error[:, :3] = dp
+    if small.all():
+        error[:, 3:] = 0.5 * axis
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            error[:, 3:] = np.where(small[:, None], 0.5 * axis, angle[:, None] * axis / (2.0 * sin_angle)[:, None])
+        for i in np.flatnonzero(math.pi - angle < 1e-6).tolist():  # near a half turn: the careful formula
+            error[i, 3:] = rotation_vector(R[i])
+    rows = error if task_rows == _ALL_ROWS else error[:, list(task_rows)]
+    return np.sqrt(_dots(rows, rows))
+
+
+_ALL_ROWS = (0, 1, 2, 3, 4, 5)
+
+
+def _duplicates(Q: np.ndarray, shiftable: np.ndarray | None) -> list[list[bool]]:
+    """close[i][j]: rows i and j are one solution (every joint within SAME, angles of shiftable joints modulo 2π; None: all)."""
+    d = Q[:, None, :] - Q[None, :, :]
+    wrapped = np.remainder(d + math.pi, TWO_PI) - math.pi
+    d = wrapped if shiftable is None else np.where(shiftable, wrapped, d)
+    return (np.abs(d).max(axis=2) < SAME).tolist()
+
+
+_SOLVERS: dict[type, tuple[Any, Any]] = {
+    SphericalWrist: (_solve_spherical_wrist, _wrist_arm_branches),
+    ParallelAxes: (_solve_parallel_axes, _parallel_axes_branches),
+    Planar: (_solve_planar, _planar_branches),
+}
+_STRUCTURES: dict[int, tuple[Any, Any, Any, Any]] = {}
+
+
+def _entry(arm: NumericRobot) -> tuple[Any, Any, Any, Any]:
+    """(a weak reference to the compiled model, its closed-form structure, the structure's chain factors, its
+    :class:`Limits`), built once per model."""
+    model = arm.compiled
+    entry = _STRUCTURES.get(id(model))
+    if entry is not None and entry[0]() is model:
+        return entry
+    structure = closed_form_structure(joint_chain(model))
+    key = id(model)
+    entry = (weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure,
+             None if structure is None else chain_factors(structure.chain),
+             None if structure is None else limits_of(model, structure.chain.shiftable))
+    _STRUCTURES[key] = entry
+    return entry
+
+
+def structure_of(arm: NumericRobot) -> SphericalWrist | ParallelAxes | Planar | None:
+    """The closed-form structure of a compiled robot, found once per compiled model."""
+    return _entry(arm)[1]
+
+
+def check_pose(T: Any) -> np.ndarray:
+    """T as a 4 × 4 float array with a rotation block and last row (0, 0, 0, 1), or a ValueError saying what is wrong.
+
+    >>> check_pose(np.eye(4)).shape
+    (4, 4)
+    >>> check_pose(np.diag([2.0, 1.0, 1.0, 1.0]))
+    Traceback (most recent call last):
+    ...
+    ValueError: T's rotation block is not a rotation (‖RᵀR − I‖ = 3, det R = 2)
+    """
+    try:
+        array = np.array(T, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("T must be a 4 × 4 matrix of numbers") from None
+    if array.shape != (4, 4):
+        raise ValueError(f"T must be a 4 × 4 matrix, got shape {array.shape}")
+    values = array.ravel().tolist()  # plain floats: sixteen numbers are checked faster than numpy calls
+    if not all(map(math.isfinite, values)):
+        raise ValueError("T must contain only finite numbers")
+    if max(abs(values[3]), abs(values[7]), abs(values[11])) > MAX_REACH:
+        raise ValueError(f"T's position must be within {MAX_REACH:g} of the base (a robot arm's reach)")
+    if max(abs(values[12]), abs(values[13]), abs(values[14]), abs(values[15] - 1.0)) > 1e-9:
+        raise ValueError("T's last row must be 0 0 0 1")
+    R = (values[0:3], values[4:7], values[8:11])
+    (a, b, c), (d, e, f), (g, h, i) = R
+    diagonal = (a * a + d * d + g * g - 1.0, b * b + e * e + h * h - 1.0, c * c + f * f + i * i - 1.0)  # RᵀR − I
+    across = (a * b + d * e + g * h, a * c + d * f + g * i, b * c + e * f + h * i)
+    off = math.sqrt(sum(x * x for x in diagonal) + 2.0 * sum(x * x for x in across))
+    det = _det(R)
+    if off > 1e-6 or abs(det - 1.0) > 1e-6:
+        raise ValueError(f"T's rotation block is not a rotation (‖RᵀR − I‖ = {off:.3g}, det R = {det:.3g})")
+    array[:3, :3] = nearest_rotation(R)  # rounding in the input does not become a residual
+    return array
+
+
+def _det(R: Any) -> float:
+    (a, b, c), (d, e, f), (g, h, i) = R
+    return a * (e * i - f * h) + b * (f * g - d * i) + c * (d * h - e * g)
+
+
+def nearest_rotation(R: Any) -> list[list[float]]:
+    """The rotation nearest R (the polar factor U Vᵀ of R = U Σ Vᵀ), for R within 1e-6 of one (‖RᵀR − I‖ ≤ 1e-6, det > 0).
+
+    Newton's iteration for the polar decomposition, X ← (X + X⁻ᵀ)/2 with X⁻ᵀ = cof X / det X (the rows of cof X the
+    cross products of the other two rows of X), keeps U Vᵀ and takes each singular value 1 + ε to 1 + ε²/2: two steps
+    reach rounding from 1e-6.
+
+    >>> R = nearest_rotation([[1.0, 1e-7, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> U, _, Vt = np.linalg.svd([[1.0, 1e-7, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    >>> float(np.abs(np.array(R) - U @ Vt).max()) < 1e-15
+    True
+    """
+    (a, b, c), (d, e, f), (g, h, i) = R
+    for _ in range(2):
+        A, B, C = e * i - f * h, f * g - d * i, d * h - e * g  # row 2 × row 3
+        D, E, F = h * c - i * b, i * a - g * c, g * b - h * a  # row 3 × row 1
+        G, H, I = b * f - c * e, c * d - a * f, a * e - b * d  # row 1 × row 2
+        k = 0.5 / (a * A + b * B + c * C)
+        a, b, c, d, e, f, g, h, i = (0.5 * a + k * A, 0.5 * b + k * B, 0.5 * c + k * C, 0.5 * d + k * D, 0.5 * e + k * E,
+                                     0.5 * f + k * F, 0.5 * g + k * G, 0.5 * h + k * H, 0.5 * i + k * I)
+    return [[a, b, c], [d, e, f], [g, h, i]]
+
+
+def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
+    """Every solution q of T0^n(q) = T: in closed form when the structure allows, else numerically.
+
+    ``hint`` (a configuration) is the first seed of the numeric method.  The
+    solutions are sorted by branch names, then by q.
+    """
+    T = check_pose(T)
+    structure = structure_of(arm)
+    if structure is None:
+        return numeric_inverse_kinematics(arm, T, hint)
+    solver, namer = _SOLVERS[type(structure)]
+    found, names, point, notes = solver(structure, T)
+    solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)))
+    if not solutions:
+        notes.add("unreachable: no configuration reaches this pose")
+    solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
+    return IKResult(tuple(solutions), "closed-form", structure.description, tuple(sorted(notes)))
+
+
+def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[float]], T: np.ndarray,
+                           names: list[dict[str, str]] | Any) -> list[IKSolution]:
+    """The roots as solutions: joint values, one batched forward kinematics for the residuals, duplicates dropped.
+
+    ``names``: the branch names of the roots, or a function giving them from :func:`batch_axis_frames` of the solutions.
+    """
+    if not found:
+        return []
+    chain = structure.chain
+    _, _, factors, limits = _entry(arm)
+    low, high = limits.low, limits.high
+    Q = _to_joints(factors, np.array(found, dtype=float), limits)
+    V = Q if factors.direct else Q @ factors.G_T + chain.v0  # forward kinematics of the joint values themselves
+    frames = batch_axis_frames(factors, V) if callable(names) else None
+    residuals = _residuals(batch_end_poses(factors, V) if frames is None else frames[:, -1], T, arm.task_rows)
+    within = ((Q >= low) & (Q <= high)).all(axis=1).tolist()
+    accept = ACCEPT * max(1.0, chain.length)
+    good = (residuals <= accept).tolist()  # a root not finite has no finite residual
+    close = _duplicates(Q, None if factors.all_shiftable else factors.shiftable)
+    kept: list[int] = []
+    for i, ok in enumerate(good):
+        if ok and not any(close[i][j] for j in kept):
+            kept.append(i)
+    branches = names(frames[kept]) if frames is not None else [names[i] for i in kept]
+    rows, values = Q.tolist(), residuals.tolist()
+    return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
 
 
 def _residual(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> float:
@@ -656,81 +1104,6 @@ def _already(q: np.ndarray, solutions: list[IKSolution], shiftable: tuple[bool, 
     d = np.array([s.q for s in solutions]) - q
     d = np.where(shiftable, np.remainder(d + math.pi, TWO_PI) - math.pi, d)
     return bool(np.min(np.max(np.abs(d), axis=1)) < SAME)
-
-
-_STRUCTURES: dict[int, tuple[Any, Any]] = {}
-
-
-def structure_of(arm: NumericRobot) -> SphericalWrist | ParallelAxes | Planar | None:
-    """The closed-form structure of a compiled robot, found once per compiled model."""
-    model = arm.compiled
-    entry = _STRUCTURES.get(id(model))
-    if entry is not None and entry[0]() is model:
-        return entry[1]
-    structure = closed_form_structure(joint_chain(model))
-    key = id(model)
-    _STRUCTURES[key] = (weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure)
-    return structure
-
-
-def check_pose(T: Any) -> np.ndarray:
-    """T as a 4 × 4 float array with a rotation block and last row (0, 0, 0, 1), or a ValueError saying what is wrong.
-
-    >>> check_pose(np.eye(4)).shape
-    (4, 4)
-    >>> check_pose(np.diag([2.0, 1.0, 1.0, 1.0]))
-    Traceback (most recent call last):
-    ...
-    ValueError: T's rotation block is not a rotation (‖RᵀR − I‖ = 3, det R = 2)
-    """
-    try:
-        array = np.array(T, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("T must be a 4 × 4 matrix of numbers") from None
-    if array.shape != (4, 4):
-        raise ValueError(f"T must be a 4 × 4 matrix, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError("T must contain only finite numbers")
-    if np.max(np.abs(array[:3, 3])) > MAX_REACH:
-        raise ValueError(f"T's position must be within {MAX_REACH:g} of the base (a robot arm's reach)")
-    if np.max(np.abs(array[3] - [0.0, 0.0, 0.0, 1.0])) > 1e-9:
-        raise ValueError("T's last row must be 0 0 0 1")
-    R = array[:3, :3]
-    off, det = float(np.linalg.norm(R.T @ R - np.eye(3))), float(np.linalg.det(R))
-    if off > 1e-6 or abs(det - 1.0) > 1e-6:
-        raise ValueError(f"T's rotation block is not a rotation (‖RᵀR − I‖ = {off:.3g}, det R = {det:.3g})")
-    U, _, Vt = np.linalg.svd(R)  # the nearest rotation: rounding in the input does not become a residual
-    array[:3, :3] = U @ Vt
-    return array
-
-
-def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
-    """Every solution q of T0^n(q) = T: in closed form when the structure allows, else numerically.
-
-    ``hint`` (a configuration) is the first seed of the numeric method.  The
-    solutions are sorted by branch names, then by q.
-    """
-    T = check_pose(T)
-    structure = structure_of(arm)
-    if structure is None:
-        return numeric_inverse_kinematics(arm, T, hint)
-    solver = {SphericalWrist: _solve_spherical_wrist, ParallelAxes: _solve_parallel_axes, Planar: _solve_planar}[type(structure)]
-    found, notes = solver(structure, T)
-    chain = structure.chain
-    solutions: list[IKSolution] = []
-    accept = ACCEPT * max(1.0, chain.length)
-    for v, branch in found:
-        q = _to_joints(chain, v, arm.limits)
-        if not np.all(np.isfinite(q)):
-            continue  # pragma: no cover - every step above is finite by construction
-        residual = _residual(arm, q, T)
-        if not residual <= accept or _already(q, solutions, chain.shiftable):
-            continue
-        solutions.append(IKSolution(tuple(float(x) for x in q), branch, _within(arm, q), residual))
-    if not solutions:
-        notes.add("unreachable: no configuration reaches this pose")
-    solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
-    return IKResult(tuple(solutions), "closed-form", structure.description, tuple(sorted(notes)))
 
 
 def _descend(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> np.ndarray | None:
