@@ -20,7 +20,13 @@ by :meth:`PageSession.handle` with the reply to send back:
 * ``{"type": "assignment", "axes", "normals", "frames"}`` (the ``frames`` of a
   URDF import, checked by the route) → ``assignment``: the DH frame assignment
   drawn in the 3D view; ``{"type": "assignment", "clear": true}`` removes it
-  (so does a new robot).
+  (so does a new robot);
+* ``{"type": "ik_solutions", "show": true}`` → ``ik_solutions``: every
+  inverse-kinematics solution (:func:`app.numeric.ik_closed.inverse_kinematics_answer`)
+  for the current target (the gizmo's, when the last move was a drag; else the
+  pose at q), which of them is q itself (``current``), and each other one drawn
+  as a translucent ghost arm (:mod:`app.viewer.ghosts`); a click on a ghost
+  pushes ``ik_pick`` with its index and q; ``"show": false`` removes the ghosts.
 
 Dragging the tool gizmo in the 3D view runs damped least squares
 (:mod:`app.numeric.ik`) and pushes an ``ik`` message with the new q.
@@ -43,9 +49,11 @@ import numpy as np
 from app.model.robot import Robot
 from app.numeric.evaluate import compiled_robot, evaluate
 from app.numeric.ik import solve_toward
+from app.numeric.ik_closed import inverse_kinematics_answer
 from app.numeric.metrics import NEAR_SINGULAR_DISTANCE, home_configuration
 from app.numeric.plots import workspace_sample
 from app.numeric.singular_sets import WARNING_DISTANCE, SingularSets
+from app.viewer.ghosts import SolutionGhosts, drawn_solution
 from app.viewer.scene import ArmScene, workspace_color_top
 
 Push = Callable[[dict[str, Any]], None]
@@ -70,6 +78,10 @@ class PageSession:
         self.show_ellipsoid = True
         self.workspace: dict[str, Any] | None = None  # the sampled workspace shown in the scene (kept across viewer reconnects)
         self.assignment: dict[str, Any] | None = None  # the DH frame assignment shown in the scene (likewise)
+        self.ik_shown = False  # the page shows its IK solutions: ghosts are drawn
+        self.ik_target: np.ndarray | None = None  # the gizmo's target when the last move was a drag (else the pose at q)
+        self.ik_answer: dict[str, Any] | None = None  # the solutions last sent (their ghosts are drawn)
+        self.ghosts: SolutionGhosts | None = None
         self._lock = threading.RLock()
         self._camera_reported = 0.0
 
@@ -85,6 +97,7 @@ class PageSession:
             self.seq = None
             self.workspace = None  # another robot's workspace means nothing for this one
             self.assignment = None
+            self.ik_target = self.ik_answer = None
             self._rebuild_scene()
         return {
             "name": robot.name,
@@ -104,6 +117,7 @@ class PageSession:
                 raise ValueError("send a robot before a state")
             numbers = evaluate(self.robot, q, qd, qdd)  # validates the vectors, same answer as /api/evaluate
             self.q, self.qd, self.qdd = np.asarray(q, dtype=float), qd, qdd
+            self.ik_target = None  # the target is the pose at q again
             return self._numbers_message(numbers)
 
     def set_view(self, frames: bool, ellipsoid: bool) -> None:
@@ -159,6 +173,46 @@ class PageSession:
                     self.scene.show_assignment(geometry)
         return {"shown": geometry is not None}
 
+    def show_ik_solutions(self, show: bool) -> dict[str, Any] | None:
+        """Every IK solution at the current target, the other ones drawn as ghosts; the ``ik_solutions`` reply body
+        (None if the robot changed or the solutions were hidden meanwhile).  ValueError before a robot."""
+        with self._lock:
+            if self.arm is None:
+                raise ValueError("send a robot before IK solutions")
+            self.ik_shown = bool(show)
+            if not show:
+                self.ik_answer = None
+                if self.ghosts is not None:
+                    self.ghosts.clear()
+                return {"shown": False}
+            arm, q, target = self.arm, [float(v) for v in self.q], self.ik_target
+        # milliseconds in closed form, up to a second for the numeric seeds: outside the lock (viser's drags go on)
+        answer = inverse_kinematics_answer(arm, T=target) if target is not None else inverse_kinematics_answer(arm, q=q)
+        with self._lock:
+            if self.arm is not arm or not self.ik_shown:
+                return None
+            current = drawn_solution(arm, list(self.q), [s["q"] for s in answer["solutions"]])
+            self.ik_answer = {**answer, "current": current, "target": "gizmo" if target is not None else "q"}
+            self._draw_ghosts()
+            return {"shown": True, **self.ik_answer}
+
+    def _draw_ghosts(self) -> None:
+        if self.ghosts is None or self.ik_answer is None:
+            return
+        current = self.ik_answer["current"]
+        others = [(i, s["q"]) for i, s in enumerate(self.ik_answer["solutions"]) if i != current]
+        with self.client.atomic():
+            self.ghosts.show(others)
+
+    def _ghost_clicked(self, index: int) -> None:
+        """A click on a ghost in the 3D view: the page takes that solution (as a click in its list would)."""
+        with self._lock:
+            answer = self.ik_answer
+            if answer is None or not 0 <= index < len(answer["solutions"]):
+                return
+            q = list(answer["solutions"][index]["q"])
+        self.push({"type": "ik_pick", "index": index, "q": q})
+
     def set_singularity(self, robot: Robot, singularity: dict[str, Any]) -> dict[str, Any] | None:
         """Use the derivation's named singular sets (if ``robot`` is still current); a fresh numbers body."""
         with self._lock:
@@ -204,7 +258,7 @@ class PageSession:
 
     def _rebuild_scene(self) -> None:
         if self.client is None or self.arm is None:
-            self.scene = None
+            self.scene = self.ghosts = None
             return
         self.scene = ArmScene(self.client.scene, self.arm, self.q, on_drag=self._dragged if self.draggable else None)
         self.scene.set_view(self.show_frames, self.show_ellipsoid)
@@ -212,6 +266,9 @@ class PageSession:
             self.scene.show_workspace(self.workspace["positions"], self.workspace["manipulability"])
         if self.assignment is not None:
             self.scene.show_assignment(self.assignment)
+        self.ghosts = SolutionGhosts(self.client.scene, self.arm, self.scene.length, on_pick=self._ghost_clicked)
+        if self.ik_shown:
+            self._draw_ghosts()
         point_camera(self.client, self.scene)
 
     # -- the 3D client ------------------------------------------------------------------------------
@@ -248,7 +305,7 @@ class PageSession:
         with self._lock:
             if self.client is None or self.client.client_id != client.client_id:
                 return
-            self.client = self.scene = None
+            self.client = self.scene = self.ghosts = None
         self.push({"type": "viewer", "connected": False})
 
     def scene_state(self, points: bool = False) -> dict[str, Any]:
@@ -264,6 +321,7 @@ class PageSession:
                 "camera": camera_state(self.client) if self.client is not None else None,
                 "workspace": self.scene.workspace_state(points) if self.scene is not None else None,
                 "assignment": self.scene.assignment_state() if self.scene is not None else None,
+                "ik_ghosts": self.ghosts.state() if self.ghosts is not None else [],
             }
 
     def _dragged(self, T_target: np.ndarray, phase: str) -> None:
@@ -272,6 +330,7 @@ class PageSession:
             if self.arm is None or self.scene is None:
                 return
             step = solve_toward(self.arm, self.q, T_target)
+            self.ik_target = np.array(T_target, dtype=float)  # the IK solutions are for this target now
             self.q = step.q
             numbers = evaluate(self.robot, self.q, self.qd, self.qdd)
             message = self._numbers_message(numbers)  # at the end of a drag this also snaps the gizmo back to the tool

@@ -87,8 +87,10 @@ async def session_socket(websocket: WebSocket) -> None:
                     reply = await _workspace(session, message)
                 elif kind == "assignment":
                     reply = await _assignment(session, message)
+                elif kind == "ik_solutions":
+                    reply = await _ik_solutions(session, message)
                 else:
-                    raise ProblemError(422, "unknown message type; expected robot, state, view, camera, workspace or assignment", [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}])
+                    raise ProblemError(422, "unknown message type; expected robot, state, view, camera, workspace, assignment or ik_solutions", [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}])
             except ProblemError as problem:
                 reply = {"type": "problem", "request": _request_id(text), "problem": problem_body(problem.status, problem.detail, problem.errors)}
             if reply is not None:
@@ -188,6 +190,17 @@ def assignment_geometry(message: dict[str, Any]) -> dict[str, Any]:
             raise ProblemError(422, "each frame is a 4×4 matrix of finite numbers", [{"loc": ["frames", k], "msg": "expected 4×4 numbers"}])
         checked["frames"].append([[float(v) for v in row] for row in frame])
     return checked
+
+
+async def _ik_solutions(session: PageSession, message: dict[str, Any]) -> dict[str, Any] | None:
+    """Every IK solution at the session's target, the others drawn as ghosts (``show: false`` removes them)."""
+    show = message.get("show", True)
+    if not isinstance(show, bool):
+        raise ProblemError(422, "show must be true or false", [{"loc": ["show"], "msg": "expected a boolean"}])
+    if session.arm is None:
+        raise ProblemError(409, "send a robot before IK solutions", [{"loc": ["type"], "msg": "no robot yet"}])
+    body = await run_in_threadpool(session.show_ik_solutions, show)
+    return None if body is None else {"type": "ik_solutions", **body}
 
 
 async def _assignment(session: PageSession, message: dict[str, Any]) -> dict[str, Any]:

@@ -1,0 +1,86 @@
+"""The IK solutions of a page session and their ghost arms in its 3D view (a real ViewerHub, a raw websocket as the browser).
+
+Oracle: the PUMA 560's DH table written out here, multiplied by tests.oracles (never the app): every solution
+reaches the pose at q, and each ghost viser holds passes through its solution's frame origins with its tool
+triad at that solution's T0^6.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from app.model import load_robot
+from app.viewer.hub import ViewerHub
+from app.viewer.scene import quaternion_wxyz
+from tests.oracles import NumericDHRobot, first_principles_link_frames
+
+from .support import FakeViserClient, wait_for
+from .test_hub import attached, open_tab, url
+
+PUMA = NumericDHRobot("standard", ["R"] * 6, a=[0, 0.4318, 0.0203, 0, 0, 0], alpha=[math.pi / 2, 0, -math.pi / 2, math.pi / 2, -math.pi / 2, 0],
+                      d=[0, 0, 0.15005, 0.4318, 0, 0], theta=[0] * 6, mass=[0] * 6, com=[[0, 0, 0]] * 6, inertia=[np.zeros((3, 3))] * 6)
+Q = [0.3, -0.4, 0.5, 0.6, 0.7, 0.8]
+
+
+@pytest.fixture(scope="module")
+def hub():
+    hub = ViewerHub()
+    hub.start()
+    yield hub
+    hub.stop()
+
+
+def same_rotation(wxyz, R) -> bool:
+    w = np.asarray(wxyz)
+    return bool(min(np.abs(w - quaternion_wxyz(R)).max(), np.abs(w + quaternion_wxyz(R)).max()) < 1e-6)
+
+
+def test_every_other_solution_is_a_ghost_at_its_own_pose(hub):
+    session, _page = open_tab(hub)
+    try:
+        session.set_robot(load_robot("puma560"))
+        session.set_state(Q)
+        with FakeViserClient(url(hub, session.sid)):
+            attached(session)
+            wait_for(lambda: session.scene_state()["frames"], what="the scene")
+            assert session.scene_state()["ik_ghosts"] == []  # not until asked
+            body = session.show_ik_solutions(True)
+            target = first_principles_link_frames(PUMA, Q)[-1]
+            assert body["shown"] and body["method"] == "closed-form" and len(body["solutions"]) == 8 and body["degenerate"] == []
+            for solution in body["solutions"]:
+                assert np.abs(first_principles_link_frames(PUMA, solution["q"])[-1] - target).max() < 1e-9
+            current = body["current"]
+            assert np.abs(np.array(body["solutions"][current]["q"]) - Q).max() < 1e-9
+            ghosts = session.scene_state()["ik_ghosts"]
+            assert sorted(g["index"] for g in ghosts) == [i for i in range(8) if i != current]
+            for ghost in ghosts:
+                frames = first_principles_link_frames(PUMA, body["solutions"][ghost["index"]]["q"])
+                points = np.array(ghost["points"])
+                for T in frames:  # every frame origin is an end of one of the ghost's link tubes
+                    assert np.linalg.norm(points - T[:3, 3], axis=1).min() < 1e-6  # viser keeps vertices in float32
+                assert np.abs(np.array(ghost["tool"]["position"]) - frames[-1][:3, 3]).max() < 1e-9
+                assert same_rotation(ghost["tool"]["wxyz"], frames[-1][:3, :3])
+                assert 0 < ghost["opacity"] < 1
+            assert session.show_ik_solutions(False) == {"shown": False}
+            assert session.scene_state()["ik_ghosts"] == []
+    finally:
+        hub.close_session(session)
+
+
+def test_on_the_wrist_singular_set_the_list_is_shorter_and_says_so(hub):
+    session, _page = open_tab(hub)
+    try:
+        session.set_robot(load_robot("puma560"))
+        session.set_state([0.3, -0.4, 0.5, 0.6, 0.0, 0.8])
+        body = session.show_ik_solutions(True)
+        assert len(body["solutions"]) < 8
+        assert any(note.startswith("s5 = 0") for note in body["degenerate"])
+        assert body["target"] == "q"
+        current = body["solutions"][body["current"]]  # the representative of q's family (θ4 + θ6 fixed) is the arm as drawn
+        assert current["branch"]["wrist"] == "singular"
+        assert math.isclose(current["q"][3] + current["q"][5], 0.6 + 0.8, abs_tol=1e-9)
+    finally:
+        hub.close_session(session)
