@@ -6,6 +6,7 @@ import {createConventionsView} from "./conventions.js";
 import {createDerivationPanel} from "./derivation.js";
 import {createEditor} from "./dh-editor.js";
 import {createExports} from "./exports.js";
+import {createIkSolutionsView} from "./ik.js";
 import {createLabView} from "./lab.js";
 import {copyText, debounce, flashLabel, isTypingTarget} from "./dom.js";
 import {createNumbersPanel} from "./numbers.js";
@@ -524,5 +525,6 @@ window.dhlab.conventions = createConventionsView($("#view-conventions"), page);
 window.dhlab.urdf = createUrdfView($("#view-urdf"), page);
 window.dhlab.room = createRoom({controls: $("#room-controls"), bar: $("#room-bar")}, page);
 window.dhlab.simulation = createSimulationPanel($("#simulation"), page);
+window.dhlab.ik = createIkSolutionsView({toggle: $("#show-ik-solutions"), panel: $("#ik-solutions")}, page);
 
 start();
