@@ -3,9 +3,14 @@
 // residuals, each other solution drawn by the server as a translucent ghost arm; a click on a solution (in the
 // list or on its ghost) takes it. Built on the page API only: page.on, page.send, page.setJointValues.
 // The server's page session computes the list (message "ik_solutions", README "The page's session websocket").
+// Below the list, the derivation of the closed form as collapsible KaTeX steps (the `steps` of POST /api/ik, fetched
+// once per robot while the control is on).
 
+import {postJSON} from "./api.js";
 import {h} from "./dom.js";
 import {formatBrief, formatNumber} from "./format.js";
+import {renderDisplay} from "./math.js";
+import {canonicalJSON} from "./state.js";
 
 const REFRESH_MS = 120;  // after the last move (slider, drag): ask for the solutions at the new target
 const BRANCH_ORDER = ["shoulder", "elbow", "boom", "wrist"];
@@ -14,6 +19,7 @@ export function createIkSolutionsView({toggle, panel}, page) {
   let enabled = false;
   let answer = null;  // the latest ik_solutions message
   let timer = null;
+  const steps = createStepsSection(page);
 
   function refreshSoon() {
     if (!enabled) return;
@@ -29,8 +35,9 @@ export function createIkSolutionsView({toggle, panel}, page) {
     toggle.checked = on;
     panel.hidden = !on;
     if (on) {
-      if (!answer) panel.replaceChildren(h("p", {class: "placeholder"}, "Solving…"));
+      if (!answer) panel.replaceChildren(h("p", {class: "placeholder"}, "Solving…"), steps.element);
       refreshSoon();
+      steps.request();
     } else {
       clearTimeout(timer);
       answer = null;
@@ -62,7 +69,8 @@ export function createIkSolutionsView({toggle, panel}, page) {
     const rows = message.solutions.map((solution, index) => solutionRow(solution, index, index === message.current, joints));
     const list = h("ol", {class: "ik-list"}, rows);
     panel.replaceChildren(head, ...(notes ? [notes] : []), list,
-      h("p", {class: "panel-hint"}, count > 1 ? "Each other solution is a violet ghost in the 3D view; click one (here or its ghost) to take it." : ""));
+      h("p", {class: "panel-hint"}, count > 1 ? "Each other solution is a violet ghost in the 3D view; click one (here or its ghost) to take it." : ""),
+      steps.element);
   }
 
   function solutionRow(solution, index, current, joints) {
@@ -89,7 +97,11 @@ export function createIkSolutionsView({toggle, panel}, page) {
   toggle.addEventListener("change", () => setEnabled(toggle.checked));
   page.on("numbers", refreshSoon);
   page.on("ik", refreshSoon);
-  page.on("accepted", () => { answer = null; refreshSoon(); });
+  page.on("accepted", () => {
+    answer = null;
+    refreshSoon();
+    if (enabled) steps.request();
+  });
   page.on("message:ik_solutions", (message) => { if (enabled && message.shown) render(message); });
   page.on("message:ik_pick", ({index}) => take(index));
   setEnabled(false);
@@ -100,4 +112,63 @@ export function createIkSolutionsView({toggle, panel}, page) {
     setEnabled,
     take,
   };
+}
+
+/** The closed-form derivation (POST /api/ik with steps: true) as a collapsible list of KaTeX steps, one robot at a time. */
+function createStepsSection(page) {
+  const cache = new Map();  // canonical robot payload → steps
+  const body = h("div", {class: "ik-steps-body"}, h("p", {class: "placeholder"}, "Deriving the steps…"));
+  const summary = h("summary", {class: "ik-steps-title"}, "How the solutions are derived");
+  const element = h("details", {class: "ik-steps"}, summary, body);
+  let key = null;
+  let controller = null;
+
+  async function request() {
+    const robot = page.robotPayload();
+    if (!robot) return;
+    const wanted = canonicalJSON(robot);
+    if (wanted === key) return;
+    key = wanted;
+    controller?.abort();
+    controller = new AbortController();
+    if (cache.has(wanted)) return show(cache.get(wanted));
+    body.replaceChildren(h("p", {class: "placeholder"}, "Deriving the steps…"));
+    try {
+      const answer = await postJSON("/api/ik", {robot, q: page.state.q, steps: true}, {signal: controller.signal});
+      cache.set(wanted, answer.steps ?? []);
+      if (key === wanted) show(answer.steps ?? []);
+    } catch (error) {
+      if (error.name === "AbortError" || key !== wanted) return;
+      key = null;  // asked again when the control is next turned on or a robot accepted
+      body.replaceChildren(h("p", {class: "error"}, `The inverse-kinematics steps could not be derived: ${error.message}`));
+    }
+  }
+
+  function show(list) {
+    summary.textContent = `How the solutions are derived (${list.length} step${list.length === 1 ? "" : "s"})`;
+    body.replaceChildren(...list.map((step, index) => {
+      const math = h("div", {class: "step-math"});
+      const item = h("details", {class: "step ik-step"},
+        h("summary", {class: "step-title"}, h("span", {class: "step-number"}, String(index + 1)), h("span", {class: "step-name"}, titleText(step.title))),
+        math);
+      item.addEventListener("toggle", () => {
+        if (item.open && !math.childElementCount) renderDisplay(step.latex, math);  // KaTeX when first opened
+      });
+      return item;
+    }));
+  }
+
+  return {element, request};
+}
+
+/** "R_3^6" in a step title as R with a subscript 3 and a superscript 6. */
+function titleText(title) {
+  const parts = [];
+  let last = 0;
+  for (const match of title.matchAll(/\b([A-Za-z]+)_([A-Za-z0-9]+)(?:\^([A-Za-z0-9]+))?/g)) {
+    parts.push(title.slice(last, match.index), match[1], h("sub", {}, match[2]), match[3] ? h("sup", {}, match[3]) : null);
+    last = match.index + match[0].length;
+  }
+  parts.push(title.slice(last));
+  return parts;
 }

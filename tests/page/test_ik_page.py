@@ -111,6 +111,21 @@ def test_on_the_wrist_singular_set_the_list_is_shorter_and_names_it(page):
     assert wrist and all(math.isclose(s["q"][3] + s["q"][5], q[3] + q[5], abs_tol=1e-9) for s in wrist)  # only θ4 + θ6 fixed
     page.wait_for_function("() => !document.querySelector('#banner').hidden", timeout=TIMEOUT)
     assert "wrist" in page.inner_text("#banner").lower()  # the banner names the same singular set
+
+    # the derivation, collapsible, in KaTeX: the elbow's law of cosines with the PUMA's own numbers,
+    # |u(θ3)|² = a2² + a3² + d4² + 2 a2 a3 c3 − 2 a2 d4 s3 (Spong §4.3 with the offset d4 of the forearm)
+    a2, a3, d4 = PUMA.a[1], PUMA.a[2], PUMA.d[3]
+    page.wait_for_function("document.querySelectorAll('#ik-solutions .ik-step').length === 6", timeout=TIMEOUT)
+    assert not page.locator("#ik-solutions details.ik-steps").evaluate("e => e.open")  # collapsed until asked
+    page.click("#ik-solutions .ik-steps-title")
+    titles = page.eval_on_selector_all("#ik-solutions .ik-step .step-name", "els => els.map(e => e.textContent)")
+    assert any("wrist centre" in t for t in titles) and any("law of cosines" in t for t in titles)
+    elbow = page.locator("#ik-solutions .ik-step", has_text="law of cosines")
+    elbow.locator("summary").click()
+    elbow.locator(".katex").first.wait_for(timeout=TIMEOUT)
+    tex = elbow.locator("annotation").first.text_content()
+    for value in (2 * a2 * a3, a2 ** 2 + a3 ** 2 + d4 ** 2, -2 * a2 * d4):
+        assert f"{value:.8f}" in tex, (value, tex)
     page.wait_for_timeout(1000)
     page.screenshot(path=str(SCREENSHOTS / "ik-solutions-wrist.png"))
     assert page.errors == []
