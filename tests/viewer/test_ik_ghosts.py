@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from app.model import load_robot
 from app.viewer.hub import ViewerHub
@@ -82,5 +83,33 @@ def test_on_the_wrist_singular_set_the_list_is_shorter_and_says_so(hub):
         current = body["solutions"][body["current"]]  # the representative of q's family (θ4 + θ6 fixed) is the arm as drawn
         assert current["branch"]["wrist"] == "singular"
         assert math.isclose(current["q"][3] + current["q"][5], 0.6 + 0.8, abs_tol=1e-9)
+    finally:
+        hub.close_session(session)
+
+
+def test_after_a_drag_the_solutions_are_for_the_gizmo_target_and_a_ghost_click_picks_one(hub):
+    session, page = open_tab(hub)
+    try:
+        session.set_robot(load_robot("puma560"))
+        session.set_state(Q)
+        with FakeViserClient(url(hub, session.sid)) as browser:
+            client = attached(session)
+            wait_for(lambda: session.scene is not None, what="the scene")
+            q_target = np.array(Q) + [0.04, -0.03, 0.05, 0.02, -0.04, 0.03]
+            T = first_principles_link_frames(PUMA, q_target)[-1]
+            browser.drag_gizmo(client.client_id, T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True))
+            wait_for(lambda: [m for m in page.of_type("ik") if m["ik"]["phase"] == "end"], what="the end of the drag")
+            body = session.show_ik_solutions(True)
+            assert body["target"] == "gizmo" and len(body["solutions"]) == 8
+            for solution in body["solutions"]:  # the dragged-to pose, not the pose the damped steps reached
+                assert np.abs(first_principles_link_frames(PUMA, solution["q"])[-1] - T).max() < 1e-9
+            ghost = next(g["index"] for g in session.scene_state()["ik_ghosts"])
+            browser.send({"type": "SceneNodeClickMessage", "name": f"/arm/ik_ghosts/{ghost}/links", "instance_index": None,
+                          "ray_origin": [0.0, 0.0, 2.0], "ray_direction": [0.0, 0.0, -1.0], "screen_pos": [0.5, 0.5], "modifier": None,
+                          "owner": str(client.client_id)})
+            pick = wait_for(lambda: page.of_type("ik_pick"), what="the ghost's click")[0]
+            assert pick["index"] == ghost and pick["q"] == body["solutions"][ghost]["q"]
+            session.set_state(Q)  # a slider move: the target is the pose at q again
+            assert session.show_ik_solutions(True)["target"] == "q"
     finally:
         hub.close_session(session)

@@ -1,0 +1,58 @@
+"""The page session's ``ik_solutions`` message over /ws/session (README, "The page's session websocket").
+
+Oracle: the planar 2R's two solutions in closed form, the other elbow of (q1, q2) being
+(q1 + 2 atan2(l2 s2, l1 + l2 c2), −q2) (the robot file's l1, l2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from app.model import load_robot
+
+from .test_api_session import (  # noqa: F401 (client: the fixture)
+    assert_alive,
+    assert_problem,
+    client,
+    hello,
+    reply_to,
+    send,
+    set_robot,
+    state,
+)
+
+Q = [0.3, 1.2]
+
+
+def test_ik_solutions_are_the_planar_2r_two_elbows_and_can_be_hidden(client):  # noqa: F811
+    parameters = load_robot("planar-2r").parameters
+    l1, l2 = float(parameters["l1"]), float(parameters["l2"])
+    other = [Q[0] + 2 * math.atan2(l2 * math.sin(Q[1]), l1 + l2 * math.cos(Q[1])), -Q[1]]
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        set_robot(ws, "planar-2r")
+        state(ws, Q)
+        send(ws, {"type": "ik_solutions", "show": True})
+        reply = reply_to(ws)
+        assert reply["type"] == "ik_solutions" and reply["shown"] is True and reply["target"] == "q"
+        assert reply["method"] == "closed-form" and reply["degenerate"] == []
+        solutions = [s["q"] for s in reply["solutions"]]
+        assert len(solutions) == 2
+        assert solutions[reply["current"]] == pytest.approx(Q, abs=1e-9)
+        assert solutions[1 - reply["current"]] == pytest.approx([math.remainder(other[0], 2 * math.pi), other[1]], abs=1e-9)
+        send(ws, {"type": "ik_solutions", "show": False})
+        assert reply_to(ws) == {"type": "ik_solutions", "shown": False}
+        assert_alive(ws)
+
+
+def test_ik_solutions_before_a_robot_and_a_bad_show_are_problems(client):  # noqa: F811
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        send(ws, {"type": "ik_solutions", "show": True})
+        assert_problem(reply_to(ws), 409, ["type"])
+        set_robot(ws, "planar-2r")
+        send(ws, {"type": "ik_solutions", "show": "yes"})
+        assert_problem(reply_to(ws), 422, ["show"])
+        assert_alive(ws)
