@@ -98,7 +98,8 @@ def test_after_a_drag_the_solutions_are_for_the_gizmo_target_and_a_ghost_click_p
             q_target = np.array(Q) + [0.04, -0.03, 0.05, 0.02, -0.04, 0.03]
             T = first_principles_link_frames(PUMA, q_target)[-1]
             browser.drag_gizmo(client.client_id, T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True))
-            wait_for(lambda: [m for m in page.of_type("ik") if m["ik"]["phase"] == "end"], what="the end of the drag")
+            # viser runs each gizmo callback in its thread pool: wait for both, the update and the end, to have run
+            wait_for(lambda: {"update", "end"} <= {m["ik"]["phase"] for m in page.of_type("ik")}, what="the drag's callbacks")
             body = session.show_ik_solutions(True)
             assert body["target"] == "gizmo" and len(body["solutions"]) == 8
             for solution in body["solutions"]:  # the dragged-to pose, not the pose the damped steps reached
