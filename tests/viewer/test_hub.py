@@ -20,14 +20,6 @@ from app.viewer.hub import ViewerHub, session_id_of
 from .support import FakeViserClient, camera_message, wait_for
 
 
-@pytest.fixture(scope="module")
-def hub():
-    hub = ViewerHub()
-    hub.start()
-    yield hub
-    hub.stop()
-
-
 class Page:
     """What a page session pushed to its tab."""
 

@@ -10,11 +10,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from scipy.spatial.transform import Rotation
 
 from app.model import load_robot
-from app.viewer.hub import ViewerHub
 from app.viewer.scene import quaternion_wxyz
 from tests.oracles import NumericDHRobot, first_principles_link_frames
 
@@ -24,14 +22,6 @@ from .test_hub import attached, open_tab, url
 PUMA = NumericDHRobot("standard", ["R"] * 6, a=[0, 0.4318, 0.0203, 0, 0, 0], alpha=[math.pi / 2, 0, -math.pi / 2, math.pi / 2, -math.pi / 2, 0],
                       d=[0, 0, 0.15005, 0.4318, 0, 0], theta=[0] * 6, mass=[0] * 6, com=[[0, 0, 0]] * 6, inertia=[np.zeros((3, 3))] * 6)
 Q = [0.3, -0.4, 0.5, 0.6, 0.7, 0.8]
-
-
-@pytest.fixture(scope="module")
-def hub():
-    hub = ViewerHub()
-    hub.start()
-    yield hub
-    hub.stop()
 
 
 def same_rotation(wxyz, R) -> bool:

@@ -12,21 +12,12 @@ import numpy as np
 import pytest
 
 from app.model import load_robot
-from app.viewer.hub import ViewerHub
 from app.viewer.scene import viridis
 
 from .support import FakeViserClient, wait_for
 from .test_hub import attached, open_tab, url
 
 COLOUR_TOLERANCE = 3  # of 255: 33 anchors interpolated linearly against matplotlib's 256-entry table
-
-
-@pytest.fixture(scope="module")
-def hub():
-    hub = ViewerHub()
-    hub.start()
-    yield hub
-    hub.stop()
 
 
 def matplotlib_viridis(x) -> np.ndarray:
