@@ -1,4 +1,5 @@
-"""How the suite shares a 2-core machine between its two xdist workers (``-n 2 --dist loadgroup``, pyproject.toml).
+"""How the suite shares a 2-core machine between its two xdist workers (``-n 2 --dist loadgroup
+--no-loadscope-reorder``, pyproject.toml: the groups are handed out in the order set here, not largest first).
 
 Most browser tests (tests/page) form one group, run by one worker, and come first, so the other worker takes
 everything else meanwhile: two Chromiums with their live servers and viser's software WebGL at once for the

@@ -190,7 +190,7 @@ class ArmScene:
         for k in range(1, self.arm.n + 1):
             last = k == self.arm.n
             handle = scene.add_frame(f"{ARM}/frames/{k}", axes_length=(1.6 if last else 1.0) * triad, axes_radius=triad / (14 if last else 20),
-                                     origin_radius=triad / 8)
+                                     origin_radius=triad / 8, position=frames[k - 1][:3, 3], wxyz=quaternion_wxyz(frames[k - 1][:3, :3]))
             scene.add_label(f"{ARM}/frames/{k}/label", str(k), position=(triad * 0.15, triad * 0.15, triad * 0.15))
             self.frames.append(handle)
         segments = self.skeleton.segments(q)
@@ -198,11 +198,17 @@ class ArmScene:
                                              thickness_units="world")
         radius = 0.035 * length
         self.axes = []
-        for m, rotation in enumerate(self.arm.compiled.main_rotation):
+        chain = chain_kinematics(self.arm.compiled, q)
+        for m, (rotation, axis, value) in enumerate(zip(self.arm.compiled.main_rotation, chain.axes, chain.values)):
+            # created at their first pose, like the frames: a pose equal to viser's default (an axis through the base)
+            # is never sent by a later assignment, so the node must not rely on what the browser held under its name
+            wxyz, position, _ = self._axis_pose(rotation, axis, value)
             if rotation:
-                handle = scene.add_cylinder(f"{ARM}/axes/{m + 1}", radius=radius, height=4 * radius, color=AXIS_COLOR)
+                handle = scene.add_cylinder(f"{ARM}/axes/{m + 1}", radius=radius, height=4 * radius, color=AXIS_COLOR,
+                                            wxyz=wxyz, position=position)
             else:
-                handle = scene.add_box(f"{ARM}/axes/{m + 1}", dimensions=(1.4 * radius, 1.4 * radius, 1.0), color=PRISM_COLOR)
+                handle = scene.add_box(f"{ARM}/axes/{m + 1}", dimensions=(1.4 * radius, 1.4 * radius, 1.0), color=PRISM_COLOR,
+                                       wxyz=wxyz, position=position)
             self.axes.append(handle)
         self.ellipsoid = scene.add_icosphere(f"{ARM}/ellipsoid", radius=1.0, color=ELLIPSOID_COLOR, opacity=0.35, subdivisions=3,
                                              cast_shadow=False, receive_shadow=False)
@@ -244,14 +250,18 @@ class ArmScene:
 
     def _update_axes(self, chain: ChainKinematics) -> None:
         for handle, rotation, axis, value in zip(self.axes, self.arm.compiled.main_rotation, chain.axes, chain.values):
-            u, p = np.array(axis[:3]), np.array(axis[3:])
-            handle.wxyz = quaternion_wxyz(rotation_taking_z_to(u))
-            if rotation:
-                handle.position = p
-            else:  # the prism spans the current extension along its axis
-                extent = max(abs(value), 0.02 * self.length)
-                handle.position = p + 0.5 * value * u
+            handle.wxyz, handle.position, extent = self._axis_pose(rotation, axis, value)
+            if extent is not None:
                 handle.scale = (1.0, 1.0, extent)
+
+    def _axis_pose(self, rotation: bool, axis, value: float) -> tuple[np.ndarray, np.ndarray, float | None]:
+        """(wxyz, position, prism length or None) of a joint's axis marker: a cylinder on a revolute axis, a prism
+        spanning the current extension of a prismatic one."""
+        u, p = np.array(axis[:3]), np.array(axis[3:])
+        wxyz = quaternion_wxyz(rotation_taking_z_to(u))
+        if rotation:
+            return wxyz, p, None
+        return wxyz, p + 0.5 * value * u, max(abs(value), 0.02 * self.length)
 
     def _update_ellipsoid(self, T_tool: np.ndarray, J: np.ndarray) -> None:
         U, sigma, _ = np.linalg.svd(J[:3], full_matrices=True)
