@@ -82,11 +82,21 @@ def test_a_derivation_over_its_limit_is_504_while_evaluate_still_answers(tmp_pat
         assert len(wait_for(lambda: len(pool_workers(client.app)) == 2 and pool_workers(client.app), 30, what="2 workers")) == 2
 
 
+def _with_links(spec: dict) -> dict:
+    """``spec`` with a point mass at the middle of each link and gravity along -z."""
+    n = len(spec["joints"])
+    links = [{"mass": f"m{i}", "com": [f"-a{i}/2", "0", "0"], "inertia": [["0"] * 3] * 3} for i in range(1, n + 1)]
+    masses = {f"m{i}": 1.0 for i in range(1, n + 1)}
+    return {**spec, "links": links, "parameters": {**spec["parameters"], **masses, "g": 9.81},
+            "gravity": ["0", "0", "-g"]}
+
+
 def test_dynamics_over_its_limit_is_504(tmp_path):
-    # its first part, D(q), takes ~0.7 s on a quiet machine (the later parts are budgeted, not a 504)
-    with open_client(tmp_path / "cache", derive_timeout=0.1, workers=1) as client:
-        response = client.post("/api/dynamics", json={"robot": "puma560"})
-        assert_problem(response, 504)
+    # the first part, D(q), of the slow 6R needs its kinematics (far more than 2 s); the planar 2R's takes ~20 ms
+    # on a quiet machine, so a loaded one cannot push it over the limit (the later parts are budgeted, not a 504)
+    with open_client(tmp_path / "cache", derive_timeout=2.0, workers=1) as client:
+        response = client.post("/api/dynamics", json={"robot": _with_links(slow_spec(6))})
+        assert "2 s" in assert_problem(response, 504)["detail"]
         assert client.post("/api/dynamics", json={"robot": "planar-2r"}).status_code == 200
         assert client.app.state.derivations.computed == 1
 
