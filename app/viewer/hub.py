@@ -39,6 +39,18 @@ def session_id_of(server: viser.ViserServer, client: viser.ClientHandle) -> str 
     return values[0] if values else None
 
 
+def start_viser() -> viser.ViserServer:
+    """A viser server on a free local port, as every 3D view of the app is served (a page's own, a room's)."""
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    # the share button would tunnel the scene to an outside server: never offer it
+    server.gui.configure_theme(show_share_button=False, show_logo=False)
+    server.gui.main_panel.minimize()  # the page has the controls; viser's panel shrinks to a status bar
+    # no image-based lighting: without a GPU (a school PC, a projector's laptop, Chromium's software WebGL) its
+    # prefiltering costs about 10 CPU-seconds each time a view loads; the default lights shade the arm alike
+    server.scene.configure_environment_map(hdri=None)
+    return server
+
+
 class ViewerHub:
     """The viser server and the registry of page sessions (one per open tab)."""
 
@@ -80,10 +92,7 @@ class ViewerHub:
         return stage.scene_state(sid, points) if stage is not None else session.scene_state(points)
 
     def start(self) -> None:
-        self.server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-        # the share button would tunnel the scene to an outside server: never offer it
-        self.server.gui.configure_theme(show_share_button=False, show_logo=False)
-        self.server.gui.main_panel.minimize()  # the page has the controls; viser's panel shrinks to a status bar
+        self.server = start_viser()
         self.server.on_client_connect(self._connected)
         self.server.on_client_disconnect(self._disconnected)
 

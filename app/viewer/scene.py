@@ -173,7 +173,7 @@ class ArmScene:
     # -- construction -------------------------------------------------------------------------
     def _build(self, q: np.ndarray) -> None:
         scene = self.scene
-        scene.reset()
+        previous = dict(scene._handle_from_node_name)  # viser private (guarded in tests/viewer/test_scene_rebuild.py)
         scene.set_up_direction("+z")
         # base coordinates → the screen's: the smallest turn taking "up" (against gravity) to +z
         self.display = smallest_rotation(up_direction(self.arm.compiled.gravity), np.array([0.0, 0.0, 1.0]))
@@ -216,6 +216,7 @@ class ArmScene:
                                                   position=frames[-1][:3, 3], wxyz=quaternion_wxyz(frames[-1][:3, :3]))
         self.gizmo.on_update(self._gizmo_moved)
         self.update(q, severity=0.0)
+        remove_unreplaced(scene, previous)
 
     @property
     def hangs(self) -> bool:
@@ -368,6 +369,23 @@ class ArmScene:
         """The tool gizmo in the base frame, and the turn of the base frame on screen (``display_wxyz``)."""
         return {"position": [float(v) for v in self.gizmo.position], "wxyz": [float(v) for v in self.gizmo.wxyz],
                 "scale": float(self.gizmo.scale), "display_wxyz": [float(v) for v in quaternion_wxyz(self.display)]}
+
+
+def remove_unreplaced(scene: Any, previous: dict[str, Any]) -> None:
+    """Remove the nodes of an earlier drawing (``previous``: viser's handles by name before it) that the new one
+    did not create again, keeping the ancestors of new nodes and viser's world axes.
+
+    A drawing replaces the earlier one node by node instead of after ``scene.reset()``: the browser keeps a
+    node's pose across a remove and a create under the same name, and viser sends the pose of a replacement
+    even when it is the default (an axis through the base) only while the old node still exists."""
+    now = scene._handle_from_node_name
+    created = [name for name, handle in now.items() if previous.get(name) is not handle]
+    for name, handle in previous.items():
+        if name == "/WorldAxes" or handle._impl.removed or now.get(name) is not handle:
+            continue
+        if any(other.startswith(name + "/") for other in created):
+            continue
+        handle.remove()
 
 
 def rotation_from_wxyz(wxyz: np.ndarray) -> np.ndarray:

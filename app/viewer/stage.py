@@ -35,6 +35,7 @@ from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage, Se
 from app.classroom.bus import Envelope
 from app.model.robot import Robot
 from app.viewer.feed import SceneFeed
+from app.viewer.hub import start_viser
 from app.viewer.session import PageSession
 
 log = logging.getLogger("dhlab.viewer")
@@ -136,14 +137,6 @@ class ServerView:
         self.scene = server.scene
         self.camera = ServerCamera(server)
         self.atomic = server.atomic
-
-
-def start_viser() -> viser.ViserServer:
-    """A viser server on a free local port (reached only through the relay), themed like the app's."""
-    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    server.gui.configure_theme(show_share_button=False, show_logo=False)  # the share button would tunnel outside
-    server.gui.main_panel.minimize()
-    return server
 
 
 class RoomStage:

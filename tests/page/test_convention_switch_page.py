@@ -9,7 +9,6 @@ A_i = Rz Tz Tx Rx, modified A_i = Rx Tx Rz Tz) from the robot file's numbers, ne
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from PIL import Image  # Pillow comes with matplotlib (dev dependencies)
 
 from app.model import load_robot
@@ -97,11 +96,7 @@ def test_the_3d_view_follows_a_reinterpreted_convention_both_ways(page):
     # what the scene endpoint does not report, the joint axes' cylinders: back to standard, the view should be drawn as
     # it was before the switch (a stale joint-1 cylinder left at the modified a_0 = l1 differs near frame 1)
     changed = changed_pixels("convention-0-standard.png", "convention-2-standard-again.png")
-    if changed >= 0.002:
-        # seen in 1 of the runs on 2026-12-21 (0.27 % changed: joint 1's cylinder drawn below frame 1, none at the
-        # base), not in the others; the scene's frames are right, so the stale pose is a joint-axis update lost or
-        # reordered on the way to the browser. Open in issue 20; reported as an xfail until it is found and fixed.
-        pytest.xfail(f"known intermittent bug: a joint-axis cylinder stale after the switch back ({changed:.2%} of pixels)")
+    assert changed < 0.002, f"the view differs from the one before the switch in {changed:.2%} of its pixels"
 
 
 def changed_pixels(first: str, second: str) -> float:

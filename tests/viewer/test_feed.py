@@ -17,7 +17,7 @@ from websockets.asyncio.client import connect
 
 from app.viewer import feed as feed_module
 from app.viewer.feed import SceneFeed, camera_report
-from app.viewer.stage import start_viser
+from app.viewer.hub import start_viser
 
 from .support import SUBPROTOCOL, camera_message
 

@@ -14,7 +14,8 @@ import pytest
 import zstandard
 from websockets.sync.client import connect
 
-from app.viewer.stage import ServerCamera, start_viser
+from app.viewer.hub import start_viser
+from app.viewer.stage import ServerCamera
 
 from .support import SUBPROTOCOL, camera_message, wait_for
 
