@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from .support import free_port, live_server, local_only
+from .support import free_port, live_server, local_only, scene_of, wait_until
 
 PAGES = 8
 # every `new WebSocket` of the page, stamped on the shared wall clock (performance.timeOrigin is per page)
@@ -28,9 +28,11 @@ def test_pages_reconnect_after_a_restart_spread_over_a_window(browser, tmp_path)
     port = free_port()
     contexts, pages = [], []
     with live_server(tmp_path / "cache", warm=False, port=port) as url:
-        for _ in range(PAGES):
+        for index in range(PAGES):
             context = browser.new_context(viewport={"width": 1000, "height": 700})
             local_only(context)
+            if index:  # one 3D view is enough to see it reconnect: eight loading twice in software WebGL took minutes
+                context.route("**/viser/**", lambda route: route.abort())
             context.add_init_script(RECORD_SOCKETS)
             page = context.new_page()
             page.goto(url + "/?robot=planar-2r")
@@ -39,13 +41,16 @@ def test_pages_reconnect_after_a_restart_spread_over_a_window(browser, tmp_path)
         for page in pages:
             page.wait_for_function("document.querySelector('#connection').textContent === 'live'", timeout=180_000)
         stopped = time.time() * 1000  # the server stops as the block ends
-    with live_server(tmp_path / "cache", warm=False, port=port):
+    with live_server(tmp_path / "cache", warm=False, port=port) as url:
         first_retries = []
         for page in pages:
             page.wait_for_function("window.__sockets.filter(s => s.url.endsWith('/ws/session')).length >= 2", timeout=180_000)
             first_retries.append(min(at for at in _session_attempts(page) if at >= stopped))
         for page in pages:  # every page is back
             page.wait_for_function("document.querySelector('#connection').textContent === 'live'", timeout=180_000)
+        # the first page's 3D view is a client of the new server, showing that page's new session
+        sid = pages[0].evaluate("window.dhlab.sid")
+        wait_until(lambda: scene_of(url, sid)["connected"] and scene_of(url, sid)["frames"], timeout=120)
     for context in contexts:
         context.close()
     spread = max(first_retries) - min(first_retries)
