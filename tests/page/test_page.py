@@ -155,17 +155,19 @@ def test_wrist_singularity_banner_on_the_6r(page):
 
 
 def settled_camera(page) -> dict:
-    """The scene once the browser reports a camera that has stopped moving (viser animates to a new pose)."""
-    previous = {}
+    """The scene once the browser reports a camera that has stopped moving (viser animates to a new pose): the
+    same camera read four times over about a second (on a loaded machine the reports of a moving camera can be
+    further apart than one interval)."""
+    reads = []
 
     def settled():
         scene = scene_of(page.base_url, sid_of(page))
         camera = scene["camera"]
-        still = camera and camera["image_width"] > 0 and camera == previous.get("camera")
-        previous["camera"] = camera
+        reads.append(camera)
+        still = camera and camera["image_width"] > 0 and len(reads) >= 4 and all(read == camera for read in reads[-4:])
         return still and scene
 
-    return wait_until(settled, 20, interval=0.3)
+    return wait_until(settled, 30, interval=0.3)
 
 
 def test_dragging_the_tool_gizmo_moves_the_sliders(page):
