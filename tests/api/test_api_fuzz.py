@@ -39,7 +39,7 @@ FUZZ = settings(
     suppress_health_check=list(HealthCheck),
 )
 SPECS = settings(FUZZ, max_examples=12)
-REQUEST_TIMEOUT = 60.0  # seconds; the derivation limit is 5 s
+REQUEST_TIMEOUT = 60.0  # seconds; the derivation limit is 2 s (an example over it is a 504, checked like any answer)
 # schema_valid_request_accepted stands in for both (schemathesis_hooks.py says why)
 EXCLUDED = [positive_data_acceptance, not_a_server_error]
 ADDED = [schema_valid_request_accepted]
@@ -47,7 +47,7 @@ ADDED = [schema_valid_request_accepted]
 
 @pytest.fixture(scope="module")
 def api_schema(tmp_path_factory):
-    app = make_app(tmp_path_factory.mktemp("fuzz-cache"), derive_timeout=5.0, workers=2, queue_size=16)
+    app = make_app(tmp_path_factory.mktemp("fuzz-cache"), derive_timeout=2.0, workers=2, queue_size=16)
     loaded = schemathesis.openapi.from_asgi("/openapi.json", app)
     yield loaded
     # schemathesis started the app's lifespan (the worker pool) for its requests: stop it
