@@ -1,11 +1,11 @@
 """How the suite shares a 2-core machine between its two xdist workers (``-n 2 --dist loadgroup
 --no-loadscope-reorder``, pyproject.toml: the groups are handed out in the order set here, not largest first).
 
-Most browser tests (tests/page) form one group, run by one worker, and come first, so the other worker takes
-everything else meanwhile: two Chromiums with their live servers and viser's software WebGL at once for the
-whole run starved the machine, and the pages' waits ran out.  A few browser files (``LATE_BROWSER``) form a
-second group that comes last, so the worker that finishes the rest takes it while the first group ends.  Every other file is a group of its own, so its module fixtures (a
-live server, the built-in robots' derivations) are built once.
+The browser tests (tests/page) form two groups, handed out first: one worker takes the large one, the other the
+small one (``LATE_BROWSER``, files whose pages barely use the 3D view), so two Chromiums share the machine only for
+the small group's few minutes (two for the whole run starved it and the pages' waits ran out).  Every other file
+is a group of its own, so its module fixtures (a live server, the built-in robots' derivations) are built once;
+the slowest (``SLOW_FIRST``) come first, so the run ends on short files and both workers finish together.
 """
 
 from __future__ import annotations
@@ -15,21 +15,29 @@ from pathlib import Path
 import pytest
 
 BROWSER = Path(__file__).parent / "page"
-# browser files run last, by the worker that finishes the rest first: the browser tests alone take longer than
-# everything else (about 26 against 16 minutes on the 2-core machine), so one worker cannot take them all; these
-# overlap the first group only for its last minutes
 LATE_BROWSER = {"test_checker_page.py", "test_conventions_page.py", "test_exports_page.py", "test_student_page.py",
                 "test_urdf_page.py", "test_wide_results_page.py"}
+# the slowest other files (about 0.5-3 minutes each on the 2-core machine), in that order
+SLOW_FIRST = ["tests/api/test_api_fuzz.py", "tests/api/test_api_builtins.py", "tests/api/test_api_faults.py",
+              "tests/symbolic/test_decimals.py", "tests/cli/test_cli.py", "tests/symbolic/test_conventions.py",
+              "tests/symbolic/test_kinematics_properties.py", "tests/api/test_api_staged.py"]
+ROOT = Path(__file__).parent.parent
+
+
+def _rank(item) -> tuple[int, int]:
+    if item.path.is_relative_to(BROWSER):
+        return (0, 1 if item.path.name in LATE_BROWSER else 0)
+    name = item.path.relative_to(ROOT).as_posix() if item.path.is_relative_to(ROOT) else ""
+    return (1, SLOW_FIRST.index(name) if name in SLOW_FIRST else len(SLOW_FIRST))
+
+
+def _group(item) -> str:
+    if item.path.is_relative_to(BROWSER):
+        return "browser-late" if item.path.name in LATE_BROWSER else "browser"
+    return str(item.path)
 
 
 def pytest_collection_modifyitems(config, items):
-    browser = [item for item in items if item.path.is_relative_to(BROWSER) and item.path.name not in LATE_BROWSER]
-    late = [item for item in items if item.path.is_relative_to(BROWSER) and item.path.name in LATE_BROWSER]
-    rest = [item for item in items if not item.path.is_relative_to(BROWSER)]
-    items[:] = browser + rest + late
-    for item in browser:
-        item.add_marker(pytest.mark.xdist_group("browser"))
-    for item in late:
-        item.add_marker(pytest.mark.xdist_group("browser-late"))
-    for item in rest:
-        item.add_marker(pytest.mark.xdist_group(str(item.path)))
+    items.sort(key=_rank)  # stable: the tests of a file keep their order
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(_group(item)))
