@@ -3,7 +3,7 @@
 #   docker build -t dhlab .
 #   docker run --rm -p 8000:8000 -v dhlab-cache:/var/cache/dhlab dhlab
 #
-# Settings are the DHLAB_* environment variables (README), e.g.
+# Settings are the DHLAB_* environment variables (docs/api.md, docs/rooms.md), e.g.
 #   docker run -e DHLAB_WORKERS=4 -e DHLAB_WARM=0 ...
 FROM python:3.11-slim
 

@@ -19,8 +19,8 @@ matrix, gravity and rnea, a batch of 10,000 FK + J, and the reply's JSON
 encoding (orjson against the standard library).  The machine these figures
 come from is usually shared and loaded: compare the ratios of one run.
 
-Figures print as ``name: value (ratio against baseline)``.  Targets are in the
-README; this script never fails on a missed target, it reports.
+Figures print as ``name: value (ratio against baseline)``.  Targets are in
+docs/speed.md; this script never fails on a missed target, it reports.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ whole answer (with the singularity analysis: what a client waited for before sta
 Each figure is one cold run in a fresh Python process (imports done before the clock starts). The corpus: 2–7
 joints, both conventions, R and P, twists from {0, ±π/2, π/3, π/4, π/6} (and a decimal up to 3 joints), a length and
 an offset on every joint, a coupled elbow sometimes. The whole answer is capped at --whole-timeout (reported as
-"> timeout"). The target (README, issue 12): the first part within 3 s cold at p95. The machine is usually shared
+"> timeout"). The target (docs/speed.md, issue 12): the first part within 3 s cold at p95. The machine is usually shared
 and loaded: the load average is printed, compare the two columns of one run. Never fails on a missed target.
 """
 

@@ -1,4 +1,4 @@
-"""Settings from the environment (documented in the README), with safe defaults."""
+"""Settings from the environment (documented in docs/api.md and docs/rooms.md), with safe defaults."""
 
 from __future__ import annotations
 

@@ -6,8 +6,8 @@ members, who drives, the merged state) is a flat dict of fields in the bus,
 and every message for its members is published on the room's channel.  Each
 process serving members of the room subscribes to that channel and fans the
 messages out to its own sockets.  So one process (:class:`InMemoryBus`) or
-several replicas behind a load balancer (a shared bus, e.g. Redis, see the
-README, "Classroom rooms") run the same room code, without sticky sessions.
+several replicas behind a load balancer (a shared bus, e.g. Redis, see
+docs/rooms.md, "Scaling past one machine") run the same room code, without sticky sessions.
 
 The interface is deliberately small:
 

@@ -21,7 +21,7 @@ Lifetime: a room ends :data:`MAX_LIFETIME_S` after creation, or
 :data:`IDLE_TIMEOUT_S` after its last instructor socket closed (or after
 creation if no instructor ever joined), whichever comes first; the
 instructor may end it at once.  Times come from an injectable :class:`Clock`.
-The README ("Classroom rooms") documents the protocol.
+docs/rooms.md ("Classroom rooms") documents the protocol.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ the textbook's 1-based numbering that a student understands:
 ...     print(error.problems[0].loc, error.problems[0].msg)
 ('joints', 1, 'theta') theta of revolute joint 2 must contain its joint variable q2
 
-Defaults (documented in the README): ``convention`` standard; ``q`` of joint i
+Defaults (documented in docs/spec.md): ``convention`` standard; ``q`` of joint i
 is ``q{i}``; a missing cell is ``"0"``, except θ of an R joint and d of a P
 joint, which default to the joint variable; ``limits`` ±π for R and [0, 1] for
 P; ``gravity`` ``["0", "0", "-g"]``; ``g`` = 9.81 when used and not given.

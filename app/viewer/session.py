@@ -1,7 +1,7 @@
 """One browser tab's page session: its robot, its configuration, its 3D scene and its singularity banner.
 
 The page talks to its session over one websocket (``/ws/session``,
-:mod:`app.api.routes.session`); the protocol is documented in the README
+:mod:`app.api.routes.session`); the protocol is documented in docs/api.md
 ("The page's session websocket").  Each message from the page is answered
 by :meth:`PageSession.handle` with the reply to send back:
 

@@ -369,7 +369,7 @@ function setCell(joint, key, value) {
   else joint[key] = value;
 }
 
-/** What an empty cell means (README: the driven cell defaults to the joint variable, others to 0). */
+/** What an empty cell means (docs/spec.md: the driven cell defaults to the joint variable, others to 0). */
 function defaultCell(joint, index, key) {
   const variable = joint.q || `q${index + 1}`;
   if (key === "q") return variable;

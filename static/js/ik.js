@@ -2,7 +2,7 @@
 // (the pose at the sliders' q, or the gizmo's target after a drag), listed with branch names, joint-limit flags and
 // residuals, each other solution drawn by the server as a translucent ghost arm; a click on a solution (in the
 // list or on its ghost) takes it. Built on the page API only: page.on, page.send, page.setJointValues.
-// The server's page session computes the list (message "ik_solutions", README "The page's session websocket").
+// The server's page session computes the list (message "ik_solutions", docs/api.md "The page's session websocket").
 // Below the list, the derivation of the closed form as collapsible KaTeX steps (the `steps` of POST /api/ik, fetched
 // once per robot while the control is on).
 

@@ -1,4 +1,4 @@
-// Classroom rooms on the page (README "Classroom rooms"): an instructor starts a room and gets a code, a join URL
+// Classroom rooms on the page (docs/rooms.md): an instructor starts a room and gets a code, a join URL
 // and a QR code; students open /?room=CODE and their pages follow the room's state (robot, q, derivation step,
 // camera, view). A following page names its page session when it joins: the server then evaluates each room state
 // once for all its followers (the state comes with its `evaluated` numbers) and the 3D view shows the room's shared

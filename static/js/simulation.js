@@ -1,8 +1,8 @@
 // The simulation and plots panel under the 3D view: forward dynamics from the current state (free fall τ = 0, PD
 // with gravity compensation, computed torque) played back in real time through the page's sliders, q(t), τ(t)
 // and energy plots with the playback time; a joint sweep of the manipulability and the smallest singular value;
-// and the reachable workspace drawn in the 3D view (a session `workspace` message). README: "Simulation,
-// sweeps and workspace".
+// and the reachable workspace drawn in the 3D view (a session `workspace` message). See
+// docs/simulation.md.
 
 import {locatedErrors, postJSON, problemOf} from "./api.js";
 import {debounce, h, variableLabel} from "./dom.js";
@@ -510,7 +510,7 @@ export function createSimulationPanel(root, page) {
   };
 }
 
-/** Largest |E(t) − E(0)| of the total energy, relative to the peak kinetic energy (as the README measures it). */
+/** Largest |E(t) − E(0)| of the total energy, relative to the peak kinetic energy (as in docs/simulation.md). */
 export function energyDrift(answer) {
   const total = answer.energy.total;
   const largest = Math.max(...total.map((value) => Math.abs(value - total[0])));

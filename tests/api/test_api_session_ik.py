@@ -1,4 +1,4 @@
-"""The page session's ``ik_solutions`` message over /ws/session (README, "The page's session websocket").
+"""The page session's ``ik_solutions`` message over /ws/session (docs/api.md, "The page's session websocket").
 
 Oracle: the planar 2R's two solutions in closed form, the other elbow of (q1, q2) being
 (q1 + 2 atan2(l2 s2, l1 + l2 c2), −q2) (the robot file's l1, l2).

@@ -1,4 +1,4 @@
-"""Spec validation: every problem located and explained; defaults as documented in the README."""
+"""Spec validation: every problem located and explained; defaults as documented in docs/spec.md."""
 
 import copy
 import math

@@ -189,7 +189,7 @@ def test_lab_three_drives_decouple_and_show_in_3d(page):
 
 
 def figure(page, corner) -> None:
-    """The README's figure: a wider window, the 3D camera facing the x–y plane of the arm (y up, as in the book: the
+    """docs/lab.md's figure: a wider window, the 3D camera facing the x–y plane of the arm (y up, as in the book: the
     view turns the base frame so that gravity, −y, points down, i.e. base (x, y, z) is drawn at (x, −z, y))."""
     page.set_viewport_size({"width": 1920, "height": 1080})
     centre = [corner[0] / 2 + 0.1, 0.0, corner[1] / 2 + 0.1]

@@ -191,7 +191,7 @@ def test_free_fall_plays_pauses_resets_and_conserves_energy(page):
     np.testing.assert_allclose(E, K + V, atol=1e-9)
     drift = np.abs(E - E[0]).max() / K.max()
     assert K.max() > 5.0  # the arm really fell
-    assert drift < 1e-6, drift  # RK4 at ≈ 1 ms: the README measures ≤ 1.5e-8
+    assert drift < 1e-6, drift  # RK4 at ≈ 1 ms: docs/simulation.md measures ≤ 1.5e-8
     shown = float(page.locator("#simulation .sim-drift").get_attribute("data-relative"))
     assert shown == pytest.approx(drift, rel=1e-6)
     assert "constant" in page.locator("#simulation .sim-drift").inner_text()
@@ -205,8 +205,8 @@ def test_free_fall_plays_pauses_resets_and_conserves_energy(page):
 
 
 def pd_motion(q0, target, omega, times):
-    """q(t) under Spong's PD with gravity compensation, τ = K_p e − K_d q̇ + φ(q), e = q* − q, with the gains the
-    README documents (K_p,j = d_jj(q*) ω², K_d,j = 2 d_jj(q*) ω), integrated by scipy from rest."""
+    """q(t) under Spong's PD with gravity compensation, τ = K_p e − K_d q̇ + φ(q), e = q* − q, with the gains
+    docs/simulation.md documents (K_p,j = d_jj(q*) ω², K_d,j = 2 d_jj(q*) ω), integrated by scipy from rest."""
     d = np.diag(inertia_matrix(target))
     kp, kd = d * omega ** 2, 2 * d * omega
 
@@ -385,7 +385,7 @@ def test_plots_resize_with_the_panel(page):
 
 
 def test_the_workspace_cloud_is_drawn_in_the_3d_view(page):
-    page.set_viewport_size({"width": 1440, "height": 1400})  # tall enough for the 3D view and the plots (the README figure)
+    page.set_viewport_size({"width": 1440, "height": 1400})  # tall enough for the 3D view and the plots (docs/simulation.md)
     open_planar(page)
     page.locator("#viewer").wait_for()
     wait_until(lambda: scene_of(page.base_url, sid_of(page))["connected"], timeout=60)

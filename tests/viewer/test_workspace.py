@@ -64,7 +64,7 @@ def test_the_cloud_viser_holds_is_the_planar_2r_workspace(hub):
             mu = l1 * l2 * np.sqrt(1.0 - cos_q2**2)
             assert summary["manipulability"]["max"] == pytest.approx(mu.max(), abs=1e-5)
             assert summary["manipulability"]["min"] == pytest.approx(mu.min(), abs=1e-5)
-            # yellow at the 95th percentile of the samples' μ (README), here computed from the closed form
+            # yellow at the 95th percentile of the samples' μ (docs/simulation.md), here computed from the closed form
             top = np.percentile(mu, 95)
             assert summary["color_range"] == pytest.approx([0.0, top], abs=1e-5)
             expected = matplotlib_viridis(np.clip(mu / top, 0.0, 1.0))

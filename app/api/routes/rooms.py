@@ -11,7 +11,7 @@ states are validated here (the robot with the REST API's validation) before
 the room broadcasts them, and every refusal is a ``problem`` message with an
 RFC 9457 body.  A refusal that ends the connection (unknown room, wrong token,
 full room, no join in time) is followed by close code 4000 + its status
-(4404, 4403, 4503, 4408).  The README ("Classroom rooms") documents it all.
+(4404, 4403, 4503, 4408).  docs/rooms.md documents it all.
 """
 
 from __future__ import annotations

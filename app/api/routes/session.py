@@ -5,7 +5,7 @@ validates each JSON message (the same rules and located RFC 9457 problems as
 the REST API, answered as ``{"type": "problem", ...}`` messages), runs it,
 and sends the reply.  Every send goes through one queue drained by one task,
 so replies and the pushes viser's thread makes (gizmo drags) never
-interleave.  The README documents the protocol.
+interleave.  docs/api.md documents the protocol.
 """
 
 from __future__ import annotations

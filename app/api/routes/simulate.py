@@ -1,5 +1,4 @@
-"""POST /api/simulate, /api/sweep, /api/workspace: simulated motion and plot data (README, "Simulation, sweeps and
-workspace").
+"""POST /api/simulate, /api/sweep, /api/workspace: simulated motion and plot data (docs/simulation.md).
 
 * ``/api/simulate`` is CPU-heavy (seconds), so it runs in the guarded worker
   pool (:meth:`app.api.workers.DerivationService.run_task`), never on the
