@@ -45,9 +45,11 @@ def start_viser() -> viser.ViserServer:
     # the share button would tunnel the scene to an outside server: never offer it
     server.gui.configure_theme(show_share_button=False, show_logo=False)
     server.gui.main_panel.minimize()  # the page has the controls; viser's panel shrinks to a status bar
-    # no image-based lighting: without a GPU (a school PC, a projector's laptop, Chromium's software WebGL) its
-    # prefiltering costs about 10 CPU-seconds each time a view loads; the default lights shade the arm alike
+    # without a GPU (a school PC, a projector's laptop, Chromium's software WebGL) image-based lighting costs about
+    # 10 CPU-seconds each time a view loads (its prefiltering), and shadow maps about 40 % of every redraw while a
+    # joint moves; the default lights shade the arm alike, and its shadows were faint smudges on the grid
     server.scene.configure_environment_map(hdri=None)
+    server.scene.configure_default_lights(enabled=True, cast_shadow=False)
     return server
 
 
