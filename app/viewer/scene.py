@@ -190,7 +190,7 @@ class ArmScene:
         for k in range(1, self.arm.n + 1):
             last = k == self.arm.n
             handle = scene.add_frame(f"{ARM}/frames/{k}", axes_length=(1.6 if last else 1.0) * triad, axes_radius=triad / (14 if last else 20),
-                                     origin_radius=triad / 8, position=frames[k - 1][:3, 3], wxyz=quaternion_wxyz(frames[k - 1][:3, :3]))
+                                     origin_radius=triad / 8)
             scene.add_label(f"{ARM}/frames/{k}/label", str(k), position=(triad * 0.15, triad * 0.15, triad * 0.15))
             self.frames.append(handle)
         segments = self.skeleton.segments(q)
@@ -198,17 +198,11 @@ class ArmScene:
                                              thickness_units="world")
         radius = 0.035 * length
         self.axes = []
-        chain = chain_kinematics(self.arm.compiled, q)
-        for m, (rotation, axis, value) in enumerate(zip(self.arm.compiled.main_rotation, chain.axes, chain.values)):
-            # created at their first pose, like the frames: a pose equal to viser's default (an axis through the base)
-            # is never sent by a later assignment, so the node must not rely on what the browser held under its name
-            wxyz, position, _ = self._axis_pose(rotation, axis, value)
+        for m, rotation in enumerate(self.arm.compiled.main_rotation):
             if rotation:
-                handle = scene.add_cylinder(f"{ARM}/axes/{m + 1}", radius=radius, height=4 * radius, color=AXIS_COLOR,
-                                            wxyz=wxyz, position=position)
+                handle = scene.add_cylinder(f"{ARM}/axes/{m + 1}", radius=radius, height=4 * radius, color=AXIS_COLOR)
             else:
-                handle = scene.add_box(f"{ARM}/axes/{m + 1}", dimensions=(1.4 * radius, 1.4 * radius, 1.0), color=PRISM_COLOR,
-                                       wxyz=wxyz, position=position)
+                handle = scene.add_box(f"{ARM}/axes/{m + 1}", dimensions=(1.4 * radius, 1.4 * radius, 1.0), color=PRISM_COLOR)
             self.axes.append(handle)
         self.ellipsoid = scene.add_icosphere(f"{ARM}/ellipsoid", radius=1.0, color=ELLIPSOID_COLOR, opacity=0.35, subdivisions=3,
                                              cast_shadow=False, receive_shadow=False)

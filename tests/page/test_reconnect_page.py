@@ -50,7 +50,7 @@ def test_pages_reconnect_after_a_restart_spread_over_a_window(browser, tmp_path)
             page.wait_for_function("document.querySelector('#connection').textContent === 'live'", timeout=180_000)
         # the first page's 3D view is a client of the new server, showing that page's new session
         sid = pages[0].evaluate("window.dhlab.sid")
-        wait_until(lambda: scene_of(url, sid)["connected"] and scene_of(url, sid)["frames"], timeout=120)
+        wait_until(lambda: (scene := scene_of(url, sid))["connected"] and scene["frames"], timeout=120)
     for context in contexts:
         context.close()
     spread = max(first_retries) - min(first_retries)
