@@ -28,6 +28,8 @@ what it sends to the browser.
 
 from __future__ import annotations
 
+import asyncio
+import threading
 from typing import Any
 
 import numpy as np
@@ -166,6 +168,9 @@ class ArmScene:
         self.show_ellipsoid = True
         self._on_drag = on_drag
         self._dragging = False
+        self._gizmo_events = 0  # gizmo callbacks seen, in the order viser received their messages
+        self._gizmo_delivered = 0  # the newest of them handed to on_drag (an older one arriving later is dropped)
+        self._gizmo_lock = threading.Lock()
         self.workspace = None  # the reachable-workspace point cloud, when shown
         self.assignment: list[Any] = []  # the nodes of the DH frame assignment, when shown
         self._build(np.asarray(q, dtype=float))
@@ -344,14 +349,25 @@ class ArmScene:
                 "frame_origins": [[float(v) for v in h.position] for h in frames]}
 
     # -- the tool gizmo -------------------------------------------------------------------------
-    def _gizmo_moved(self, event: Any) -> None:
+    async def _gizmo_moved(self, event: Any) -> None:
+        """viser awaits an async callback in the order its messages came, right after it set the pose they carry;
+        a plain one runs later in its thread pool, where an "update" can run after its drag's "end" and read the
+        pose that "end" snapped back to the tool (TransformControlsEvent carries no pose of its own)."""
         self._dragging = event.phase != "end"
         if self._on_drag is None:
             return
         T = np.eye(4)
         T[:3, :3] = rotation_from_wxyz(np.asarray(self.gizmo.wxyz, dtype=float))
         T[:3, 3] = np.asarray(self.gizmo.position, dtype=float)
-        self._on_drag(T, event.phase)
+        self._gizmo_events += 1
+        await asyncio.to_thread(self._deliver_drag, self._gizmo_events, T, event.phase)  # the steps stay off viser's loop
+
+    def _deliver_drag(self, number: int, T: np.ndarray, phase: str) -> None:
+        with self._gizmo_lock:
+            if number < self._gizmo_delivered:
+                return  # a newer pose of the gizmo was already handled: this one would move the arm back
+            self._gizmo_delivered = number
+            self._on_drag(T, phase)
 
     # -- what the client was sent ---------------------------------------------------------------
     def poses(self) -> dict[str, dict[str, list[float]]]:

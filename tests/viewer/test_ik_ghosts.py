@@ -8,6 +8,7 @@ triad at that solution's T0^6.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -77,6 +78,60 @@ def test_on_the_wrist_singular_set_the_list_is_shorter_and_says_so(hub):
         hub.close_session(session)
 
 
+def test_a_long_drag_ends_at_its_last_pose_whatever_order_the_callbacks_run_in(hub):
+    """viser runs gizmo callbacks on other threads; the arm and the IK target must still follow the messages' order."""
+    session, page = open_tab(hub)
+    try:
+        session.set_robot(load_robot("puma560"))
+        session.set_state(Q)
+        with FakeViserClient(url(hub, session.sid)) as browser:
+            client = attached(session)
+            wait_for(lambda: session.scene is not None, what="the scene")
+            owner, name = str(client.client_id), "/arm/tool_gizmo"
+            path = [first_principles_link_frames(PUMA, np.array(Q) + s * np.array([0.04, -0.03, 0.05, 0.02, -0.04, 0.03]))[-1]
+                    for s in np.linspace(0.05, 1.0, 30)]
+            with session._lock:  # a busy session: the callbacks pile up behind it, as on a loaded server
+                browser.send({"type": "TransformControlsDragStartMessage", "name": name, "owner": owner})
+                for T in path:
+                    browser.send({"type": "TransformControlsUpdateMessage", "name": name, "owner": owner, "position": T[:3, 3].tolist(),
+                                  "wxyz": Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True).tolist()})
+                    time.sleep(0.005)
+                browser.send({"type": "TransformControlsDragEndMessage", "name": name, "owner": owner})
+                time.sleep(0.5)
+            end = wait_for(lambda: [m for m in page.of_type("ik") if m["ik"]["phase"] == "end"], what="the drag's end")[0]
+            reached = first_principles_link_frames(PUMA, end["q"])[-1]
+            assert np.abs(reached - path[-1]).max() < 1e-5  # the arm went to the last pose, not to one on the way
+            body = session.show_ik_solutions(True)
+            assert body["target"] == "gizmo"
+            for solution in body["solutions"]:
+                assert np.abs(first_principles_link_frames(PUMA, solution["q"])[-1] - path[-1]).max() < 1e-9
+            time.sleep(0.3)  # anything still queued from the drag has run by now
+            assert [m["ik"]["phase"] for m in page.of_type("ik")][-1] == "end"  # nothing moved the arm after the end
+            np.testing.assert_allclose(session.q, end["q"])
+    finally:
+        hub.close_session(session)
+
+
+def test_an_update_that_runs_after_its_drags_end_is_dropped(hub):
+    """The failure a loaded server showed: the "end" ran first (and snapped the gizmo back), then the "update"."""
+    session, page = open_tab(hub)
+    try:
+        session.set_robot(load_robot("puma560"))
+        session.set_state(Q)
+        with FakeViserClient(url(hub, session.sid)):
+            attached(session)
+            wait_for(lambda: session.scene is not None, what="the scene")
+            early, last = (first_principles_link_frames(PUMA, np.array(Q) + s * np.array([0.04, -0.03, 0.05, 0.02, -0.04, 0.03]))[-1]
+                           for s in (0.5, 1.0))
+            session.scene._deliver_drag(2, last, "end")
+            session.scene._deliver_drag(1, early, "update")  # an older pose, handed over late by its thread
+            assert [m["ik"]["phase"] for m in page.of_type("ik")] == ["end"]
+            assert np.abs(first_principles_link_frames(PUMA, session.q)[-1] - last).max() < 1e-5
+            assert np.abs(session.ik_target - last).max() == 0
+    finally:
+        hub.close_session(session)
+
+
 def test_after_a_drag_the_solutions_are_for_the_gizmo_target_and_a_ghost_click_picks_one(hub):
     session, page = open_tab(hub)
     try:
@@ -88,8 +143,7 @@ def test_after_a_drag_the_solutions_are_for_the_gizmo_target_and_a_ghost_click_p
             q_target = np.array(Q) + [0.04, -0.03, 0.05, 0.02, -0.04, 0.03]
             T = first_principles_link_frames(PUMA, q_target)[-1]
             browser.drag_gizmo(client.client_id, T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True))
-            # viser runs each gizmo callback in its thread pool: wait for both, the update and the end, to have run
-            wait_for(lambda: {"update", "end"} <= {m["ik"]["phase"] for m in page.of_type("ik")}, what="the drag's callbacks")
+            wait_for(lambda: any(m["ik"]["phase"] == "end" for m in page.of_type("ik")), what="the drag's end")
             body = session.show_ik_solutions(True)
             assert body["target"] == "gizmo" and len(body["solutions"]) == 8
             for solution in body["solutions"]:  # the dragged-to pose, not the pose the damped steps reached
