@@ -577,7 +577,25 @@ def _geometric_meaning(robot: Robot, kinematics: ChainKinematics, factor: sympy.
     singular_facts = _geometric_facts(robot, geometry(config))
     generic_facts = set(_geometric_facts(robot, geometry(generic_config)))
     new = [fact for fact in singular_facts if fact not in generic_facts]
-    return (new[0][1] if new else generic) + suffix
+    if new:
+        return new[0][1] + suffix
+    return (_coupled_wrist(robot, geometry(generic_config), variables) or generic) + suffix
+
+
+def _coupled_wrist(robot: Robot, geometry: tuple[list, np.ndarray], variables: list[sympy.Symbol]) -> str | None:
+    """Why a 6-axis arm's factor mixes arm and wrist joints: its last three axes do not meet in one point (an offset or
+    60° wrist, as on Kinova's arms), so det J does not split into an arm factor and a wrist factor (Spong's
+    decoupling, det J = det J₁₁ det J₂₂, needs a spherical wrist)."""
+    axes, _ = geometry
+    if robot.dof != 6 or any(t != "R" for _, t, _, _ in axes[-3:]) or _axes_meet(axes[-3:]):
+        return None
+    joints = {robot.joint_variables.index(v) + 1 for v in variables}
+    if not (joints & {1, 2, 3} and joints & {4, 5, 6}):
+        return None
+    names = ", ".join(f"q{j}" for j in sorted(joints))
+    return (f"coupled arm and wrist singularity: axes 4, 5 and 6 do not meet in one point, so the wrist does not decouple "
+            f"from the arm and rank J drops where this one factor of {names} vanishes; some end-effector velocities "
+            f"cannot be produced")
 
 
 def _geometry_function(robot: Robot, kinematics: ChainKinematics, parameters: dict):
@@ -667,8 +685,41 @@ def _geometric_facts(robot: Robot, geometry: tuple[list, np.ndarray]) -> list[tu
                 if min(np.linalg.norm(d1), np.linalg.norm(d2)) > tolerance and np.linalg.norm(np.cross(d1, d2)) < tolerance * (np.linalg.norm(d1) + np.linalg.norm(d2)):
                     facts.append((("stretched", ia, ib), f"elbow singularity: the links between joints {ia} and {ib} and beyond are fully stretched or folded back (the boundary of the workspace)"))
                     break
-    priority = {"aligned": 0, "parallel-group": 1, "on-axis": 2, "stretched": 3, "parallel": 4, "coplanar": 5}
+    facts += _meeting_point_in_parallel_plane(axes, tolerance)
+    priority = {"aligned": 0, "parallel-group": 1, "on-axis": 2, "stretched": 3, "parallel": 4, "coplanar": 5, "in-plane": 6}
     return sorted(facts, key=lambda fact: priority[fact[0][0]])
+
+
+def _meeting_point_in_parallel_plane(axes: list, tolerance: float) -> list[tuple[tuple, str]]:
+    """Two parallel revolute axes a, b (not one line) whose plane holds the point where other axes meet (the Panda's
+    shoulder, axes 1, 2, 3, in the plane of axes 4 and 6 when s5 = 0): rotations about a, b and about the axes
+    through that point then share one plane's worth of motions, and rank J drops."""
+    revolute = [(i, u, p) for i, t, u, p in axes if t == "R"]
+    points: list[tuple[set[int], np.ndarray]] = []  # each point where two or more axes meet, with all the axes through it
+    for (i, u, p), (j, v, r) in itertools.combinations(revolute, 2):
+        w = np.cross(u, v)
+        if np.linalg.norm(w) < 1e-6 or abs(np.dot(r - p, w)) / np.linalg.norm(w) > tolerance:
+            continue
+        t = np.linalg.lstsq(np.column_stack([u, -v]), r - p, rcond=None)[0]
+        point = p + t[0] * u
+        same = next((group for group, other in points if np.linalg.norm(other - point) < tolerance), None)
+        if same is None:
+            points.append(({i, j}, point))
+        else:
+            same |= {i, j}
+    facts = []
+    for (a, ua, pa), (b, ub, pb) in itertools.combinations(revolute, 2):
+        normal = np.cross(ua, pb - pa)
+        if np.linalg.norm(np.cross(ua, ub)) > 1e-6 or np.linalg.norm(normal) < tolerance:
+            continue  # not parallel, or one line (named as aligned)
+        normal /= np.linalg.norm(normal)
+        for group, point in points:
+            if not group & {a, b} and abs(np.dot(point - pa, normal)) < tolerance:
+                names = ", ".join(map(str, sorted(group)[:-1])) + f" and {sorted(group)[-1]}"
+                facts.append((("in-plane", a, b, tuple(sorted(group))),
+                              f"singularity: axes {a} and {b} are parallel and their plane holds the point where axes {names} "
+                              f"meet; some end-effector velocities cannot be produced"))
+    return facts
 
 
 def _driven_motion(robot: Robot, joint) -> int:

@@ -115,8 +115,21 @@ def test_library_arm_factors_vanish_where_rank_drops_and_are_named(name):
         point = root_along_joint(f, [v for v in q if v in factor.free_symbols], q, rng)
         assert point is not None, factor
         assert smallest_singular_ratio(model.jacob0(point)) < 1e-7, (factor, point)
-        if name not in ("Jaco", "Mico"):  # the Kinova wrist's long factor has no name in the book
-            assert not condition["description"].startswith(GENERIC), (factor, condition)
+        assert not condition["description"].startswith(GENERIC), (factor, condition)
+
+
+@pytest.mark.parametrize("name", ["Jaco", "Mico"])
+def test_kinova_60_degree_wrist_factor_is_named_as_coupled(name):
+    """The Kinova wrist (twists of π/3) is not spherical: RTB's axes 4, 5, 6 at a random q do not pass through one
+    point, and det J has one factor over arm and wrist joints, which the description says."""
+    model, _, result = arm(name)
+    T = model.fkine_all(np.random.default_rng(4).uniform(-math.pi, math.pi, 6))
+    (p3, z3), (p4, z4), (p5, z5) = ((T[k].t, T[k].a) for k in (3, 4, 5))  # axis k + 1 is z_k through o_k
+    lstsq = np.linalg.lstsq(np.column_stack([z3, -z4]), p4 - p3, rcond=None)[0]
+    meet = p3 + lstsq[0] * z3
+    assert np.linalg.norm(np.cross(z5, meet - p5)) > 1e-3  # axis 6 misses where axes 4 and 5 come closest
+    (condition,) = result.conditions
+    assert condition["description"].startswith("coupled arm and wrist singularity: axes 4, 5 and 6 do not meet")
 
 
 def test_ur_wrist_and_shoulder_are_named_in_the_books_words():
@@ -156,14 +169,37 @@ def _minor_checks(name: str):
             f = numeric(robot, factor)
             point = root_along_joint(f, [v for v in q if v in factor.free_symbols], q, rng)
         assert smallest_singular_ratio(model.jacob0(point)) < 1e-7, (factor, point)
-        if name != "Panda":  # the Panda's offset elbow with its wrist (152717 s4 + 77000 c4 = 0, s5 = 0) has no name yet
-            assert not condition["description"].startswith(GENERIC), condition
+        assert not condition["description"].startswith(GENERIC), condition
     return model, robot, result
 
 
 @pytest.mark.parametrize("name", SEVEN_AXIS)
 def test_seven_axis_arm_sets_are_where_rank_drops(name):
     _minor_checks(name)
+
+
+def test_panda_offset_elbow_with_its_wrist_is_named_by_its_geometry():
+    """RTB's Panda where rank J drops (s5 = 0 and the offset elbow's q4 root): axes 4 and 6 (z4, z6, modified DH) are
+    parallel and their plane holds the shoulder, where axes 1, 2 and 3 meet; the set's description says so."""
+    model, _, result = arm("Panda")
+    (condition,) = [c for c in result.conditions if "q_{5}" in c["latex"] or "s_{5}" in c["latex"]]
+    assert condition["description"].startswith("singularity: axes 4 and 6 are parallel and their plane holds the point where axes 1, 2 and 3 meet")
+    q = np.random.default_rng(5).uniform(-1, 1, 7)
+    q[4] = 0.0
+
+    def minor(x, locked):  # det J of the arm with one joint locked, along q4
+        return np.linalg.det(np.delete(model.jacob0(np.r_[q[:3], x, q[4:]]), locked, axis=1))
+    grid = np.linspace(-math.pi, math.pi, 361)
+    roots = {round(brentq(minor, a, b, args=(locked,), xtol=1e-15), 9) for locked in range(7)
+             for a, b in zip(grid[:-1], grid[1:]) if minor(a, locked) * minor(b, locked) < 0}
+    shared = [x for x in roots if smallest_singular_ratio(model.jacob0(np.r_[q[:3], x, q[4:]])) < 1e-7]
+    assert shared, roots
+    q[3] = shared[0]
+    T = model.fkine_all(q)
+    z4, z6, p4, p6, shoulder = T[4].a, T[6].a, T[4].t, T[6].t, T[1].t
+    assert np.linalg.norm(np.cross(z4, z6)) < 1e-9
+    normal = np.cross(z4, p6 - p4)
+    assert abs(np.dot(shoulder - p4, normal / np.linalg.norm(normal))) < 1e-9
 
 
 def test_iiwa_stretched_elbow_is_shared_by_every_minor():
