@@ -69,6 +69,16 @@ def room_bus(settings: Settings):
     return RedisBus(settings.redis_url, settings.redis_prefix)
 
 
+def derivation_cache(settings: Settings) -> DerivationCache:
+    """The derivation cache: memory in front of Redis when DHLAB_CACHE_REDIS_URL is set, else of SQLite under DHLAB_CACHE_DIR."""
+    if settings.cache_redis_url:
+        from app.api.redis_cache import RedisStore
+
+        store = RedisStore(settings.cache_redis_url, settings.redis_prefix, ttl_s=settings.cache_ttl_days * 86400)
+        return DerivationCache(store=store)
+    return DerivationCache(settings.cache_dir, max_bytes=int(settings.cache_max_mb * 2**20))
+
+
 def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffline:
     if isinstance(settings, dict):
         settings = Settings(**settings)
@@ -76,7 +86,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
-        cache = DerivationCache(settings.cache_dir, max_bytes=int(settings.cache_max_mb * 2**20))
+        cache = derivation_cache(settings)
         service = DerivationService(settings, cache)
         service.start()
         app.state.derivations = service
@@ -100,6 +110,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
             await kernel_builder.stop()
             hub.stop()
             await service.shutdown()
+            cache.close()
 
     app = FastAPIOffline(
         title="dhlab",

@@ -1,4 +1,4 @@
-"""Settings from the environment (documented in docs/api.md and docs/rooms.md), with safe defaults."""
+"""Settings from the environment (documented in docs/api.md, docs/rooms.md and docs/deploy.md), with safe defaults."""
 
 from __future__ import annotations
 
@@ -70,6 +70,10 @@ class Settings:
     dynamics_budget: float | None = field(default_factory=lambda: _env_float("DHLAB_DYNAMICS_BUDGET", None, minimum=0.1))
     cache_dir: Path = field(default_factory=lambda: Path(os.environ.get("DHLAB_CACHE_DIR") or _default_cache_dir()))
     cache_max_mb: float = field(default_factory=lambda: _env_float("DHLAB_CACHE_MAX_MB", 512.0, minimum=1.0))
+    #: the derivation cache in this Redis (keys under redis_prefix) instead of SQLite under cache_dir; unset: SQLite
+    cache_redis_url: str | None = field(default_factory=lambda: _env_redis_url("DHLAB_CACHE_REDIS_URL"))
+    #: how long a cache entry stays in Redis after its last use
+    cache_ttl_days: float = field(default_factory=lambda: _env_float("DHLAB_CACHE_TTL_DAYS", 7.0, minimum=0.01))
     workers: int = field(default_factory=lambda: _env_int("DHLAB_WORKERS", 2))
     queue_size: int = field(default_factory=lambda: _env_int("DHLAB_QUEUE_SIZE", 16))
     worker_memory_mb: int = field(default_factory=lambda: _env_int("DHLAB_WORKER_MEMORY_MB", 3072, minimum=256))
