@@ -192,10 +192,17 @@ class RoomBusStatus(BaseModel):
     replica: str | None = Field(None, description="this replica's id among those sharing the rooms")
 
 
+class CacheStatus(BaseModel):
+    kind: Literal["memory", "sqlite", "redis"] = Field(description="where derivations are cached behind this process's memory: nowhere, SQLite (DHLAB_CACHE_DIR) or Redis (DHLAB_CACHE_REDIS_URL)")
+    connected: bool = Field(description="false while that store is unusable or unreachable (derivations are then kept in memory only)")
+    detail: str
+
+
 class Health(BaseModel):
-    status: str = Field(description="'ok', or 'degraded' while the room bus is unreachable")
+    status: str = Field(description="'ok', or 'degraded' while the room bus or the derivation cache's store is unreachable")
     version: str
     room_bus: RoomBusStatus | None = None
+    derivation_cache: CacheStatus | None = None
 
 
 class ProblemItem(BaseModel):

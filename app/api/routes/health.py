@@ -10,7 +10,11 @@ router = APIRouter(tags=["health"])
 
 @router.get("/healthz", response_model=Health)
 def healthz(request: Request) -> Health:
-    """Up, the version, and whether the classroom's room bus (Redis, when replicas share rooms) is reachable."""
+    """Up, the version, and whether the classroom's room bus (Redis, when replicas share rooms) and the derivation
+    cache's store (SQLite or Redis) answer.  A sync route: the cache's Redis PING (≤ 1 s) runs in the threadpool."""
     rooms = getattr(request.app.state, "rooms", None)
     bus = rooms.bus.status() if rooms is not None else None
-    return Health(status="ok" if bus is None or bus["connected"] else "degraded", version=__version__, room_bus=bus)
+    service = getattr(request.app.state, "derivations", None)
+    cache = service.cache.status() if service is not None else None
+    healthy = all(part is None or part["connected"] for part in (bus, cache))
+    return Health(status="ok" if healthy else "degraded", version=__version__, room_bus=bus, derivation_cache=cache)
