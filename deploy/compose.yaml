@@ -16,7 +16,9 @@ services:
       DHLAB_REDIS_PREFIX: "dhlab:"
       DHLAB_WARM: "1"                          # one replica warms the derivation cache
       DHLAB_WORKERS: "2"
-    volumes: ["dhlab-cache:/var/cache/dhlab"]  # one content-addressed derivation cache for both
+      # replicas on several hosts: the derivation cache in Redis instead of the shared volume (docs/deploy.md)
+      # DHLAB_CACHE_REDIS_URL: redis://redis:6379/0
+    volumes: ["dhlab-cache:/var/cache/dhlab"]  # one content-addressed derivation cache for both (SQLite)
     depends_on:
       redis: {condition: service_healthy}
 
@@ -27,6 +29,7 @@ services:
       DHLAB_REDIS_PREFIX: "dhlab:"
       DHLAB_WARM: "0"
       DHLAB_WORKERS: "2"
+      # DHLAB_CACHE_REDIS_URL: redis://redis:6379/0
 
   proxy:
     image: nginx:1.27-alpine
