@@ -1,4 +1,4 @@
-"""The derivation cache on disk: bounded by DHLAB_CACHE_MAX_MB, least recently used pruned, old files upgraded."""
+"""The derivation cache on disk: bounded by DHLAB_CACHE_MAX_MB, least recently used pruned, old files upgraded; its status."""
 
 from __future__ import annotations
 
@@ -50,3 +50,27 @@ def test_a_cache_file_from_before_the_bound_is_upgraded(tmp_path):
     kept = _keys_on_disk(tmp_path)
     assert {"old2", "new"} <= kept and len(kept & {"old0", "old1"}) == 1  # one of the two never-used rows goes
     assert cache.stored_bytes() <= 8_000
+
+
+def test_the_cache_says_which_store_it_uses_and_whether_it_answers(tmp_path):
+    assert DerivationCache(None).status()["kind"] == "memory"
+    on_disk = DerivationCache(tmp_path / "ok").status()
+    assert on_disk == {"kind": "sqlite", "connected": True, "detail": str(tmp_path / "ok" / "derivations.sqlite3")}
+    (tmp_path / "file").write_text("a regular file where the directory should be")
+    unusable = DerivationCache(tmp_path / "file" / "cache")
+    assert not unusable.persistent
+    status = unusable.status()
+    assert status["kind"] == "sqlite" and status["connected"] is False and "kept in memory" in status["detail"]
+
+
+def test_healthz_reports_the_cache(tmp_path):
+    from .support import open_client
+
+    with open_client(tmp_path / "cache", workers=1) as client:
+        health = client.get("/healthz").json()
+    assert health["status"] == "ok"
+    assert health["derivation_cache"] == {"kind": "sqlite", "connected": True, "detail": str(tmp_path / "cache" / "derivations.sqlite3")}
+    (tmp_path / "file").write_text("not a directory")
+    with open_client(tmp_path / "file", workers=1) as client:
+        health = client.get("/healthz").json()
+    assert health["status"] == "degraded" and health["derivation_cache"]["connected"] is False
