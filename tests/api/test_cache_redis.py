@@ -55,6 +55,15 @@ def entries(prefix: str, url: str = REDIS_URL) -> dict[str, bytes]:
     return {name.decode(): client.get(name) for name in client.scan_iter(match=prefix + "derivation:*")}
 
 
+def written(prefix: str, count: int, url: str = REDIS_URL) -> dict[str, bytes]:
+    """The entries once there are ``count`` (the answer may reach its client just before its write to the store ends)."""
+    def ready() -> dict[str, bytes] | None:
+        found = entries(prefix, url)
+        return found if len(found) == count else None
+
+    return wait_for(ready, 10.0, what=f"{count} entries in Redis")
+
+
 def redis_app(prefix: str, tmp_path, url: str = REDIS_URL, **overrides):
     return open_client(tmp_path / "sqlite", cache_redis_url=url, redis_prefix=prefix, workers=1, **overrides)
 
@@ -83,8 +92,7 @@ def test_a_derivation_goes_to_redis_and_a_restarted_app_is_served_from_it(prefix
         health = client.get("/healthz").json()
     assert health["status"] == "ok"
     assert health["derivation_cache"]["kind"] == "redis" and health["derivation_cache"]["connected"], health
-    stored = entries(prefix)
-    assert len(stored) == 1, stored.keys()
+    stored = written(prefix, 1)
     ((name, value),) = stored.items()
     assert re.fullmatch(re.escape(prefix) + "derivation:[0-9a-f]{64}", name)
     assert json.loads(value) == first.json()
@@ -110,6 +118,7 @@ def test_two_apps_sharing_one_redis_see_each_others_derivations(prefix, tmp_path
         assert from_a.status_code == 200
         from_b = b.post("/api/kinematics", json={"robot": "planar-3r"})
         assert from_b.status_code == 200
+        written(prefix, 2)
         assert b.post("/api/kinematics", json={"robot": "planar-2r"}).json() == from_a.json()
         assert a.post("/api/kinematics", json={"robot": "planar-3r"}).json() == from_b.json()
         assert a.app.state.derivations.computed == 1 and b.app.state.derivations.computed == 1
@@ -134,7 +143,7 @@ def test_corrupt_entries_in_redis_are_recomputed_and_replaced(prefix, tmp_path):
             before = set(entries(prefix))
             response = writer.post("/api/kinematics", json={"robot": spec(i)})
             assert response.status_code == 200, response.text[:300]
-            (keys[label],) = set(entries(prefix)) - before
+            (keys[label],) = set(written(prefix, len(before) + 1)) - before
             good[label] = response.json()
     client = plain()
     for label, garbage in CORRUPT.items():
@@ -202,7 +211,7 @@ def test_a_redis_that_goes_away_and_comes_back_is_used_again(tmp_path):
     try:
         with open_client(tmp_path / "sqlite", cache_redis_url=server.url, workers=1) as client:
             assert client.post("/api/kinematics", json={"robot": "planar-2r"}).status_code == 200
-            assert len(entries("dhlab:", server.url)) == 1
+            written("dhlab:", 1, server.url)
             server.stop()
             response = client.post("/api/kinematics", json={"robot": "planar-3r"})
             assert response.status_code == 200, response.text[:300]
@@ -211,7 +220,7 @@ def test_a_redis_that_goes_away_and_comes_back_is_used_again(tmp_path):
             server.start()  # empty: no persistence
             wait_for(lambda: client.get("/healthz").json()["derivation_cache"]["connected"], 40.0, 0.2, "the cache's Redis back")
             assert client.post("/api/kinematics", json={"robot": "scara"}).status_code == 200
-            assert len(entries("dhlab:", server.url)) == 1  # written to Redis again
+            written("dhlab:", 1, server.url)  # written to Redis again
             assert client.app.state.derivations.computed == 3
     finally:
         server.stop()
