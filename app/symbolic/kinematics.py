@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import symengine
 import sympy
 
 from app.model.robot import STANDARD, DHRow, Motion, Robot
@@ -209,6 +210,30 @@ def linear_jacobian_at(twists: list[MotionTwist], variables: list[sympy.Symbol],
     return sympy.Matrix.hstack(*columns)
 
 
+def partial_derivatives(vector: sympy.Matrix, variables: list[sympy.Symbol]) -> sympy.Matrix:
+    """∂vector/∂q (rows: the entries, columns: the variables), differentiated by symengine: on the long expanded
+    sums of a 6- or 7-axis chain about ten times faster than sympy, and the same sympy expressions come back
+    (symengine drops assumptions, so the symbols are put back by name); sympy's own diff where symengine cannot.
+
+    >>> l, q = sympy.symbols("l q", real=True)
+    >>> partial_derivatives(sympy.Matrix([l * sympy.cos(q), l * sympy.sin(q)]), [q])
+    Matrix([
+    [-l*sin(q)],
+    [ l*cos(q)]])
+    """
+    symbols = {s for e in vector for s in e.free_symbols} | set(variables)
+    back = {sympy.Symbol(s.name): s for s in symbols}
+    if len(back) == len(symbols):  # no two symbols share a name
+        try:
+            entries = [symengine.sympify(e) for e in vector]
+            names = [symengine.Symbol(v.name) for v in variables]
+            derivatives = [sympy.sympify(e.diff(v)).xreplace(back) for e in entries for v in names]
+            return sympy.Matrix(len(entries), len(names), derivatives)
+        except (RuntimeError, TypeError, ValueError, NotImplementedError, AttributeError, sympy.SympifyError):
+            pass  # a function symengine does not know: sympy differentiates it
+    return vector.jacobian(variables)
+
+
 def geometric_jacobian(robot: Robot, kinematics: ChainKinematics | None = None) -> sympy.Matrix:
     """J (6×n, base frame, [v; ω]), Spong eq. (4.41): J_v = ∂o_n/∂q by differentiation, J_ω from the
     rotation rates, so a coupled drive such as θ2 = q2 − q1 gives the right columns.
@@ -222,6 +247,6 @@ def geometric_jacobian(robot: Robot, kinematics: ChainKinematics | None = None) 
     kinematics = kinematics or chain_kinematics(robot)
     q = robot.joint_variables
     o_n = kinematics.frames[-1][:3, 3]
-    J_v = o_n.jacobian(q).applyfunc(_tidy)
+    J_v = partial_derivatives(o_n, q).applyfunc(_tidy)
     J_w = angular_jacobian(kinematics.twists, q)
     return sympy.Matrix.vstack(J_v, J_w)
