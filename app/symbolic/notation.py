@@ -179,6 +179,7 @@ class Notation:
     def __init__(self, joint_variables: list[sympy.Symbol], style: NumberStyle = AS_DECIMALS):
         self.style = style
         self.printer = _TextbookPrinter({q: i for i, q in enumerate(joint_variables, start=1)}, style)
+        self._printed: dict[sympy.Expr, str] = {}  # a derivation prints T0^n and J in its steps and in its fields
 
     @classmethod
     def of(cls, robot: Robot) -> Notation:
@@ -188,11 +189,16 @@ class Notation:
     def latex(self, expr: sympy.Expr, verbatim: dict[sympy.Expr, str] | None = None) -> str:
         """The LaTeX of ``expr``; ``verbatim`` shows some subexpressions as given LaTeX (``\\operatorname{atan}``
         of a ratio of two typed decimals, which sympy would have divided out)."""
+        if not verbatim and expr in self._printed:
+            return self._printed[expr]
         self.printer.verbatim = verbatim or {}
         try:
-            return self.printer.doprint(expr)
+            text = self.printer.doprint(expr)
         finally:
             self.printer.verbatim = {}
+        if not verbatim:
+            self._printed[expr] = text
+        return text
 
     def matrix_latex(self, matrix: sympy.MatrixBase) -> str:
         rows = [" & ".join(self.latex(matrix[i, j]) for j in range(matrix.cols)) for i in range(matrix.rows)]
