@@ -716,14 +716,18 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[floa
         axis2_in_tool = C[6][:3, :3] @ T[:3, :3].T @ before2[:3, 2]
         for t5 in t5_roots:
             m = C[5][:3, :3].T @ _rz(-t5)[:3, :3] @ (s.parallel_sign * f)  # axis 2 seen from the frame before Z_6
+
+            def axis4(t6: float, t5: float = t5, before2: np.ndarray = before2) -> tuple[np.ndarray, np.ndarray]:
+                after4 = T @ _inverse(_rz(t5) @ C[5] @ _rz(t6) @ C[6]) @ _inverse(C[4])
+                return after4, _apply(_inverse(before2), after4[:3, 3])  # the frame after Z_4, its origin seen from axis 2
+
             if math.hypot(m[0], m[1]) <= ALIGNED or math.hypot(axis2_in_tool[0], axis2_in_tool[1]) <= ALIGNED:
-                notes.add("s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative θ6 = 0 is given")
-                t6 = 0.0
+                notes.add("s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative is given "
+                          "(θ6 = 0 unless that puts the point of axis 4 out of the arm's reach)")
+                t6 = _free_theta6(s.pair, lambda t6: axis4(t6)[1], tol)
             else:
                 t6 = _angle(m) - _angle(axis2_in_tool)
-            before5 = T @ _inverse(_rz(t5) @ C[5] @ _rz(t6) @ C[6])
-            after4 = before5 @ _inverse(C[4])
-            p4 = _apply(_inverse(before2), after4[:3, 3])  # the point of axis 4, from the frame of axis 2
+            after4, p4 = axis4(t6)
             pairs, kind = s.pair.solve(p4, tol)
             if kind.startswith("double"):
                 notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide")
@@ -734,6 +738,32 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[floa
                 N = before4[:3, :3].T @ after4[:3, :3]
                 found.append([t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6])
     return found, None, point, notes
+
+
+def _free_theta6(pair: TwoLink, point: Any, tolerance: float) -> float:
+    """θ6 of a UR-family arm at s5 = 0, where it is free: axis 6 is parallel to axes 2, 3, 4, and turning θ6 moves the
+    point of axis 4 on a circle about axis 6's wrist point in their plane, so |p4_xy(θ6)|² = K6 + A6 cos θ6 + B6 sin θ6
+    exactly.  θ6 = 0 when it leaves p4 within the two links' reach [K − ρ, K + ρ] (the law of cosines |u(θ3)|² =
+    K + A cos θ3 + B sin θ3, ρ = √(A² + B²)); else the root nearest 0 that puts |p4|² in the middle of the part of the
+    reach the circle passes through; 0 when it passes through none (then the target is out of reach).
+    """
+    def reach2(t6: float) -> float:
+        p = point(t6)
+        return float(p[0] * p[0] + p[1] * p[1])
+
+    K, A, B = pair.coefficients
+    rho = math.hypot(A, B)
+    at_zero = reach2(0.0)
+    if K - rho - tolerance <= at_zero <= K + rho + tolerance:
+        return 0.0
+    K6 = (at_zero + reach2(math.pi)) / 2.0
+    A6, B6 = (at_zero - reach2(math.pi)) / 2.0, reach2(math.pi / 2.0) - K6
+    rho6 = math.hypot(A6, B6)
+    low, high = max(K - rho, K6 - rho6), min(K + rho, K6 + rho6)
+    if low > high:
+        return 0.0
+    roots, _ = cos_sin_roots(A6, B6, (low + high) / 2.0 - K6, tolerance)
+    return min((math.remainder(r, TWO_PI) for r in roots), key=abs, default=0.0)
 
 
 def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarray) -> list[dict[str, str]]:

@@ -227,6 +227,17 @@ def test_ur5e_with_s5_zero_gives_theta6_free():
     assert any(s.q[5] == 0.0 for s in result.solutions)
 
 
+@pytest.mark.parametrize("name", ["ur5e", "ur20"])
+@pytest.mark.parametrize("q", [[2.45, 2.0, -0.1, -1.7, math.pi, 2.7], [-0.4, 2.9, 0.0, -0.5, math.pi, 3.1]])
+def test_ur_with_s5_zero_where_theta6_zero_is_out_of_reach_still_gives_the_family(name, q):
+    # s5 = 0 leaves θ6 free, but θ6 = 0 would put the point of axis 4 beyond the two links: another member is given
+    result = solve_degenerate(name, q)  # solutions that reach the pose of q, by the textbook DH product
+    assert any("s5 = 0" in note for note in result.degenerate) and not any("unreachable" in note for note in result.degenerate)
+    on = [s for s in result.solutions if s.branch["wrist"] == "singular"]
+    assert on and all(s.q[5] != 0.0 for s in on)
+    assert any(wrapped(s.q[:1], q[:1]) < 1e-9 for s in on)  # the shoulder of q
+
+
 # -- degenerate targets --------------------------------------------------------------------------------
 def solve_degenerate(name: str, q):
     arm, ref, _ = arm_of(name)
