@@ -67,6 +67,7 @@ from app.numeric.kinematics import check_vector, end_pose
 if TYPE_CHECKING:
     from app.numeric.compile import Compiled
     from app.numeric.model import NumericRobot
+    from app.numeric.singular_sets import SingularSets
 
 TWO_PI = 2.0 * math.pi
 DOUBLE_ROOT = 1e-10  # 1 − |C/ρ| below this: the two roots of A cos θ + B sin θ = C are one (a degenerate target)
@@ -77,6 +78,14 @@ MAX_REACH = 1e6  # m: a target position beyond it is an input mistake, not a pos
 NUMERIC_SEEDS = 16  # starting points of the numeric fallback
 NUMERIC_ITERATIONS = 40
 
+# The degenerate cases, by the formula that degenerates (each note of IKResult.degenerate is one of them):
+SHOULDER = "shoulder"  # θ1's equation A cos θ1 + B sin θ1 = C: a double root (the shoulder branches meet) or θ1 free
+ELBOW = "elbow"  # the law of cosines: D = ±1, elbow up = elbow down
+BOOM = "boom"  # the boom's quadratic in d3: one double root
+AXIS_2 = "axis 2"  # the point the arm places on axis 2: θ2 free
+WRIST = "wrist"  # s5 = 0: axes 4 and 6 aligned (UR: axis 6 parallel to axes 2, 3, 4)
+UNREACHABLE = "unreachable"  # no solution at all
+
 
 @dataclass(frozen=True)
 class IKSolution:
@@ -86,6 +95,7 @@ class IKSolution:
     branch: dict[str, str]  # e.g. {"shoulder": "right", "elbow": "up", "wrist": "noflip"}; {} for the numeric method
     within_limits: bool
     residual: float  # ‖[Δp; Δφ]‖ over the robot's task rows (m, rad), from forward kinematics
+    degenerate: tuple[str, ...] = ()  # the notes (IKResult.degenerate) of the degenerate cases this solution represents
 
 
 @dataclass(frozen=True)
@@ -96,6 +106,17 @@ class IKResult:
     method: str  # "closed-form" | "numeric"
     structure: str  # what the method relied on, in words
     degenerate: tuple[str, ...] = ()  # one note per degenerate set the target is on (empty in general position)
+    cases: tuple[str, ...] = ()  # the case of each note (SHOULDER, ELBOW, BOOM, AXIS_2, WRIST, UNREACHABLE), in the same order
+
+
+Roots = tuple[list[list[float]], "list[dict[str, str]] | None", np.ndarray, dict[str, str], list[tuple[str, ...]]]
+"""What a closed-form solver returns: the roots (motion values), their branch names (None: named from their frames),
+the point the branch names are seen from, the degenerate notes (note → case) and the notes of each root."""
+
+
+def _note(notes: dict[str, str], case: str, note: str) -> str:
+    notes[note] = case
+    return note
 
 
 # -- elementary transforms --------------------------------------------------------------------------
@@ -561,7 +582,7 @@ def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[f
     return result, aligned, flips
 
 
-def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[float]], list[dict[str, str]] | None, np.ndarray, set[str]]:
+def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     """Decoupling in plain floats (per target only a handful of numbers), the wrist's M for every arm solution in one batch.
 
     The branch names (:func:`_wrist_arm_branch`) follow from the same numbers, each seen from a convenient frame.
@@ -574,39 +595,44 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[
     p = _inverse_apply(plan.base, centre)
     n0, n1, n2 = plan.axis2
     t1_roots, t1_kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], s.height - n2 * p[2], tol)
-    notes: set[str] = set()
+    notes: dict[str, str] = {}
+    everywhere: tuple[str, ...] = ()  # the notes of every root
     if t1_kind == "free":
-        notes.add("wrist centre on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
+        everywhere = (_note(notes, SHOULDER, "wrist centre on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given"),)
     elif t1_kind == "double":
-        notes.add("wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
-    arms, arm_names = [], []
+        everywhere = (_note(notes, SHOULDER, "wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide"),)
+    arms, arm_names, arm_notes = [], [], []
     for t1 in t1_roots:
         c1, s1 = math.cos(t1), math.sin(t1)
         # from C_0's frame: z1 = k, o1 = 0, z2 = R_z(θ1) n, the wrist centre p
         shoulder = _side((c1 * n0 - s1 * n1) * p[1] - (s1 * n0 + c1 * n1) * p[0], "right", "left")
         p1 = _inverse_apply(plan.after1, (c1 * p[0] + s1 * p[1], c1 * p[1] - s1 * p[0], p[2]))  # seen from axis 2's frame
         pairs, kind = s.pair.solve(p1, tol)
+        these = everywhere
         if kind.startswith("double"):
-            notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide" if s.chain.kinds[2] == "R"
-                      else "the boom's two extensions coincide")
+            these += ((_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide") if s.chain.kinds[2] == "R"
+                       else _note(notes, BOOM, "the boom's two extensions coincide")),)
         if "free-a" in kind:
-            notes.add("wrist centre on axis 2: θ2 is free, one representative θ2 = 0 is given")
+            these += (_note(notes, AXIS_2, "wrist centre on axis 2: θ2 is free, one representative θ2 = 0 is given"),)
         for t2, v3 in pairs:
             arms.append([t1, t2, v3])
             arm_names.append((shoulder, _arm_side(plan, t2, p1)))
+            arm_notes.append(these)
     found: list[list[float]] = []
     names: list[dict[str, str]] = []
+    on: list[tuple[str, ...]] = []
     if arms:
         K3C3 = batch_end_poses(plan.arm_factors, np.array(arms))[:, :3, :3]  # R_0^3 C_3 of each arm solution
         Ms = (K3C3.transpose(0, 2, 1) @ (T[:3, :3] @ plan.tool_rotation_T)).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ
         key = "boom" if s.chain.kinds[2] == "P" else "elbow"
-        for arm, (shoulder, side), M in zip(arms, arm_names, Ms):
+        for arm, (shoulder, side), these, M in zip(arms, arm_names, arm_notes, Ms):
             angles, aligned, flips = _wrist_angles(M, plan.wrist)
             if aligned:
-                notes.add("s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given")
+                these += (_note(notes, WRIST, "s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given"),)
             found += [arm + [t4, t5, t6] for t4, t5, t6 in angles]
             names += [{"shoulder": shoulder, key: side, "wrist": _side(flip, "flip", "noflip")} for flip in flips]
-    return found, names, np.array(centre), notes
+            on += [these] * len(angles)
+    return found, names, np.array(centre), notes, on
 
 
 def _arm_side(plan: WristPlan, t2: float, p1: tuple[float, float, float]) -> str:
@@ -692,18 +718,20 @@ def _elbow_sides(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wris
     return ["singular" if length < 1e-12 else _side(value, "up", "down") for length, value in zip(size.tolist(), x.tolist())]
 
 
-def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[float]], None, np.ndarray, set[str]]:
+def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> Roots:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     k = np.array([0.0, 0.0, 1.0])
     point = _apply(T, s.point_in_tool)
     p = _apply(_inverse(C[0]), point)
     n = s.axis2
     t1_roots, t1_kind = cos_sin_roots(n[0] * p[0] + n[1] * p[1], n[0] * p[1] - n[1] * p[0], s.height - n[2] * p[2], tol)
-    notes: set[str] = set()
+    notes: dict[str, str] = {}
+    everywhere: tuple[str, ...] = ()
     if t1_kind == "free":
-        notes.add("axis 6's wrist point on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
+        everywhere = (_note(notes, SHOULDER, "axis 6's wrist point on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given"),)
     elif t1_kind == "double":
-        notes.add("axis 6's wrist point at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
+        everywhere = (_note(notes, SHOULDER, "axis 6's wrist point at the shoulder offset's distance from axis 1: the two shoulder solutions coincide"),)
+    on: list[tuple[str, ...]] = []
     axis6 = T[:3, :3] @ C[6][:3, :3].T @ k  # the direction of axis 6, base frame
     f, g = C[4][:3, :3].T @ k, C[5][:3, :3] @ k
     found = []
@@ -716,28 +744,30 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[floa
         axis2_in_tool = C[6][:3, :3] @ T[:3, :3].T @ before2[:3, 2]
         for t5 in t5_roots:
             m = C[5][:3, :3].T @ _rz(-t5)[:3, :3] @ (s.parallel_sign * f)  # axis 2 seen from the frame before Z_6
+            these = everywhere
 
             def axis4(t6: float, t5: float = t5, before2: np.ndarray = before2) -> tuple[np.ndarray, np.ndarray]:
                 after4 = T @ _inverse(_rz(t5) @ C[5] @ _rz(t6) @ C[6]) @ _inverse(C[4])
                 return after4, _apply(_inverse(before2), after4[:3, 3])  # the frame after Z_4, its origin seen from axis 2
 
             if math.hypot(m[0], m[1]) <= ALIGNED or math.hypot(axis2_in_tool[0], axis2_in_tool[1]) <= ALIGNED:
-                notes.add("s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative is given "
-                          "(θ6 = 0 unless that puts the point of axis 4 out of the arm's reach)")
+                these += (_note(notes, WRIST, "s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative is given "
+                                              "(θ6 = 0 unless that puts the point of axis 4 out of the arm's reach)"),)
                 t6 = _free_theta6(s.pair, lambda t6: axis4(t6)[1], tol)
             else:
                 t6 = _angle(m) - _angle(axis2_in_tool)
             after4, p4 = axis4(t6)
             pairs, kind = s.pair.solve(p4, tol)
             if kind.startswith("double"):
-                notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide")
+                these += (_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide"),)
             if "free-a" in kind:
-                notes.add("the point of axis 4 on axis 2: θ2 is free, one representative θ2 = 0 is given")
+                these += (_note(notes, AXIS_2, "the point of axis 4 on axis 2: θ2 is free, one representative θ2 = 0 is given"),)
             for t2, t3 in pairs:
                 before4 = before2 @ _rz(t2) @ C[2] @ _rz(t3) @ C[3]
                 N = before4[:3, :3].T @ after4[:3, :3]
                 found.append([t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6])
-    return found, None, point, notes
+                on.append(these)
+    return found, None, point, notes, on
 
 
 def _free_theta6(pair: TwoLink, point: Any, tolerance: float) -> float:
@@ -776,16 +806,17 @@ def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarr
     return [{"shoulder": a, "elbow": b, "wrist": c} for a, b, c in zip(shoulder, elbow, wrist)]
 
 
-def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], None, np.ndarray, set[str]]:
+def _solve_planar(s: Planar, T: np.ndarray) -> Roots:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     centre = _apply(T, s.centre_in_tool)
     p = _apply(_inverse(C[0]), centre)
     pairs, kind = s.pair.solve(p, tol)
-    notes = set()
+    notes: dict[str, str] = {}
+    these: tuple[str, ...] = ()
     if kind.startswith("double"):
-        notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide")
+        these += (_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide"),)
     if "free-a" in kind:
-        notes.add("target on axis 1 with the arm folded: θ1 is free, one representative θ1 = 0 is given")
+        these += (_note(notes, SHOULDER, "target on axis 1 with the arm folded: θ1 is free, one representative θ1 = 0 is given"),)
     found = []
     for t1, t2 in pairs:
         v = [t1, t2]
@@ -794,7 +825,7 @@ def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], None, np
             M = K2[:3, :3].T @ T[:3, :3] @ C[3][:3, :3].T
             v.append(math.atan2(M[1, 0], M[0, 0]))
         found.append(v)
-    return found, None, centre, notes
+    return found, None, centre, notes, [these] * len(found)
 
 
 def _planar_branches(s: Planar, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
@@ -1081,19 +1112,21 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
     solver, namer = _SOLVERS[type(structure)]
-    found, names, point, notes = solver(structure, T)
-    solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)))
+    found, names, point, notes, on = solver(structure, T)
+    solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)), on)
     if not solutions:
-        notes.add("unreachable: no configuration reaches this pose")
+        _note(notes, UNREACHABLE, "unreachable: no configuration reaches this pose")
     solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
-    return IKResult(tuple(solutions), "closed-form", structure.description, tuple(sorted(notes)))
+    ordered = tuple(sorted(notes))
+    return IKResult(tuple(solutions), "closed-form", structure.description, ordered, tuple(notes[note] for note in ordered))
 
 
 def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[float]], T: np.ndarray,
-                           names: list[dict[str, str]] | Any) -> list[IKSolution]:
+                           names: list[dict[str, str]] | Any, on: list[tuple[str, ...]]) -> list[IKSolution]:
     """The roots as solutions: joint values, one batched forward kinematics for the residuals, duplicates dropped.
 
-    ``names``: the branch names of the roots, or a function giving them from :func:`batch_axis_frames` of the solutions.
+    ``names``: the branch names of the roots, or a function giving them from :func:`batch_axis_frames` of the solutions;
+    ``on``: the degenerate notes of each root (a duplicate's go to the solution it duplicates).
     """
     if not found:
         return []
@@ -1109,12 +1142,19 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
     good = (residuals <= accept).tolist()  # a root not finite has no finite residual
     close = _duplicates(Q, None if factors.all_shiftable else factors.shiftable)
     kept: list[int] = []
+    notes = {}
     for i, ok in enumerate(good):
-        if ok and not any(close[i][j] for j in kept):
+        if not ok:
+            continue
+        same = next((j for j in kept if close[i][j]), None)
+        if same is None:
             kept.append(i)
+            notes[i] = on[i]
+        elif on[i]:
+            notes[same] = tuple(dict.fromkeys(notes[same] + on[i]))
     branches = names(frames[kept]) if frames is not None else [names[i] for i in kept]
     rows, values = Q.tolist(), residuals.tolist()
-    return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
+    return [IKSolution(tuple(rows[i]), branch, within[i], values[i], tuple(sorted(notes[i]))) for i, branch in zip(kept, branches)]
 
 
 def _residual(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> float:
@@ -1183,14 +1223,18 @@ def numeric_inverse_kinematics(arm: NumericRobot, T: np.ndarray, hint: Any = Non
             continue
         solutions.append(IKSolution(tuple(float(x) for x in q), {}, _within(arm, q), _residual(arm, q, T)))
     notes = () if solutions else ("no seed converged: the pose may be out of reach",)
-    return IKResult(tuple(solutions), "numeric", "no closed form for this structure: damped least squares from many seeds", notes)
+    return IKResult(tuple(solutions), "numeric", "no closed form for this structure: damped least squares from many seeds", notes,
+                    (UNREACHABLE,) * len(notes))
 
 
-def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None) -> dict[str, Any]:
+def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None, sets: SingularSets | None = None,
+                              unavailable: str | None = None) -> dict[str, Any]:
     """The answer of ``POST /api/ik`` and ``dhlab ik`` (docs/contract.md, 'Inverse kinematics'), plain JSON types.
 
     Exactly one of ``T`` (the target pose) and ``q`` (a configuration whose
     pose is the target; also the numeric method's first seed) is given.
+    ``sets``: the singular sets of the kinematics derivation, which ``degenerate_sets`` ties each degenerate case to
+    (:mod:`app.numeric.ik_sets`); without them ``unavailable`` says why.
 
     >>> from app.model import load_robot
     >>> from app.numeric.model import NumericRobot
@@ -1204,11 +1248,17 @@ def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None) -
         q = check_vector(q, arm.n, "q")
         T = arm.end_pose(q)
     result = inverse_kinematics(arm, T, hint=q)
-    return {
+    answer = {
         "T": check_pose(T).tolist(),
         "method": result.method,
         "structure": result.structure,
         "degenerate": list(result.degenerate),
+        "degenerate_sets": [],
         "solutions": [{"q": list(s.q), "branch": dict(s.branch), "within_limits": s.within_limits, "residual": s.residual}
                       for s in result.solutions],
     }
+    if result.degenerate:
+        from app.numeric.ik_sets import NOT_CONSULTED, name_degenerate
+
+        answer["degenerate_sets"] = name_degenerate(arm, result, sets, unavailable or NOT_CONSULTED)
+    return answer

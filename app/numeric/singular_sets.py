@@ -30,8 +30,9 @@ True
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import sympy
 
@@ -80,13 +81,15 @@ def split_description(description: str) -> tuple[str, str]:
 class SingularSets:
     """The singular sets of one robot with numeric parameter values."""
 
-    def __init__(self, sets: list[SingularSet], length: float = 1.0):
+    def __init__(self, sets: list[SingularSet], length: float = 1.0, status: str = "complete", unfinished: Sequence[str] = ()):
         self.sets = sets
         self.length = length
+        self.status = status  # the singularity analysis's: "complete", or "partial" (some factors not reached)
+        self.unfinished = tuple(unfinished)  # in words, what it did not reach
 
     @classmethod
     def from_derivation(cls, robot: Robot, singularity: Mapping[str, Any], parameters: Mapping[str, float] | None = None,
-                        length: float = 1.0) -> "SingularSets":
+                        length: float = 1.0) -> SingularSets:
         """From the ``singularity`` part of a /api/kinematics answer (factors and conditions, in order);
         ``length`` is the L that scales prismatic coordinates (the robot's characteristic length)."""
         values = {**robot.parameters, **(parameters or {})}
@@ -113,7 +116,7 @@ class SingularSets:
                 unit=unit,
                 scale=scale,
             ))
-        return cls(sets, length)
+        return cls(sets, length, singularity.get("status", "complete"), singularity.get("unfinished", ()))
 
     def nearest(self, q: Sequence[float], within: float = WARNING_DISTANCE) -> dict[str, Any] | None:
         """The nearest singular set within ``within`` (joint-space distance), for the banner; None if none."""
@@ -135,3 +138,8 @@ class SingularSets:
             "distance_unit": singular_set.unit,
             "severity": max(0.0, 1.0 - distance / within),
         }
+
+    def vanishing(self, q: Sequence[float], within: float) -> list[int]:
+        """The indices of the sets within ``within`` of q (joint-space distance, as :meth:`nearest`), nearest first."""
+        distances = [(singular_set.distance(q)[1], index) for index, singular_set in enumerate(self.sets)]
+        return [index for distance, index in sorted(distances) if distance <= within]
