@@ -5,8 +5,12 @@ and computes the numbers), written with the robot's DH cells kept symbolic:
 the wrist centre o_c = o + R c, the shoulder equation A cos θ1 + B sin θ1 = C,
 the law of cosines for the elbow, θ2, and the wrist's Euler angles from
 R_3^6 = (R_0^3)ᵀ R, each step as LaTeX like the other derivations, with the
-sets where a formula degenerates named.  An arm without a closed form gets one
-step saying so.
+sets where a formula degenerates named.  Given the kinematics derivation's
+singularity analysis, the step of each degenerate case also says which of its
+singular sets that case is ("this is the wrist singularity s_5 = 0 found in the
+kinematics derivation"), as :mod:`app.numeric.ik_sets` computes it; without it,
+the step says that the analysis was not available.  An arm without a closed form
+gets one step saying so.
 
 >>> from app.model import load_robot
 >>> steps = inverse_kinematics_steps(load_robot("articulated-6r-spherical-wrist"))
@@ -27,9 +31,19 @@ import sympy
 
 from app.model.robot import Robot
 from app.numeric.evaluate import compiled_robot
-from app.numeric.ik_closed import ParallelAxes, Planar, SphericalWrist, structure_of
+from app.numeric.ik_closed import (
+    AXIS_2,
+    BOOM,
+    ELBOW,
+    SHOULDER,
+    WRIST,
+    ParallelAxes,
+    Planar,
+    SphericalWrist,
+    structure_of,
+)
 from app.symbolic.kinematics import rot_x, rot_z, trans_x, trans_z
-from app.symbolic.notation import Notation
+from app.symbolic.notation import Notation, text_latex
 
 _ELEMENTARY = {"Rz": rot_z, "Rx": rot_x, "Tz": trans_z, "Tx": trans_x}
 E_Z = sympy.Matrix([0, 0, 1])
@@ -253,16 +267,67 @@ def planar_steps(robot: Robot) -> list[dict]:
     return steps
 
 
-def inverse_kinematics_steps(robot: Robot) -> list[dict]:
-    """The derivation as steps ({title, latex}); one step naming the method when there is no closed form here."""
-    structure = structure_of(compiled_robot(robot))
+# the step whose formula each degenerate case is about (the start of its title), per structure
+_CASE_STEPS = {
+    SphericalWrist: {SHOULDER: "Shoulder: θ1", ELBOW: "Elbow: θ3", BOOM: "Boom: d3", AXIS_2: "θ2", WRIST: "θ5, θ4, θ6"},
+    ParallelAxes: {SHOULDER: "Shoulder: θ1", WRIST: "θ6:", ELBOW: "Elbow: θ3", AXIS_2: "θ2 and θ4"},
+    Planar: {ELBOW: "Elbow: θ2", SHOULDER: "θ1"},
+}
+_CASES = {SHOULDER: "θ1's two roots meet or θ1 is free", ELBOW: "D = ±1, elbow up = elbow down", BOOM: "d3's two roots meet",
+          AXIS_2: "the arm's point on axis 2, θ2 is free", WRIST: "s5 = 0"}
+NOT_GIVEN = "the kinematics derivation's singularity analysis was not given to these steps"
+
+
+def inverse_kinematics_steps(robot: Robot, singularity: dict | None = None, unavailable: str | None = None) -> list[dict]:
+    """The derivation as steps ({title, latex}); one step naming the method when there is no closed form here.
+
+    ``singularity``: the ``singularity`` part of the robot's kinematics derivation, whose singular sets each degenerate
+    case's step names; without it ``unavailable`` (or a default) says why they are not named.
+    """
+    arm = compiled_robot(robot)
+    structure = structure_of(arm)
     if isinstance(structure, Planar):
-        return planar_steps(robot)
-    if isinstance(structure, ParallelAxes):
-        return parallel_axes_steps(robot)
-    if not isinstance(structure, SphericalWrist):
+        steps = planar_steps(robot)
+    elif isinstance(structure, ParallelAxes):
+        steps = parallel_axes_steps(robot)
+    elif isinstance(structure, SphericalWrist):
+        steps = spherical_wrist_steps(robot)
+    else:
         text = "\\text{No closed form for this structure: damped least squares from many seeds (POST /api/ik).}"
         return [_step("Inverse kinematics", text)]
+    return _name_singular_sets(steps, robot, arm, structure, singularity, unavailable or NOT_GIVEN)
+
+
+def _name_singular_sets(steps: list[dict], robot: Robot, arm: Any, structure: Any, singularity: dict | None, unavailable: str) -> list[dict]:
+    """Each degenerate case's step, with the singular sets of the kinematics derivation it arises on (app.numeric.ik_sets)."""
+    from app.numeric.ik_sets import case_sets, sets_of
+
+    sets = None if singularity is None else sets_of(robot, arm, singularity)
+    found = {} if sets is None else case_sets(arm, sets)
+    incomplete = "" if sets is None or sets.status == "complete" else f" (the singularity analysis is {sets.status})"
+    boom = isinstance(structure, SphericalWrist) and structure.chain.kinds[2] == "P"
+    for case, title in _CASE_STEPS[type(structure)].items():
+        if case == (ELBOW if boom else BOOM):
+            continue
+        step = next((step for step in steps if step["title"].startswith(title)), None)
+        if step is None:  # pragma: no cover - every structure's steps have these titles
+            continue
+        label = text_latex(f"({'the target point on axis 1, θ1 is free' if isinstance(structure, Planar) and case == SHOULDER else _CASES[case]}: ")
+        if sets is None:
+            text = label + text_latex(f"which singular set of the kinematics derivation this is, is not known: {unavailable})")
+        elif found.get(case):
+            named = [sets.sets[index] for index in found[case]]
+            text = (label + "\\text{this is the }" + "\\text{ or the }".join(
+                text_latex(s.title) + "\\; " + (f"{s.factor_latex} = 0" if s.factor_latex else s.condition_latex) for s in named)
+                + "\\text{ found in the kinematics derivation)}")
+        else:
+            text = label + text_latex(f"no singular set of the kinematics derivation gives it at its generic points{incomplete})")
+        step["latex"] += "\\quad" + text
+    return steps
+
+
+def spherical_wrist_steps(robot: Robot) -> list[dict]:
+    """Six axes, a spherical wrist after an elbow or a boom: the wrist centre, θ1, the elbow (or boom), θ2, the wrist."""
     C, v, offsets = symbolic_chain(robot)
     notation = Notation(v, robot.numbers)
     latex = notation.latex

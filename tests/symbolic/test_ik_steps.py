@@ -10,6 +10,7 @@ import pytest
 import sympy
 
 from app.model import load_robot
+from app.symbolic.derivation import derive_kinematics
 from app.symbolic.ik_steps import (
     arm_coefficients,
     inverse_kinematics_steps,
@@ -139,3 +140,24 @@ def test_the_ur_steps_hold_at_the_numbers_of_an_independent_forward_kinematics(n
         u = parts["forearm"]
         theta2 = math.atan2(y4, x4) - math.atan2(number(u[1]), number(u[0]))
         assert math.remainder(theta2 - q[1], 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+
+
+@pytest.mark.parametrize(("name", "expected"), [
+    ("puma560", {"Shoulder: θ1": "shoulder singularity", "Elbow: θ3": "elbow singularity", "θ5, θ4, θ6": "wrist singularity"}),
+    ("ur5e", {"Shoulder: θ1": "shoulder singularity", "θ6:": "wrist singularity", "Elbow: θ3": "elbow singularity"}),
+    ("stanford", {"Shoulder: θ1": "singular configuration}\\; s_{2} = 0", "Boom: d3": "singular configuration}\\; q_{3} = 0",
+                  "θ5, θ4, θ6": "wrist singularity}\\; s_{5} = 0"}),
+    ("articulated-6r-spherical-wrist", {"Shoulder: θ1": "shoulder singularity}\\; a_{2} c_{2} + a_{3} c_{23} = 0",
+                                        "Elbow: θ3": "elbow singularity}\\; s_{3} = 0", "θ5, θ4, θ6": "wrist singularity"}),
+    ("planar-2r", {"Elbow: θ2": "elbow singularity}\\; s_{2} = 0"}),
+    ("planar-3r", {"Elbow: θ2": "elbow singularity}\\; s_{2} = 0"}),
+])
+def test_each_degenerate_case_names_the_singular_set_of_the_kinematics_derivation(name, expected):
+    robot = load_robot(name)
+    steps = inverse_kinematics_steps(robot, derive_kinematics(robot)["singularity"])
+    for title, words in expected.items():
+        latex = next(step["latex"] for step in steps if step["title"].startswith(title))
+        assert "\\text{this is the }\\text{" + words in latex and "found in the kinematics derivation" in latex, latex
+    unknown = inverse_kinematics_steps(robot, None, "the derivation did not finish within 20 s")
+    latex = next(step["latex"] for step in unknown if step["title"].startswith(next(iter(expected))))
+    assert "is not known: the derivation did not finish within 20 s" in latex and "this is the" not in latex
