@@ -294,19 +294,34 @@ def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, 
             raise UsageError(f"--T needs 16 numbers (a 4 × 4 matrix row by row) or 12 (its first three rows), got {len(T)}")
         T = [T[0:4], T[4:8], T[8:12], T[12:16] if len(T) == 16 else [0.0, 0.0, 0.0, 1.0]]
     try:
-        answer = inverse_kinematics_answer(compiled_robot(robot), T=T, q=q)
+        arm = compiled_robot(robot)
+        answer = inverse_kinematics_answer(arm, T=T, q=q)
     except ValueError as error:
         raise UsageError(str(error)) from None
+    singularity = None
+    if any(entry["status"] == "unavailable" for entry in answer["degenerate_sets"]) or (steps and answer["method"] == "closed-form"):
+        singularity = _singularity_of(robot)
+    if singularity is not None and answer["degenerate_sets"]:
+        from app.numeric.metrics import home_configuration
+        from app.numeric.singular_sets import SingularSets
+
+        sets = SingularSets.from_derivation(robot, singularity, length=arm.characteristic_length(home_configuration(arm.compiled)))
+        answer = inverse_kinematics_answer(arm, T=T, q=q, sets=sets)
     if steps:
         from app.symbolic.ik_steps import inverse_kinematics_steps
 
-        answer["steps"] = inverse_kinematics_steps(robot)
+        answer["steps"] = inverse_kinematics_steps(robot, singularity)
     if output_format == "json":
         return json.dumps(answer, indent=2)
     count = len(answer["solutions"])
     out = [f"{robot.name}: {count} solution{'s' if count != 1 else ''} ({answer['method']}: {answer['structure']})",
            "target T0^n =", _numbers_text(answer["T"])]
-    out += [f"degenerate: {note}" for note in answer["degenerate"]]
+    for entry in answer["degenerate_sets"]:
+        out.append(f"degenerate: {entry['note']}")
+        if entry["singular_sets"]:
+            out += [f"  this is the {s['title']} {s['condition_latex']} of the kinematics derivation" for s in entry["singular_sets"]]
+        elif entry["case"] != "unreachable":
+            out.append(f"  (no singular set named: {entry['reason']})")
     for k, solution in enumerate(answer["solutions"], start=1):
         branch = ", ".join(f"{key} {value}" for key, value in solution["branch"].items())
         flags = "" if solution["within_limits"] else "  OUTSIDE the joint limits"
@@ -317,10 +332,23 @@ def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, 
     return "\n".join(out)
 
 
+SETS_BUDGET = 20.0  # s: the singularity analysis that names the singular sets of a degenerate IK target stops by then
+
+
+def _singularity_of(robot) -> dict | None:
+    """The ``singularity`` part of the robot's kinematics derivation (in this process, the analysis within SETS_BUDGET)."""
+    from app.symbolic.derivation import derive_staged
+
+    return derive_staged("kinematics", robot, SETS_BUDGET)["singularity"]
+
+
 def _ik_steps_text(robot, output_format: str, steps: list[dict] | None = None) -> str:
+    from app.numeric.evaluate import compiled_robot
+    from app.numeric.ik_closed import structure_of
     from app.symbolic.ik_steps import inverse_kinematics_steps
 
-    steps = inverse_kinematics_steps(robot) if steps is None else steps
+    if steps is None:
+        steps = inverse_kinematics_steps(robot, _singularity_of(robot) if structure_of(compiled_robot(robot)) is not None else None)
     if output_format == "json":
         return json.dumps({"steps": steps}, indent=2)
     return "\n".join(f"{step['title']}:\n  {step['latex']}" for step in steps)
@@ -382,7 +410,11 @@ def command_export(robot_source: str, output_format: str, output: str | None, dy
 
 def command_convert(robot_source: str, to: str, output_format: str) -> str:
     from app.model.yaml_io import write_yaml
-    from app.symbolic.conventions import ConversionError, convert_convention, conversion_answer
+    from app.symbolic.conventions import (
+        ConversionError,
+        conversion_answer,
+        convert_convention,
+    )
 
     robot = load_robot(robot_source)
     try:

@@ -13,7 +13,7 @@ from app.model import load_robot
 
 
 def run(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True, text=True, timeout=timeout, check=False)
 
 
 def test_robots_lists_every_builtin():
@@ -133,7 +133,8 @@ def test_a_bad_setting_is_one_line_naming_the_variable(variable, value, accepts)
     import os
 
     env = {**os.environ, variable: value}
-    result = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", "0"], capture_output=True, text=True, timeout=60, env=env)
+    result = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", "0"], capture_output=True, text=True, timeout=60, env=env,
+                            check=False)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"dhlab: {variable}={value!r}") and accepts in lines[0], result.stderr
@@ -164,9 +165,17 @@ def test_ik_mistakes_are_one_line_and_exit_2(args, message):
     assert result.returncode == 2 and message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
 
 
+def test_ik_names_the_singular_set_of_a_degenerate_target():
+    result = run("ik", "planar-2r", "--q", "0.4,0")  # stretched: one solution, on the elbow singularity s2 = 0
+    assert result.returncode == 0, result.stderr
+    assert "1 solution " in result.stdout and "degenerate: D = ±1" in result.stdout
+    assert "this is the elbow singularity s_{2} = 0" in result.stdout and "of the kinematics derivation" in result.stdout
+
+
 def test_ik_steps_print_the_derivation_in_the_robots_symbols():
     result = run("ik", "articulated-6r-spherical-wrist", "--steps")
     assert result.returncode == 0, result.stderr
     assert "Kinematic decoupling: the wrist centre" in result.stdout and "2 a_{2} a_{3}" in result.stdout
+    assert "this is the }\\text{wrist singularity}\\; s_{5} = 0\\text{ found in the kinematics derivation" in result.stdout
     both = json.loads(run("ik", "puma560", "--q", "0.3,-0.4,0.5,0.6,0.7,0.8", "--steps", "--format", "json").stdout)
     assert len(both["solutions"]) == 8 and both["steps"][0]["title"] == "Kinematic decoupling: the wrist centre"
