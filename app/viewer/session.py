@@ -27,6 +27,10 @@ by :meth:`PageSession.handle` with the reply to send back:
   pose at q), which of them is q itself (``current``), and each other one drawn
   as a translucent ghost arm (:mod:`app.viewer.ghosts`); a click on a ghost
   pushes ``ik_pick`` with its index and q; ``"show": false`` removes the ghosts.
+  Each degenerate case names the singular set of the kinematics derivation it is
+  (``degenerate_sets``, :mod:`app.numeric.ik_sets`, the same sets as the banner);
+  while the derivation has not arrived they are ``unavailable``, and when it
+  arrives a fresh ``ik_solutions`` is pushed (with ``"refresh": true``).
 
 Dragging the tool gizmo in the 3D view runs damped least squares
 (:mod:`app.numeric.ik`) and pushes an ``ik`` message with the new q.
@@ -44,7 +48,8 @@ import math
 import threading
 import time
 import weakref
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -59,6 +64,7 @@ from app.viewer.ghosts import SolutionGhosts, drawn_solution
 from app.viewer.scene import ArmScene, workspace_color_top
 
 Push = Callable[[dict[str, Any]], None]
+SETS_PENDING = "the kinematics derivation's singular sets have not arrived yet (they are named when it does)"
 CAMERA_REPORT_INTERVAL = 0.1  # s: camera reports to the page at most 10 a second
 
 
@@ -188,15 +194,21 @@ class PageSession:
                     self.ghosts.clear()
                 return {"shown": False}
             arm, q, target = self.arm, [float(v) for v in self.q], self.ik_target
-        # milliseconds in closed form, up to a second for the numeric seeds: outside the lock (viser's drags go on)
-        answer = inverse_kinematics_answer(arm, T=target) if target is not None else inverse_kinematics_answer(arm, q=q)
-        with self._lock:
-            if self.arm is not arm or not self.ik_shown:
-                return None
-            current = drawn_solution(arm, list(self.q), [s["q"] for s in answer["solutions"]])
-            self.ik_answer = {**answer, "current": current, "target": "gizmo" if target is not None else "q"}
-            self._draw_ghosts()
-            return {"shown": True, **self.ik_answer}
+            sets = self.singular_sets
+        while True:
+            # milliseconds in closed form, up to a second for the numeric seeds: outside the lock (viser's drags go on)
+            tie = {"sets": sets, "unavailable": None if sets is not None else SETS_PENDING}
+            answer = inverse_kinematics_answer(arm, T=target, **tie) if target is not None else inverse_kinematics_answer(arm, q=q, **tie)
+            with self._lock:
+                if self.arm is not arm or not self.ik_shown:
+                    return None
+                if self.singular_sets is not sets and answer["degenerate_sets"]:  # the derivation's sets arrived meanwhile
+                    sets = self.singular_sets  # (and set_singularity saw no answer to refresh): name them
+                    continue
+                current = drawn_solution(arm, list(self.q), [s["q"] for s in answer["solutions"]])
+                self.ik_answer = {**answer, "current": current, "target": "gizmo" if target is not None else "q"}
+                self._draw_ghosts()
+                return {"shown": True, **self.ik_answer}
 
     def _draw_ghosts(self) -> None:
         if self.ghosts is None or self.ik_answer is None:
@@ -226,7 +238,14 @@ class PageSession:
             if robot is not self.robot:
                 return None
             self.singular_sets = sets
-            return self._numbers_message(evaluate(self.robot, self.q, self.qd, self.qdd))
+            numbers = self._numbers_message(evaluate(self.robot, self.q, self.qd, self.qdd))
+            waiting = self.ik_shown and self.ik_answer is not None and any(
+                entry["status"] == "unavailable" for entry in self.ik_answer["degenerate_sets"])
+        if waiting:  # the degenerate cases listed can now name their singular sets
+            reply = self.show_ik_solutions(True)
+            if reply is not None:
+                self.push({"type": "ik_solutions", "refresh": True, **reply})
+        return numbers
 
     # -- the numbers, the banner and the scene -----------------------------------------------------
     def _numbers_message(self, numbers: dict[str, Any]) -> dict[str, Any]:
@@ -342,8 +361,8 @@ class PageSession:
 
 
 _shared_lock = threading.Lock()
-_homes: "weakref.WeakKeyDictionary[Any, tuple[float, ...]]" = weakref.WeakKeyDictionary()
-_sets: "weakref.WeakKeyDictionary[Any, dict[str, SingularSets]]" = weakref.WeakKeyDictionary()
+_homes: weakref.WeakKeyDictionary[Any, tuple[float, ...]] = weakref.WeakKeyDictionary()
+_sets: weakref.WeakKeyDictionary[Any, dict[str, SingularSets]] = weakref.WeakKeyDictionary()
 SETS_PER_ARM = 4  # derivations remembered per compiled arm (one, unless its cache entry changes)
 
 
@@ -367,7 +386,7 @@ def singular_sets_of(robot: Robot, arm: Any, singularity: dict[str, Any]) -> Sin
     with _shared_lock:
         sets = _sets.get(arm, {}).get(key)
     if sets is None:
-        sets = SingularSets.from_derivation(robot, singularity, length=arm.characteristic_length(home_of(arm)))
+        sets = SingularSets.from_derivation(robot, singularity, arm.parameters, length=arm.characteristic_length(home_of(arm)))
         with _shared_lock:
             known = _sets.setdefault(arm, {})
             if len(known) >= SETS_PER_ARM:

@@ -9,7 +9,7 @@
 import {postJSON} from "./api.js";
 import {h} from "./dom.js";
 import {formatBrief, formatNumber} from "./format.js";
-import {renderDisplay} from "./math.js";
+import {renderDisplay, renderInline} from "./math.js";
 import {canonicalJSON} from "./state.js";
 
 const REFRESH_MS = 120;  // after the last move (slider, drag): ask for the solutions at the new target
@@ -64,13 +64,27 @@ export function createIkSolutionsView({toggle, panel}, page) {
       h("strong", {}, `${count} solution${count === 1 ? "" : "s"}`), ` for ${target}`,
       h("span", {class: "ik-method"}, ` · ${message.method}: ${message.structure}`));
     const notes = message.degenerate.length
-      ? h("ul", {class: "ik-degenerate", "aria-live": "polite"}, message.degenerate.map((note) => h("li", {}, note)))
+      ? h("ul", {class: "ik-degenerate", "aria-live": "polite"},
+        message.degenerate.map((note, i) => noteItem(note, message.degenerate_sets?.[i])))
       : null;
     const rows = message.solutions.map((solution, index) => solutionRow(solution, index, index === message.current, joints));
     const list = h("ol", {class: "ik-list"}, rows);
     panel.replaceChildren(head, ...(notes ? [notes] : []), list,
       h("p", {class: "panel-hint"}, count > 1 ? "Each other solution is a violet ghost in the 3D view; click one (here or its ghost) to take it." : ""),
       steps.element);
+  }
+
+  /** A degenerate note and the singular set of the kinematics derivation it is (the set the banner names there). */
+  function noteItem(note, entry) {
+    if (!entry || entry.case === "unreachable") return h("li", {}, note);
+    if (!entry.singular_sets.length) return h("li", {}, note, h("span", {class: "ik-set unnamed"}, ` (${entry.reason})`));
+    const named = [];
+    entry.singular_sets.forEach((set, k) => {
+      const condition = h("span", {class: "ik-set-condition"});
+      renderInline(set.factor_latex ? `${set.factor_latex} = 0` : set.condition_latex, condition);
+      named.push(k ? " or the " : "this is the ", h("strong", {}, set.title), " ", condition);
+    });
+    return h("li", {}, note, h("span", {class: "ik-set"}, " — ", ...named, " found in the kinematics derivation"));
   }
 
   function solutionRow(solution, index, current, joints) {

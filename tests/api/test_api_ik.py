@@ -86,3 +86,36 @@ def test_steps_come_from_the_worker_pool_in_the_robots_symbols(client):
     assert titles[0] == "Kinematic decoupling: the wrist centre" and "Elbow: θ3 by the law of cosines" in titles
     assert "2 a_{2} a_{3}" in " ".join(step["latex"] for step in answer["steps"])
     assert "steps" not in client.post("/api/ik", json={"robot": "planar-2r", "q": [0.1, 0.2]}).json()
+
+
+def test_a_degenerate_target_names_the_singular_set_of_the_kinematics_derivation(client):
+    # q5 = 0 (axes 4 and 6 aligned): the wrist case is the set /api/kinematics calls the wrist singularity
+    kinematics = client.post("/api/kinematics", json={"robot": "puma560"}).json()["singularity"]
+    wrist = next(c for f, c in zip(kinematics["factors"], kinematics["conditions"]) if f["expr"] == "sin(q5)")
+    q = [0.3, -0.4, 0.5, 0.6, 0.0, 0.8]
+    answer = client.post("/api/ik", json={"robot": "puma560", "q": q}).json()
+    reference = Reference(load_robot("puma560"))
+    T = reference.frames(q)[-1]
+    assert len(answer["solutions"]) == 7 and all(np.abs(reference.frames(s["q"])[-1] - T).max() < 1e-9 for s in answer["solutions"])
+    (entry,) = answer["degenerate_sets"]
+    assert entry["note"] == answer["degenerate"][0] and entry["case"] == "wrist" and entry["status"] == "named"
+    (named,) = entry["singular_sets"]
+    assert named["title"] == wrist["description"].split(": ")[0] == "wrist singularity"
+    assert named["condition_latex"] == wrist["latex"] and named["description"] == wrist["description"].split(": ", 1)[1]
+    assert [answer["solutions"][i]["branch"]["wrist"] for i in entry["solutions"]] == ["singular"]
+    assert client.post("/api/ik", json={"robot": "puma560", "q": [0.3, -0.4, 0.5, 0.6, 0.7, 0.8]}).json()["degenerate_sets"] == []
+
+
+def test_a_parameter_override_is_tied_with_its_own_values(client):
+    answer = client.post("/api/ik", json={"robot": "planar-2r", "q": [0.2, 0.0], "parameters": {"l2": 0.3}}).json()
+    (entry,) = answer["degenerate_sets"]
+    assert len(answer["solutions"]) == 1 and entry["case"] == "elbow"
+    assert [s["title"] for s in entry["singular_sets"]] == ["elbow singularity"]
+
+
+def test_the_steps_name_the_singular_set_of_each_degenerate_case(client):
+    steps = client.post("/api/ik", json={"robot": "puma560", "q": [0.3, -0.4, 0.5, 0.6, 0.7, 0.8], "steps": True}).json()["steps"]
+    wrist = next(step for step in steps if step["title"].startswith("θ5, θ4, θ6"))["latex"]
+    assert "this is the }\\text{wrist singularity}\\; s_{5} = 0\\text{ found in the kinematics derivation" in wrist
+    elbow = next(step for step in steps if step["title"].startswith("Elbow"))["latex"]
+    assert "elbow singularity}\\; 0.0203 s_{3} + 0.4318 c_{3} = 0" in elbow

@@ -65,8 +65,10 @@ def receive_until(ws, predicate, timeout: float = RECEIVE_TIMEOUT, limit: int = 
 
 
 def is_push(message: dict) -> bool:
-    """A message the server sends on its own: the viewer's state, or the banner refreshed once the derivation is
-    known (``seq`` None, or ``refresh`` true with the last state's seq)."""
+    """A message the server sends on its own: the viewer's state, the banner refreshed once the derivation is
+    known (``seq`` None, or ``refresh`` true with the last state's seq), or the IK solutions refreshed then."""
+    if message["type"] == "ik_solutions":
+        return bool(message.get("refresh"))
     return message["type"] == "viewer" or (message["type"] == "numbers" and (message.get("seq") is None or bool(message.get("refresh"))))
 
 
@@ -264,7 +266,7 @@ def test_nan_literals_are_not_json(client, constant):
     with client.websocket_connect("/ws/session") as ws:
         hello(ws)
         set_robot(ws, "planar-2r")
-        send(ws, '{"type": "state", "seq": 4, "q": [0.1, %s]}' % constant)
+        send(ws, f'{{"type": "state", "seq": 4, "q": [0.1, {constant}]}}')
         assert_problem(reply_to(ws), 400, ["body"])
         assert_alive(ws)
 
@@ -454,9 +456,9 @@ def test_the_6r_wrist_banner_is_named_after_the_derivation(client):
 
 
 def test_relay_with_an_unknown_session_closes_with_4404(client):
-    with pytest.raises(WebSocketDisconnect) as closed:
-        with client.websocket_connect("/viser-ws/0123456789abcdef0123456789abcdef", subprotocols=[f"viser-v{viser.__version__}"]):
-            pass
+    with pytest.raises(WebSocketDisconnect) as closed, client.websocket_connect(
+            "/viser-ws/0123456789abcdef0123456789abcdef", subprotocols=[f"viser-v{viser.__version__}"]):
+        pass
     assert closed.value.code == 4404
 
 

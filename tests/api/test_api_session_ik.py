@@ -17,6 +17,7 @@ from .test_api_session import (  # noqa: F401 (client: the fixture)
     assert_problem,
     client,
     hello,
+    receive_until,
     reply_to,
     send,
     set_robot,
@@ -55,4 +56,26 @@ def test_ik_solutions_before_a_robot_and_a_bad_show_are_problems(client):  # noq
         set_robot(ws, "planar-2r")
         send(ws, {"type": "ik_solutions", "show": "yes"})
         assert_problem(reply_to(ws), 422, ["show"])
+        assert_alive(ws)
+
+
+def test_a_stretched_planar_2r_names_the_elbow_singularity_the_banner_names(client):  # noqa: F811
+    # q2 = 0: the two elbows are one solution, and its degenerate case is the banner's singular set, once the
+    # kinematics derivation has arrived (before that the case says it is not known yet, then a refresh names it)
+    with client.websocket_connect("/ws/session") as ws:
+        hello(ws)
+        set_robot(ws, "planar-2r")
+        state(ws, [0.3, 0.0])
+        send(ws, {"type": "ik_solutions", "show": True})
+        reply = reply_to(ws)
+        assert reply["type"] == "ik_solutions" and len(reply["solutions"]) == 1 and len(reply["degenerate_sets"]) == 1
+        if reply["degenerate_sets"][0]["status"] == "unavailable":
+            assert "not arrived" in reply["degenerate_sets"][0]["reason"]
+            reply = receive_until(ws, lambda m: m["type"] == "ik_solutions" and m.get("refresh"))[-1]
+        entry = reply["degenerate_sets"][0]
+        assert entry["case"] == "elbow" and entry["status"] == "named" and entry["solutions"] == [0]
+        assert [s["title"] for s in entry["singular_sets"]] == ["elbow singularity"]
+        assert entry["singular_sets"][0]["condition_latex"].startswith("s_{2} = 0")
+        banner = state(ws, [0.3, 0.0], seq=2)["singularity"]  # the banner at the same configuration, sets known now
+        assert banner["title"] == "elbow singularity" and banner["condition_latex"] == entry["singular_sets"][0]["condition_latex"]
         assert_alive(ws)

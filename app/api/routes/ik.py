@@ -1,7 +1,13 @@
-"""POST /api/ik: every solution of the inverse kinematics at a target pose (app.numeric.ik_closed)."""
+"""POST /api/ik: every solution of the inverse kinematics at a target pose (app.numeric.ik_closed).
+
+A target on a degenerate set also gets, for each degenerate case, the singular set of the kinematics derivation it is
+(``degenerate_sets``, app.numeric.ik_sets): the derivation is taken from the cache or the job deriving it, waited for
+at most :data:`SETS_WAIT` seconds (it goes on in the workers after that, so asking again names the sets).
+"""
 
 from __future__ import annotations
 
+import asyncio
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Request
@@ -16,8 +22,10 @@ from app.model.robot import Robot
 from app.numeric.evaluate import compiled_robot
 from app.numeric.ik_closed import inverse_kinematics_answer
 from app.symbolic.ik_steps import inverse_kinematics_steps
+from app.viewer.session import singular_sets_of
 
 router = APIRouter(prefix="/api", tags=["evaluate"])
+SETS_WAIT = 5.0  # s: how long a degenerate target's answer waits for the kinematics derivation's singular sets
 
 Row = Annotated[list[Number], Field(min_length=4, max_length=4)]
 
@@ -42,19 +50,37 @@ class IKSolutionModel(BaseModel):
     residual: float = Field(description="‖[Δp; Δφ]‖ over the robot's task rows at this q, by forward kinematics (m, rad)")
 
 
+class IKSingularSet(BaseModel):
+    title: str = Field(description="as the page's banner names it, e.g. 'wrist singularity'")
+    description: str
+    condition_latex: str
+    factor_latex: str
+
+
+class IKDegenerateCase(BaseModel):
+    note: str = Field(description="the note of `degenerate` this entry is about (same order)")
+    case: Literal["shoulder", "elbow", "boom", "axis 2", "wrist", "unreachable"] = Field(description="the formula that degenerates")
+    solutions: list[int] = Field(description="indices of the solutions that represent this case's reduced family")
+    singular_sets: list[IKSingularSet] = Field(description="the singular sets of the kinematics derivation this case is")
+    status: Literal["named", "none", "unavailable"]
+    reason: str | None = Field(description="why no set is named (null when one is)")
+
+
 class IKResponse(BaseModel):
     T: list[list[float]]
     method: Literal["closed-form", "numeric"]
     structure: str
     degenerate: list[str] = Field(description="one note per degenerate set the target lies on (empty in general position)")
+    degenerate_sets: list[IKDegenerateCase] = Field(description="for each note of `degenerate`, the singular set of the kinematics derivation it is")
     solutions: list[IKSolutionModel]
     steps: list[Step] | None = Field(default=None, description="with \"steps\": true: the derivation (app.symbolic.ik_steps)")
 
 
-def _solve(robot: Robot, body: IKRequest) -> dict[str, Any]:
+def _solve(robot: Robot, body: IKRequest, singularity: dict[str, Any] | None = None, unavailable: str | None = None) -> dict[str, Any]:
     try:
         arm = compiled_robot(robot, body.parameters)
-        return inverse_kinematics_answer(arm, T=body.T, q=body.q)
+        sets = None if singularity is None else singular_sets_of(robot, arm, singularity)
+        return inverse_kinematics_answer(arm, T=body.T, q=body.q, sets=sets, unavailable=unavailable)
     except ValueError as error:
         where = "T" if body.T is not None and str(error).startswith("T") else "q" if body.q is not None and str(error).startswith("q") else "body"
         raise ProblemError(422, str(error), [{"loc": [where], "msg": str(error)}]) from None
@@ -70,8 +96,26 @@ async def inverse_kinematics(body: IKRequest, request: Request) -> JSONResponse:
         message = "give exactly one of T (the target pose) and q (a configuration whose pose is the target)"
         raise ProblemError(422, message, [{"loc": ["body"], "msg": message}])
     answer = await run_in_threadpool(_solve, robot, body)  # milliseconds (closed form) to a second (numeric seeds)
+    degenerate = any(entry["status"] == "unavailable" for entry in answer["degenerate_sets"])
+    singularity, unavailable = (await _singularity(request, robot)) if degenerate or body.steps else (None, None)
+    if degenerate:
+        answer = await run_in_threadpool(_solve, robot, body, singularity, unavailable)  # again, tied to the singular sets
     if body.steps:
         service = request.app.state.derivations
         limit = service.settings.derive_timeout
-        answer["steps"] = await service.run_task("ik-steps", inverse_kinematics_steps, (robot,), limit, "the inverse-kinematics steps")
+        answer["steps"] = await service.run_task("ik-steps", inverse_kinematics_steps, (robot, singularity, unavailable), limit,
+                                                 "the inverse-kinematics steps")
     return JSONResponse(answer)
+
+
+async def _singularity(request: Request, robot: Robot) -> tuple[dict[str, Any] | None, str | None]:
+    """The ``singularity`` part of the robot's kinematics derivation (from the cache or the job deriving it, at most
+    :data:`SETS_WAIT` s), or None and why not."""
+    try:
+        derivation = await asyncio.wait_for(request.app.state.derivations.derive("kinematics", robot), SETS_WAIT)
+    except TimeoutError:
+        return None, (f"the kinematics derivation's singularity analysis did not arrive within {SETS_WAIT:g} s "
+                      "(it goes on in the background: ask again shortly)")
+    except ProblemError as error:
+        return None, f"the kinematics derivation is not available: {error.detail}"
+    return derivation.get("singularity") or {}, None
