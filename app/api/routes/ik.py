@@ -97,7 +97,8 @@ async def inverse_kinematics(body: IKRequest, request: Request) -> JSONResponse:
         raise ProblemError(422, message, [{"loc": ["body"], "msg": message}])
     answer = await run_in_threadpool(_solve, robot, body)  # milliseconds (closed form) to a second (numeric seeds)
     degenerate = any(entry["status"] == "unavailable" for entry in answer["degenerate_sets"])
-    singularity, unavailable = (await _singularity(request, robot)) if degenerate or body.steps else (None, None)
+    named_steps = body.steps and answer["method"] == "closed-form"  # the steps of a closed form name the sets too
+    singularity, unavailable = (await _singularity(request, robot)) if degenerate or named_steps else (None, None)
     if degenerate:
         answer = await run_in_threadpool(_solve, robot, body, singularity, unavailable)  # again, tied to the singular sets
     if body.steps:
