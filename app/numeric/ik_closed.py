@@ -1117,6 +1117,8 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     if not solutions:
         _note(notes, UNREACHABLE, "unreachable: no configuration reaches this pose")
     solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
+    if not notes:
+        return IKResult(tuple(solutions), "closed-form", structure.description)
     ordered = tuple(sorted(notes))
     return IKResult(tuple(solutions), "closed-form", structure.description, ordered, tuple(notes[note] for note in ordered))
 
@@ -1142,18 +1144,19 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
     good = (residuals <= accept).tolist()  # a root not finite has no finite residual
     close = _duplicates(Q, None if factors.all_shiftable else factors.shiftable)
     kept: list[int] = []
-    notes = {}
+    notes = on if any(on) else None  # the notes of each kept root, a duplicate's added (None: no root has any)
     for i, ok in enumerate(good):
         if not ok:
             continue
         same = next((j for j in kept if close[i][j]), None)
         if same is None:
             kept.append(i)
-            notes[i] = on[i]
-        elif on[i]:
-            notes[same] = tuple(dict.fromkeys(notes[same] + on[i]))
+        elif notes is not None and on[i]:
+            notes[same] = tuple(sorted(set(notes[same] + on[i])))
     branches = names(frames[kept]) if frames is not None else [names[i] for i in kept]
     rows, values = Q.tolist(), residuals.tolist()
+    if notes is None:
+        return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
     return [IKSolution(tuple(rows[i]), branch, within[i], values[i], tuple(sorted(notes[i]))) for i, branch in zip(kept, branches)]
 
 
