@@ -429,6 +429,45 @@ class ParallelAxes:
     parallel_sign: float  # σ: axis 4 = σ · axis 2
     description: str
 
+    @cached_property
+    def plan(self) -> ParallelPlan:
+        """Everything :func:`_solve_parallel_axes` needs that depends on the table only, computed once."""
+        C = self.chain.constants
+        R4, R5, t5 = C[4][:3, :3], C[5][:3, :3], C[5][:3, 3]
+        f, g = R4[2], R5[:, 2]  # C4ᵀ k and C5 k
+        F = self.parallel_sign * f
+        m = (R5.T @ [0.0, 0.0, F[2]], R5.T @ [F[0], F[1], 0.0], R5.T @ [F[1], -F[0], 0.0])  # C5ᵀ R_z(−θ5) σ f
+        w = -R4.T @ C[4][:3, 3]  # inv(C_4) 0
+        y = (R5.T @ (np.array([0.0, 0.0, w[2]]) - t5), R5.T @ [w[0], w[1], 0.0], R5.T @ [w[1], -w[0], 0.0])
+        return ParallelPlan(
+            1e-9 * self.chain.length, tuple(self.point_in_tool.tolist()), _rows(C[0]), tuple(self.axis2.tolist()), self.height,
+            self.parallel_sign, tuple(C[6][2, :3].tolist()),
+            (float(f[0] * g[0] + f[1] * g[1]), float(f[1] * g[0] - f[0] * g[1]), float(f[2] * g[2])),
+            tuple(float(x) for v in m for x in v[:2]), tuple(tuple(row) for row in C[6][:2, :3].tolist()),
+            tuple(tuple(v.tolist()) for v in y), tuple(tuple(row) for row in C[6][:3, :3].tolist()), tuple(C[6][:3, 3].tolist()),
+            _rows(C[1]), chain_factors(self.chain))
+
+
+@dataclass(frozen=True)
+class ParallelPlan:
+    """The constants of :func:`_solve_parallel_axes`, as plain floats."""
+
+    tolerance: float
+    point_in_tool: tuple[float, float, float]  # c, on axis 6, in the end frame
+    base: tuple[tuple[float, ...], ...]  # rows (R | t) of C_0
+    axis2: tuple[float, float, float]  # n
+    height: float
+    sigma: float
+    axis6_in_tool: tuple[float, float, float]  # C6ᵀ k: axis 6 in the end frame
+    wrist: tuple[float, float, float]  # θ5's A cos θ5 + B sin θ5 = σ d_z − f_z g_z: (A, B, f_z g_z)
+    m_terms: tuple[float, ...]  # C5ᵀ R_z(−θ5) σ f = M0 + c5 M1 + s5 M2: (M0x, M0y, M1x, M1y, M2x, M2y)
+    tool_xy: tuple[tuple[float, ...], ...]  # the first two rows of C6's rotation
+    y_terms: tuple[tuple[float, ...], ...]  # inv(C_5) R_z(−θ5) inv(C_4) 0 = Y0 + c5 Y1 + s5 Y2
+    tool_R: tuple[tuple[float, ...], ...]  # C6's rotation
+    tool_t: tuple[float, float, float]  # C6's translation
+    after1: tuple[tuple[float, ...], ...]  # rows (R | t) of C_1
+    factors: ChainFactors
+
 
 def closed_form_structure(chain: JointChain | None) -> SphericalWrist | Planar | ParallelAxes | None:
     """The closed-form structure of a joint chain, or None (then only the numeric method applies).
@@ -719,55 +758,87 @@ def _elbow_sides(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wris
 
 
 def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> Roots:
-    C, tol = s.chain.constants, 1e-9 * s.chain.length
-    k = np.array([0.0, 0.0, 1.0])
-    point = _apply(T, s.point_in_tool)
-    p = _apply(_inverse(C[0]), point)
-    n = s.axis2
-    t1_roots, t1_kind = cos_sin_roots(n[0] * p[0] + n[1] * p[1], n[0] * p[1] - n[1] * p[0], s.height - n[2] * p[2], tol)
+    """Hawkins' order in plain floats (:class:`ParallelPlan`: every table-only constant once per robot), θ4 of every
+    root at the end in one batch: with θ4 = 0 the chain gives the frame B4 before Z_4 and the end pose T0, and
+    R = B4 R_z(θ4) W, T0 = B4 W give R_z(θ4) = B4ᵀ R T0ᵀ B4."""
+    plan = s.plan
+    tol = plan.tolerance
+    (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz) = T[:3].tolist()
+    cx, cy, cz = plan.point_in_tool
+    point = (r00 * cx + r01 * cy + r02 * cz + ox, r10 * cx + r11 * cy + r12 * cz + oy, r20 * cx + r21 * cy + r22 * cz + oz)
+    p = _inverse_apply(plan.base, point)
+    n0, n1, n2 = plan.axis2
+    t1_roots, t1_kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], plan.height - n2 * p[2], tol)
     notes: dict[str, str] = {}
     everywhere: tuple[str, ...] = ()
     if t1_kind == "free":
         everywhere = (_note(notes, SHOULDER, "axis 6's wrist point on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given"),)
     elif t1_kind == "double":
         everywhere = (_note(notes, SHOULDER, "axis 6's wrist point at the shoulder offset's distance from axis 1: the two shoulder solutions coincide"),)
+    ax, ay, az = plan.axis6_in_tool
+    axis6 = (r00 * ax + r01 * ay + r02 * az, r10 * ax + r11 * ay + r12 * az, r20 * ax + r21 * ay + r22 * az)  # base frame
+    (b00, b01, b02, _), (b10, b11, b12, _), (b20, b21, b22, _) = plan.base
+    # P = R0ᵀ R and p_o = R0ᵀ (o − t0): a point q of the end frame is P q + p_o in C_0's frame
+    P = tuple(tuple(b0i * r0j + b1i * r1j + b2i * r2j for r0j, r1j, r2j in ((r00, r10, r20), (r01, r11, r21), (r02, r12, r22)))
+              for b0i, b1i, b2i in ((b00, b10, b20), (b01, b11, b21), (b02, b12, b22)))
+    p_o = _inverse_apply(plan.base, (ox, oy, oz))
+    A5, B5, fg = plan.wrist
+    sigma = plan.sigma
+    m0x, m0y, m1x, m1y, m2x, m2y = plan.m_terms
+    (e00, e01, e02), (e10, e11, e12) = plan.tool_xy
+
+    def axis4_point(c1: float, s1: float, c5: float, s5: float, t6: float) -> tuple[float, float, float]:
+        """The point of axis 4 seen from the frame of axis 2: inv(C_6) R_z(−θ6) inv(C_5) R_z(−θ5) inv(C_4) 0 in the end
+        frame (y = Y0 + c5 Y1 + s5 Y2 before R_z(−θ6)), then in C_0's frame, R_z(−θ1), inv(C_1)."""
+        (y00, y01, y02), (y10, y11, y12), (y20, y21, y22) = plan.y_terms
+        y0, y1, y2 = y00 + c5 * y10 + s5 * y20, y01 + c5 * y11 + s5 * y21, y02 + c5 * y12 + s5 * y22
+        c6, s6 = math.cos(t6), math.sin(t6)
+        (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = plan.tool_R
+        w0, w1, w2 = c6 * y0 + s6 * y1 - plan.tool_t[0], c6 * y1 - s6 * y0 - plan.tool_t[1], y2 - plan.tool_t[2]
+        q0, q1, q2 = g00 * w0 + g10 * w1 + g20 * w2, g01 * w0 + g11 * w1 + g21 * w2, g02 * w0 + g12 * w1 + g22 * w2
+        x0, x1, x2 = (P[0][0] * q0 + P[0][1] * q1 + P[0][2] * q2 + p_o[0], P[1][0] * q0 + P[1][1] * q1 + P[1][2] * q2 + p_o[1],
+                      P[2][0] * q0 + P[2][1] * q1 + P[2][2] * q2 + p_o[2])
+        return _inverse_apply(plan.after1, (c1 * x0 + s1 * x1, c1 * x1 - s1 * x0, x2))
+
     on: list[tuple[str, ...]] = []
-    axis6 = T[:3, :3] @ C[6][:3, :3].T @ k  # the direction of axis 6, base frame
-    f, g = C[4][:3, :3].T @ k, C[5][:3, :3] @ k
     found = []
     for t1 in t1_roots:
-        before2 = C[0] @ _rz(t1) @ C[1]
-        d = before2[:3, :3].T @ axis6  # axis 6 seen from the frame of axis 2: d_z = σ fᵀ R_z(θ5) g
-        t5_roots, t5_kind = cos_sin_roots(f[0] * g[0] + f[1] * g[1], f[1] * g[0] - f[0] * g[1], s.parallel_sign * d[2] - f[2] * g[2], 1e-12)
+        c1, s1 = math.cos(t1), math.sin(t1)
+        u0, u1 = c1 * n0 - s1 * n1, s1 * n0 + c1 * n1  # z2 = R0 R_z(θ1) n, the axis of joint 2
+        z2 = (b00 * u0 + b01 * u1 + b02 * n2, b10 * u0 + b11 * u1 + b12 * n2, b20 * u0 + b21 * u1 + b22 * n2)
+        dz = z2[0] * axis6[0] + z2[1] * axis6[1] + z2[2] * axis6[2]  # axis 6 along axis 2: σ fᵀ R_z(θ5) g
+        t5_roots, t5_kind = cos_sin_roots(A5, B5, sigma * dz - fg, 1e-12)
         if t5_kind == "none":  # |d_z| rounded past 1: the nearest root
-            t5_roots = [math.atan2(f[1] * g[0] - f[0] * g[1], f[0] * g[0] + f[1] * g[1]) + (0.0 if s.parallel_sign * d[2] - f[2] * g[2] > 0 else math.pi)]
-        axis2_in_tool = C[6][:3, :3] @ T[:3, :3].T @ before2[:3, 2]
+            t5_roots = [math.atan2(B5, A5) + (0.0 if sigma * dz - fg > 0 else math.pi)]
+        v0 = r00 * z2[0] + r10 * z2[1] + r20 * z2[2]  # Rᵀ z2, then axis 2 seen from the tool: C6 Rᵀ z2 (x, y)
+        v1 = r01 * z2[0] + r11 * z2[1] + r21 * z2[2]
+        v2 = r02 * z2[0] + r12 * z2[1] + r22 * z2[2]
+        a2x, a2y = e00 * v0 + e01 * v1 + e02 * v2, e10 * v0 + e11 * v1 + e12 * v2
         for t5 in t5_roots:
-            m = C[5][:3, :3].T @ _rz(-t5)[:3, :3] @ (s.parallel_sign * f)  # axis 2 seen from the frame before Z_6
+            c5, s5 = math.cos(t5), math.sin(t5)
+            mx, my = m0x + c5 * m1x + s5 * m2x, m0y + c5 * m1y + s5 * m2y  # axis 2 seen from the frame before Z_6
             these = everywhere
-
-            def axis4(t6: float, t5: float = t5, before2: np.ndarray = before2) -> tuple[np.ndarray, np.ndarray]:
-                after4 = T @ _inverse(_rz(t5) @ C[5] @ _rz(t6) @ C[6]) @ _inverse(C[4])
-                return after4, _apply(_inverse(before2), after4[:3, 3])  # the frame after Z_4, its origin seen from axis 2
-
-            if math.hypot(m[0], m[1]) <= ALIGNED or math.hypot(axis2_in_tool[0], axis2_in_tool[1]) <= ALIGNED:
+            if math.hypot(mx, my) <= ALIGNED or math.hypot(a2x, a2y) <= ALIGNED:
                 these += (_note(notes, WRIST, "s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative is given "
                                               "(θ6 = 0 unless that puts the point of axis 4 out of the arm's reach)"),)
-                t6 = _free_theta6(s.pair, lambda t6: axis4(t6)[1], tol)
+                t6 = _free_theta6(s.pair, lambda t6, c5=c5, s5=s5, c1=c1, s1=s1: axis4_point(c1, s1, c5, s5, t6), tol)
             else:
-                t6 = _angle(m) - _angle(axis2_in_tool)
-            after4, p4 = axis4(t6)
-            pairs, kind = s.pair.solve(p4, tol)
+                t6 = math.atan2(my, mx) - math.atan2(a2y, a2x)
+            pairs, kind = s.pair.solve(axis4_point(c1, s1, c5, s5, t6), tol)
             if kind.startswith("double"):
                 these += (_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide"),)
             if "free-a" in kind:
                 these += (_note(notes, AXIS_2, "the point of axis 4 on axis 2: θ2 is free, one representative θ2 = 0 is given"),)
             for t2, t3 in pairs:
-                before4 = before2 @ _rz(t2) @ C[2] @ _rz(t3) @ C[3]
-                N = before4[:3, :3].T @ after4[:3, :3]
-                found.append([t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6])
+                found.append([t1, t2, t3, 0.0, t5, t6])
                 on.append(these)
-    return found, None, point, notes, on
+    if found:  # θ4 of every root: R_z(θ4) e1 = B4ᵀ R T0ᵀ B4 e1, with θ4 = 0 in the chain
+        frames = batch_axis_frames(plan.factors, np.array(found))
+        B4, T0 = frames[:, 3, :3, :3], frames[:, 6, :3, :3]
+        y = np.einsum("nji,nj->ni", T0, B4[:, :, 0]) @ T[:3, :3].T
+        for row, t4 in zip(found, np.arctan2(_dots(B4[:, :, 1], y), _dots(B4[:, :, 0], y)).tolist()):
+            row[3] = t4
+    return found, None, np.array(point), notes, on
 
 
 def _free_theta6(pair: TwoLink, point: Any, tolerance: float) -> float:
