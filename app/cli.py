@@ -298,19 +298,18 @@ def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, 
         answer = inverse_kinematics_answer(arm, T=T, q=q)
     except ValueError as error:
         raise UsageError(str(error)) from None
-    singularity = None
+    singularity, unavailable = None, None
     if any(entry["status"] == "unavailable" for entry in answer["degenerate_sets"]) or (steps and answer["method"] == "closed-form"):
-        singularity = _singularity_of(robot)
-    if singularity is not None and answer["degenerate_sets"]:
-        from app.numeric.metrics import home_configuration
-        from app.numeric.singular_sets import SingularSets
+        singularity, unavailable = _singularity_of(robot)
+    if answer["degenerate_sets"] and (singularity is not None or unavailable is not None):
+        from app.numeric.ik_sets import sets_of
 
-        sets = SingularSets.from_derivation(robot, singularity, length=arm.characteristic_length(home_configuration(arm.compiled)))
-        answer = inverse_kinematics_answer(arm, T=T, q=q, sets=sets)
+        sets = None if singularity is None else sets_of(robot, arm, singularity)
+        answer = inverse_kinematics_answer(arm, T=T, q=q, sets=sets, unavailable=unavailable)
     if steps:
         from app.symbolic.ik_steps import inverse_kinematics_steps
 
-        answer["steps"] = inverse_kinematics_steps(robot, singularity)
+        answer["steps"] = inverse_kinematics_steps(robot, singularity, unavailable)
     if output_format == "json":
         return json.dumps(answer, indent=2)
     count = len(answer["solutions"])
@@ -335,11 +334,15 @@ def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, 
 SETS_BUDGET = 20.0  # s: the singularity analysis that names the singular sets of a degenerate IK target stops by then
 
 
-def _singularity_of(robot) -> dict | None:
-    """The ``singularity`` part of the robot's kinematics derivation (in this process, the analysis within SETS_BUDGET)."""
+def _singularity_of(robot) -> tuple[dict | None, str | None]:
+    """The ``singularity`` part of the robot's kinematics derivation (in this process, the analysis within SETS_BUDGET),
+    or None and why not."""
     from app.symbolic.derivation import derive_staged
 
-    return derive_staged("kinematics", robot, SETS_BUDGET)["singularity"]
+    try:
+        return derive_staged("kinematics", robot, SETS_BUDGET)["singularity"], None
+    except Exception as error:  # noqa: BLE001 - the solutions stand without it; the answer says why the sets are not named
+        return None, f"the kinematics derivation failed: {error}"
 
 
 def _ik_steps_text(robot, output_format: str, steps: list[dict] | None = None) -> str:
@@ -348,7 +351,7 @@ def _ik_steps_text(robot, output_format: str, steps: list[dict] | None = None) -
     from app.symbolic.ik_steps import inverse_kinematics_steps
 
     if steps is None:
-        steps = inverse_kinematics_steps(robot, _singularity_of(robot) if structure_of(compiled_robot(robot)) is not None else None)
+        steps = inverse_kinematics_steps(robot, *(_singularity_of(robot) if structure_of(compiled_robot(robot)) is not None else (None, None)))
     if output_format == "json":
         return json.dumps({"steps": steps}, indent=2)
     return "\n".join(f"{step['title']}:\n  {step['latex']}" for step in steps)

@@ -119,4 +119,6 @@ async def _singularity(request: Request, robot: Robot) -> tuple[dict[str, Any] |
                       "(it goes on in the background: ask again shortly)")
     except ProblemError as error:
         return None, f"the kinematics derivation is not available: {error.detail}"
+    except Exception as error:  # noqa: BLE001 - the solutions stand without it; the answer says why the sets are not named
+        return None, f"the kinematics derivation failed: {error}"
     return derivation.get("singularity") or {}, None
