@@ -67,6 +67,7 @@ from app.numeric.kinematics import check_vector, end_pose
 if TYPE_CHECKING:
     from app.numeric.compile import Compiled
     from app.numeric.model import NumericRobot
+    from app.numeric.singular_sets import SingularSets
 
 TWO_PI = 2.0 * math.pi
 DOUBLE_ROOT = 1e-10  # 1 − |C/ρ| below this: the two roots of A cos θ + B sin θ = C are one (a degenerate target)
@@ -77,6 +78,14 @@ MAX_REACH = 1e6  # m: a target position beyond it is an input mistake, not a pos
 NUMERIC_SEEDS = 16  # starting points of the numeric fallback
 NUMERIC_ITERATIONS = 40
 
+# The degenerate cases, by the formula that degenerates (each note of IKResult.degenerate is one of them):
+SHOULDER = "shoulder"  # θ1's equation A cos θ1 + B sin θ1 = C: a double root (the shoulder branches meet) or θ1 free
+ELBOW = "elbow"  # the law of cosines: D = ±1, elbow up = elbow down
+BOOM = "boom"  # the boom's quadratic in d3: one double root
+AXIS_2 = "axis 2"  # the point the arm places on axis 2: θ2 free
+WRIST = "wrist"  # s5 = 0: axes 4 and 6 aligned (UR: axis 6 parallel to axes 2, 3, 4)
+UNREACHABLE = "unreachable"  # no solution at all
+
 
 @dataclass(frozen=True)
 class IKSolution:
@@ -86,6 +95,7 @@ class IKSolution:
     branch: dict[str, str]  # e.g. {"shoulder": "right", "elbow": "up", "wrist": "noflip"}; {} for the numeric method
     within_limits: bool
     residual: float  # ‖[Δp; Δφ]‖ over the robot's task rows (m, rad), from forward kinematics
+    degenerate: tuple[str, ...] = ()  # the notes (IKResult.degenerate) of the degenerate cases this solution represents
 
 
 @dataclass(frozen=True)
@@ -96,6 +106,17 @@ class IKResult:
     method: str  # "closed-form" | "numeric"
     structure: str  # what the method relied on, in words
     degenerate: tuple[str, ...] = ()  # one note per degenerate set the target is on (empty in general position)
+    cases: tuple[str, ...] = ()  # the case of each note (SHOULDER, ELBOW, BOOM, AXIS_2, WRIST, UNREACHABLE), in the same order
+
+
+Roots = tuple[list[list[float]], "list[dict[str, str]] | None", np.ndarray, dict[str, str], list[tuple[str, ...]]]
+"""What a closed-form solver returns: the roots (motion values), their branch names (None: named from their frames),
+the point the branch names are seen from, the degenerate notes (note → case) and the notes of each root."""
+
+
+def _note(notes: dict[str, str], case: str, note: str) -> str:
+    notes[note] = case
+    return note
 
 
 # -- elementary transforms --------------------------------------------------------------------------
@@ -408,6 +429,45 @@ class ParallelAxes:
     parallel_sign: float  # σ: axis 4 = σ · axis 2
     description: str
 
+    @cached_property
+    def plan(self) -> ParallelPlan:
+        """Everything :func:`_solve_parallel_axes` needs that depends on the table only, computed once."""
+        C = self.chain.constants
+        R4, R5, t5 = C[4][:3, :3], C[5][:3, :3], C[5][:3, 3]
+        f, g = R4[2], R5[:, 2]  # C4ᵀ k and C5 k
+        F = self.parallel_sign * f
+        m = (R5.T @ [0.0, 0.0, F[2]], R5.T @ [F[0], F[1], 0.0], R5.T @ [F[1], -F[0], 0.0])  # C5ᵀ R_z(−θ5) σ f
+        w = -R4.T @ C[4][:3, 3]  # inv(C_4) 0
+        y = (R5.T @ (np.array([0.0, 0.0, w[2]]) - t5), R5.T @ [w[0], w[1], 0.0], R5.T @ [w[1], -w[0], 0.0])
+        return ParallelPlan(
+            1e-9 * self.chain.length, tuple(self.point_in_tool.tolist()), _rows(C[0]), tuple(self.axis2.tolist()), self.height,
+            self.parallel_sign, tuple(C[6][2, :3].tolist()),
+            (float(f[0] * g[0] + f[1] * g[1]), float(f[1] * g[0] - f[0] * g[1]), float(f[2] * g[2])),
+            tuple(float(x) for v in m for x in v[:2]), tuple(tuple(row) for row in C[6][:2, :3].tolist()),
+            tuple(tuple(v.tolist()) for v in y), tuple(tuple(row) for row in C[6][:3, :3].tolist()), tuple(C[6][:3, 3].tolist()),
+            _rows(C[1]), chain_factors(self.chain))
+
+
+@dataclass(frozen=True)
+class ParallelPlan:
+    """The constants of :func:`_solve_parallel_axes`, as plain floats."""
+
+    tolerance: float
+    point_in_tool: tuple[float, float, float]  # c, on axis 6, in the end frame
+    base: tuple[tuple[float, ...], ...]  # rows (R | t) of C_0
+    axis2: tuple[float, float, float]  # n
+    height: float
+    sigma: float
+    axis6_in_tool: tuple[float, float, float]  # C6ᵀ k: axis 6 in the end frame
+    wrist: tuple[float, float, float]  # θ5's A cos θ5 + B sin θ5 = σ d_z − f_z g_z: (A, B, f_z g_z)
+    m_terms: tuple[float, ...]  # C5ᵀ R_z(−θ5) σ f = M0 + c5 M1 + s5 M2: (M0x, M0y, M1x, M1y, M2x, M2y)
+    tool_xy: tuple[tuple[float, ...], ...]  # the first two rows of C6's rotation
+    y_terms: tuple[tuple[float, ...], ...]  # inv(C_5) R_z(−θ5) inv(C_4) 0 = Y0 + c5 Y1 + s5 Y2
+    tool_R: tuple[tuple[float, ...], ...]  # C6's rotation
+    tool_t: tuple[float, float, float]  # C6's translation
+    after1: tuple[tuple[float, ...], ...]  # rows (R | t) of C_1
+    factors: ChainFactors
+
 
 def closed_form_structure(chain: JointChain | None) -> SphericalWrist | Planar | ParallelAxes | None:
     """The closed-form structure of a joint chain, or None (then only the numeric method applies).
@@ -561,7 +621,7 @@ def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[f
     return result, aligned, flips
 
 
-def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[float]], list[dict[str, str]] | None, np.ndarray, set[str]]:
+def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     """Decoupling in plain floats (per target only a handful of numbers), the wrist's M for every arm solution in one batch.
 
     The branch names (:func:`_wrist_arm_branch`) follow from the same numbers, each seen from a convenient frame.
@@ -574,39 +634,44 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> tuple[list[list[
     p = _inverse_apply(plan.base, centre)
     n0, n1, n2 = plan.axis2
     t1_roots, t1_kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], s.height - n2 * p[2], tol)
-    notes: set[str] = set()
+    notes: dict[str, str] = {}
+    everywhere: tuple[str, ...] = ()  # the notes of every root
     if t1_kind == "free":
-        notes.add("wrist centre on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
+        everywhere = (_note(notes, SHOULDER, "wrist centre on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given"),)
     elif t1_kind == "double":
-        notes.add("wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
-    arms, arm_names = [], []
+        everywhere = (_note(notes, SHOULDER, "wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide"),)
+    arms, arm_names, arm_notes = [], [], []
     for t1 in t1_roots:
         c1, s1 = math.cos(t1), math.sin(t1)
         # from C_0's frame: z1 = k, o1 = 0, z2 = R_z(θ1) n, the wrist centre p
         shoulder = _side((c1 * n0 - s1 * n1) * p[1] - (s1 * n0 + c1 * n1) * p[0], "right", "left")
         p1 = _inverse_apply(plan.after1, (c1 * p[0] + s1 * p[1], c1 * p[1] - s1 * p[0], p[2]))  # seen from axis 2's frame
         pairs, kind = s.pair.solve(p1, tol)
+        these = everywhere
         if kind.startswith("double"):
-            notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide" if s.chain.kinds[2] == "R"
-                      else "the boom's two extensions coincide")
+            these += ((_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide") if s.chain.kinds[2] == "R"
+                       else _note(notes, BOOM, "the boom's two extensions coincide")),)
         if "free-a" in kind:
-            notes.add("wrist centre on axis 2: θ2 is free, one representative θ2 = 0 is given")
+            these += (_note(notes, AXIS_2, "wrist centre on axis 2: θ2 is free, one representative θ2 = 0 is given"),)
         for t2, v3 in pairs:
             arms.append([t1, t2, v3])
             arm_names.append((shoulder, _arm_side(plan, t2, p1)))
+            arm_notes.append(these)
     found: list[list[float]] = []
     names: list[dict[str, str]] = []
+    on: list[tuple[str, ...]] = []
     if arms:
         K3C3 = batch_end_poses(plan.arm_factors, np.array(arms))[:, :3, :3]  # R_0^3 C_3 of each arm solution
         Ms = (K3C3.transpose(0, 2, 1) @ (T[:3, :3] @ plan.tool_rotation_T)).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ
         key = "boom" if s.chain.kinds[2] == "P" else "elbow"
-        for arm, (shoulder, side), M in zip(arms, arm_names, Ms):
+        for arm, (shoulder, side), these, M in zip(arms, arm_names, arm_notes, Ms):
             angles, aligned, flips = _wrist_angles(M, plan.wrist)
             if aligned:
-                notes.add("s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given")
+                these += (_note(notes, WRIST, "s5 = 0: axes 4 and 6 are aligned, only θ4 ± θ6 is determined; one representative θ6 = 0 is given"),)
             found += [arm + [t4, t5, t6] for t4, t5, t6 in angles]
             names += [{"shoulder": shoulder, key: side, "wrist": _side(flip, "flip", "noflip")} for flip in flips]
-    return found, names, np.array(centre), notes
+            on += [these] * len(angles)
+    return found, names, np.array(centre), notes, on
 
 
 def _arm_side(plan: WristPlan, t2: float, p1: tuple[float, float, float]) -> str:
@@ -692,48 +757,114 @@ def _elbow_sides(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wris
     return ["singular" if length < 1e-12 else _side(value, "up", "down") for length, value in zip(size.tolist(), x.tolist())]
 
 
-def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> tuple[list[list[float]], None, np.ndarray, set[str]]:
-    C, tol = s.chain.constants, 1e-9 * s.chain.length
-    k = np.array([0.0, 0.0, 1.0])
-    point = _apply(T, s.point_in_tool)
-    p = _apply(_inverse(C[0]), point)
-    n = s.axis2
-    t1_roots, t1_kind = cos_sin_roots(n[0] * p[0] + n[1] * p[1], n[0] * p[1] - n[1] * p[0], s.height - n[2] * p[2], tol)
-    notes: set[str] = set()
+def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> Roots:
+    """Hawkins' order in plain floats (:class:`ParallelPlan`: every table-only constant once per robot), θ4 of every
+    root at the end in one batch: with θ4 = 0 the chain gives the frame B4 before Z_4 and the end pose T0, and
+    R = B4 R_z(θ4) W, T0 = B4 W give R_z(θ4) = B4ᵀ R T0ᵀ B4."""
+    plan = s.plan
+    tol = plan.tolerance
+    (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz) = T[:3].tolist()
+    cx, cy, cz = plan.point_in_tool
+    point = (r00 * cx + r01 * cy + r02 * cz + ox, r10 * cx + r11 * cy + r12 * cz + oy, r20 * cx + r21 * cy + r22 * cz + oz)
+    p = _inverse_apply(plan.base, point)
+    n0, n1, n2 = plan.axis2
+    t1_roots, t1_kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], plan.height - n2 * p[2], tol)
+    notes: dict[str, str] = {}
+    everywhere: tuple[str, ...] = ()
     if t1_kind == "free":
-        notes.add("axis 6's wrist point on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given")
+        everywhere = (_note(notes, SHOULDER, "axis 6's wrist point on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given"),)
     elif t1_kind == "double":
-        notes.add("axis 6's wrist point at the shoulder offset's distance from axis 1: the two shoulder solutions coincide")
-    axis6 = T[:3, :3] @ C[6][:3, :3].T @ k  # the direction of axis 6, base frame
-    f, g = C[4][:3, :3].T @ k, C[5][:3, :3] @ k
+        everywhere = (_note(notes, SHOULDER, "axis 6's wrist point at the shoulder offset's distance from axis 1: the two shoulder solutions coincide"),)
+    ax, ay, az = plan.axis6_in_tool
+    axis6 = (r00 * ax + r01 * ay + r02 * az, r10 * ax + r11 * ay + r12 * az, r20 * ax + r21 * ay + r22 * az)  # base frame
+    (b00, b01, b02, _), (b10, b11, b12, _), (b20, b21, b22, _) = plan.base
+    # P = R0ᵀ R and p_o = R0ᵀ (o − t0): a point q of the end frame is P q + p_o in C_0's frame
+    P = tuple(tuple(b0i * r0j + b1i * r1j + b2i * r2j for r0j, r1j, r2j in ((r00, r10, r20), (r01, r11, r21), (r02, r12, r22)))
+              for b0i, b1i, b2i in ((b00, b10, b20), (b01, b11, b21), (b02, b12, b22)))
+    p_o = _inverse_apply(plan.base, (ox, oy, oz))
+    A5, B5, fg = plan.wrist
+    sigma = plan.sigma
+    m0x, m0y, m1x, m1y, m2x, m2y = plan.m_terms
+    (e00, e01, e02), (e10, e11, e12) = plan.tool_xy
+
+    def axis4_point(c1: float, s1: float, c5: float, s5: float, t6: float) -> tuple[float, float, float]:
+        """The point of axis 4 seen from the frame of axis 2: inv(C_6) R_z(−θ6) inv(C_5) R_z(−θ5) inv(C_4) 0 in the end
+        frame (y = Y0 + c5 Y1 + s5 Y2 before R_z(−θ6)), then in C_0's frame, R_z(−θ1), inv(C_1)."""
+        (y00, y01, y02), (y10, y11, y12), (y20, y21, y22) = plan.y_terms
+        y0, y1, y2 = y00 + c5 * y10 + s5 * y20, y01 + c5 * y11 + s5 * y21, y02 + c5 * y12 + s5 * y22
+        c6, s6 = math.cos(t6), math.sin(t6)
+        (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = plan.tool_R
+        w0, w1, w2 = c6 * y0 + s6 * y1 - plan.tool_t[0], c6 * y1 - s6 * y0 - plan.tool_t[1], y2 - plan.tool_t[2]
+        q0, q1, q2 = g00 * w0 + g10 * w1 + g20 * w2, g01 * w0 + g11 * w1 + g21 * w2, g02 * w0 + g12 * w1 + g22 * w2
+        x0, x1, x2 = (P[0][0] * q0 + P[0][1] * q1 + P[0][2] * q2 + p_o[0], P[1][0] * q0 + P[1][1] * q1 + P[1][2] * q2 + p_o[1],
+                      P[2][0] * q0 + P[2][1] * q1 + P[2][2] * q2 + p_o[2])
+        return _inverse_apply(plan.after1, (c1 * x0 + s1 * x1, c1 * x1 - s1 * x0, x2))
+
+    on: list[tuple[str, ...]] = []
     found = []
     for t1 in t1_roots:
-        before2 = C[0] @ _rz(t1) @ C[1]
-        d = before2[:3, :3].T @ axis6  # axis 6 seen from the frame of axis 2: d_z = σ fᵀ R_z(θ5) g
-        t5_roots, t5_kind = cos_sin_roots(f[0] * g[0] + f[1] * g[1], f[1] * g[0] - f[0] * g[1], s.parallel_sign * d[2] - f[2] * g[2], 1e-12)
+        c1, s1 = math.cos(t1), math.sin(t1)
+        u0, u1 = c1 * n0 - s1 * n1, s1 * n0 + c1 * n1  # z2 = R0 R_z(θ1) n, the axis of joint 2
+        z2 = (b00 * u0 + b01 * u1 + b02 * n2, b10 * u0 + b11 * u1 + b12 * n2, b20 * u0 + b21 * u1 + b22 * n2)
+        dz = z2[0] * axis6[0] + z2[1] * axis6[1] + z2[2] * axis6[2]  # axis 6 along axis 2: σ fᵀ R_z(θ5) g
+        t5_roots, t5_kind = cos_sin_roots(A5, B5, sigma * dz - fg, 1e-12)
         if t5_kind == "none":  # |d_z| rounded past 1: the nearest root
-            t5_roots = [math.atan2(f[1] * g[0] - f[0] * g[1], f[0] * g[0] + f[1] * g[1]) + (0.0 if s.parallel_sign * d[2] - f[2] * g[2] > 0 else math.pi)]
-        axis2_in_tool = C[6][:3, :3] @ T[:3, :3].T @ before2[:3, 2]
+            t5_roots = [math.atan2(B5, A5) + (0.0 if sigma * dz - fg > 0 else math.pi)]
+        v0 = r00 * z2[0] + r10 * z2[1] + r20 * z2[2]  # Rᵀ z2, then axis 2 seen from the tool: C6 Rᵀ z2 (x, y)
+        v1 = r01 * z2[0] + r11 * z2[1] + r21 * z2[2]
+        v2 = r02 * z2[0] + r12 * z2[1] + r22 * z2[2]
+        a2x, a2y = e00 * v0 + e01 * v1 + e02 * v2, e10 * v0 + e11 * v1 + e12 * v2
         for t5 in t5_roots:
-            m = C[5][:3, :3].T @ _rz(-t5)[:3, :3] @ (s.parallel_sign * f)  # axis 2 seen from the frame before Z_6
-            if math.hypot(m[0], m[1]) <= ALIGNED or math.hypot(axis2_in_tool[0], axis2_in_tool[1]) <= ALIGNED:
-                notes.add("s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative θ6 = 0 is given")
-                t6 = 0.0
+            c5, s5 = math.cos(t5), math.sin(t5)
+            mx, my = m0x + c5 * m1x + s5 * m2x, m0y + c5 * m1y + s5 * m2y  # axis 2 seen from the frame before Z_6
+            these = everywhere
+            if math.hypot(mx, my) <= ALIGNED or math.hypot(a2x, a2y) <= ALIGNED:
+                these += (_note(notes, WRIST, "s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative is given "
+                                              "(θ6 = 0 unless that puts the point of axis 4 out of the arm's reach)"),)
+                t6 = _free_theta6(s.pair, lambda t6, c5=c5, s5=s5, c1=c1, s1=s1: axis4_point(c1, s1, c5, s5, t6), tol)
             else:
-                t6 = _angle(m) - _angle(axis2_in_tool)
-            before5 = T @ _inverse(_rz(t5) @ C[5] @ _rz(t6) @ C[6])
-            after4 = before5 @ _inverse(C[4])
-            p4 = _apply(_inverse(before2), after4[:3, 3])  # the point of axis 4, from the frame of axis 2
-            pairs, kind = s.pair.solve(p4, tol)
+                t6 = math.atan2(my, mx) - math.atan2(a2y, a2x)
+            pairs, kind = s.pair.solve(axis4_point(c1, s1, c5, s5, t6), tol)
             if kind.startswith("double"):
-                notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide")
+                these += (_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide"),)
             if "free-a" in kind:
-                notes.add("the point of axis 4 on axis 2: θ2 is free, one representative θ2 = 0 is given")
+                these += (_note(notes, AXIS_2, "the point of axis 4 on axis 2: θ2 is free, one representative θ2 = 0 is given"),)
             for t2, t3 in pairs:
-                before4 = before2 @ _rz(t2) @ C[2] @ _rz(t3) @ C[3]
-                N = before4[:3, :3].T @ after4[:3, :3]
-                found.append([t1, t2, t3, math.atan2(N[1, 0], N[0, 0]), t5, t6])
-    return found, None, point, notes
+                found.append([t1, t2, t3, 0.0, t5, t6])
+                on.append(these)
+    if found:  # θ4 of every root: R_z(θ4) e1 = B4ᵀ R T0ᵀ B4 e1, with θ4 = 0 in the chain
+        frames = batch_axis_frames(plan.factors, np.array(found))
+        B4, T0 = frames[:, 3, :3, :3], frames[:, 6, :3, :3]
+        y = np.einsum("nji,nj->ni", T0, B4[:, :, 0]) @ T[:3, :3].T
+        for row, t4 in zip(found, np.arctan2(_dots(B4[:, :, 1], y), _dots(B4[:, :, 0], y)).tolist()):
+            row[3] = t4
+    return found, None, np.array(point), notes, on
+
+
+def _free_theta6(pair: TwoLink, point: Any, tolerance: float) -> float:
+    """θ6 of a UR-family arm at s5 = 0, where it is free: axis 6 is parallel to axes 2, 3, 4, and turning θ6 moves the
+    point of axis 4 on a circle about axis 6's wrist point in their plane, so |p4_xy(θ6)|² = K6 + A6 cos θ6 + B6 sin θ6
+    exactly.  θ6 = 0 when it leaves p4 within the two links' reach [K − ρ, K + ρ] (the law of cosines |u(θ3)|² =
+    K + A cos θ3 + B sin θ3, ρ = √(A² + B²)); else the root nearest 0 that puts |p4|² in the middle of the part of the
+    reach the circle passes through; 0 when it passes through none (then the target is out of reach).
+    """
+    def reach2(t6: float) -> float:
+        p = point(t6)
+        return float(p[0] * p[0] + p[1] * p[1])
+
+    K, A, B = pair.coefficients
+    rho = math.hypot(A, B)
+    at_zero = reach2(0.0)
+    if K - rho - tolerance <= at_zero <= K + rho + tolerance:
+        return 0.0
+    K6 = (at_zero + reach2(math.pi)) / 2.0
+    A6, B6 = (at_zero - reach2(math.pi)) / 2.0, reach2(math.pi / 2.0) - K6
+    rho6 = math.hypot(A6, B6)
+    low, high = max(K - rho, K6 - rho6), min(K + rho, K6 + rho6)
+    if low > high:
+        return 0.0
+    roots, _ = cos_sin_roots(A6, B6, (low + high) / 2.0 - K6, tolerance)
+    return min((math.remainder(r, TWO_PI) for r in roots), key=abs, default=0.0)
 
 
 def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarray) -> list[dict[str, str]]:
@@ -746,16 +877,17 @@ def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarr
     return [{"shoulder": a, "elbow": b, "wrist": c} for a, b, c in zip(shoulder, elbow, wrist)]
 
 
-def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], None, np.ndarray, set[str]]:
+def _solve_planar(s: Planar, T: np.ndarray) -> Roots:
     C, tol = s.chain.constants, 1e-9 * s.chain.length
     centre = _apply(T, s.centre_in_tool)
     p = _apply(_inverse(C[0]), centre)
     pairs, kind = s.pair.solve(p, tol)
-    notes = set()
+    notes: dict[str, str] = {}
+    these: tuple[str, ...] = ()
     if kind.startswith("double"):
-        notes.add("D = ±1: the elbow is stretched or folded, elbow up and down coincide")
+        these += (_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide"),)
     if "free-a" in kind:
-        notes.add("target on axis 1 with the arm folded: θ1 is free, one representative θ1 = 0 is given")
+        these += (_note(notes, SHOULDER, "target on axis 1 with the arm folded: θ1 is free, one representative θ1 = 0 is given"),)
     found = []
     for t1, t2 in pairs:
         v = [t1, t2]
@@ -764,7 +896,7 @@ def _solve_planar(s: Planar, T: np.ndarray) -> tuple[list[list[float]], None, np
             M = K2[:3, :3].T @ T[:3, :3] @ C[3][:3, :3].T
             v.append(math.atan2(M[1, 0], M[0, 0]))
         found.append(v)
-    return found, None, centre, notes
+    return found, None, centre, notes, [these] * len(found)
 
 
 def _planar_branches(s: Planar, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
@@ -1051,19 +1183,23 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
     solver, namer = _SOLVERS[type(structure)]
-    found, names, point, notes = solver(structure, T)
-    solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)))
+    found, names, point, notes, on = solver(structure, T)
+    solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)), on)
     if not solutions:
-        notes.add("unreachable: no configuration reaches this pose")
+        _note(notes, UNREACHABLE, "unreachable: no configuration reaches this pose")
     solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
-    return IKResult(tuple(solutions), "closed-form", structure.description, tuple(sorted(notes)))
+    if not notes:
+        return IKResult(tuple(solutions), "closed-form", structure.description)
+    ordered = tuple(sorted(notes))
+    return IKResult(tuple(solutions), "closed-form", structure.description, ordered, tuple(notes[note] for note in ordered))
 
 
 def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[float]], T: np.ndarray,
-                           names: list[dict[str, str]] | Any) -> list[IKSolution]:
+                           names: list[dict[str, str]] | Any, on: list[tuple[str, ...]]) -> list[IKSolution]:
     """The roots as solutions: joint values, one batched forward kinematics for the residuals, duplicates dropped.
 
-    ``names``: the branch names of the roots, or a function giving them from :func:`batch_axis_frames` of the solutions.
+    ``names``: the branch names of the roots, or a function giving them from :func:`batch_axis_frames` of the solutions;
+    ``on``: the degenerate notes of each root (a duplicate's go to the solution it duplicates).
     """
     if not found:
         return []
@@ -1079,12 +1215,20 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
     good = (residuals <= accept).tolist()  # a root not finite has no finite residual
     close = _duplicates(Q, None if factors.all_shiftable else factors.shiftable)
     kept: list[int] = []
+    notes = on if any(on) else None  # the notes of each kept root, a duplicate's added (None: no root has any)
     for i, ok in enumerate(good):
-        if ok and not any(close[i][j] for j in kept):
+        if not ok:
+            continue
+        same = next((j for j in kept if close[i][j]), None)
+        if same is None:
             kept.append(i)
+        elif notes is not None and on[i]:
+            notes[same] = tuple(sorted(set(notes[same] + on[i])))
     branches = names(frames[kept]) if frames is not None else [names[i] for i in kept]
     rows, values = Q.tolist(), residuals.tolist()
-    return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
+    if notes is None:
+        return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
+    return [IKSolution(tuple(rows[i]), branch, within[i], values[i], tuple(sorted(notes[i]))) for i, branch in zip(kept, branches)]
 
 
 def _residual(arm: NumericRobot, q: np.ndarray, T: np.ndarray) -> float:
@@ -1153,14 +1297,18 @@ def numeric_inverse_kinematics(arm: NumericRobot, T: np.ndarray, hint: Any = Non
             continue
         solutions.append(IKSolution(tuple(float(x) for x in q), {}, _within(arm, q), _residual(arm, q, T)))
     notes = () if solutions else ("no seed converged: the pose may be out of reach",)
-    return IKResult(tuple(solutions), "numeric", "no closed form for this structure: damped least squares from many seeds", notes)
+    return IKResult(tuple(solutions), "numeric", "no closed form for this structure: damped least squares from many seeds", notes,
+                    (UNREACHABLE,) * len(notes))
 
 
-def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None) -> dict[str, Any]:
+def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None, sets: SingularSets | None = None,
+                              unavailable: str | None = None) -> dict[str, Any]:
     """The answer of ``POST /api/ik`` and ``dhlab ik`` (docs/contract.md, 'Inverse kinematics'), plain JSON types.
 
     Exactly one of ``T`` (the target pose) and ``q`` (a configuration whose
     pose is the target; also the numeric method's first seed) is given.
+    ``sets``: the singular sets of the kinematics derivation, which ``degenerate_sets`` ties each degenerate case to
+    (:mod:`app.numeric.ik_sets`); without them ``unavailable`` says why.
 
     >>> from app.model import load_robot
     >>> from app.numeric.model import NumericRobot
@@ -1174,11 +1322,17 @@ def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None) -
         q = check_vector(q, arm.n, "q")
         T = arm.end_pose(q)
     result = inverse_kinematics(arm, T, hint=q)
-    return {
+    answer = {
         "T": check_pose(T).tolist(),
         "method": result.method,
         "structure": result.structure,
         "degenerate": list(result.degenerate),
+        "degenerate_sets": [],
         "solutions": [{"q": list(s.q), "branch": dict(s.branch), "within_limits": s.within_limits, "residual": s.residual}
                       for s in result.solutions],
     }
+    if result.degenerate:
+        from app.numeric.ik_sets import NOT_CONSULTED, name_degenerate
+
+        answer["degenerate_sets"] = name_degenerate(arm, result, sets, unavailable or NOT_CONSULTED)
+    return answer
