@@ -43,11 +43,9 @@ the state is guarded by one lock, and pushes to the page go through
 
 from __future__ import annotations
 
-import json
 import math
 import threading
 import time
-import weakref
 from collections.abc import Callable
 from typing import Any
 
@@ -57,7 +55,8 @@ from app.model.robot import Robot
 from app.numeric.evaluate import compiled_robot, evaluate
 from app.numeric.ik import solve_toward
 from app.numeric.ik_closed import inverse_kinematics_answer
-from app.numeric.metrics import NEAR_SINGULAR_DISTANCE, home_configuration
+from app.numeric.metrics import NEAR_SINGULAR_DISTANCE
+from app.numeric.per_arm import home_of, singular_sets_of
 from app.numeric.plots import workspace_sample
 from app.numeric.singular_sets import WARNING_DISTANCE, SingularSets
 from app.viewer.ghosts import SolutionGhosts, drawn_solution
@@ -358,41 +357,6 @@ class PageSession:
         self.push({"type": "ik", "q": [float(v) for v in step.q], **message, "ik": {
             "plain_speed": finite(step.plain_speed), "damped_speed": finite(step.damped_speed),
             "stalled": step.stalled, "residual": step.residual, "phase": phase}})
-
-
-_shared_lock = threading.Lock()
-_homes: weakref.WeakKeyDictionary[Any, tuple[float, ...]] = weakref.WeakKeyDictionary()
-_sets: weakref.WeakKeyDictionary[Any, dict[str, SingularSets]] = weakref.WeakKeyDictionary()
-SETS_PER_ARM = 4  # derivations remembered per compiled arm (one, unless its cache entry changes)
-
-
-def home_of(arm: Any) -> list[float]:
-    """``home_configuration`` of a compiled arm, computed once per arm: every page session showing the same robot
-    shares the :class:`NumericRobot` (``compiled_robot`` caches it), so a room's followers share this too."""
-    with _shared_lock:
-        home = _homes.get(arm)
-    if home is None:
-        home = tuple(home_configuration(arm.compiled))
-        with _shared_lock:
-            _homes[arm] = home
-    return list(home)
-
-
-def singular_sets_of(robot: Robot, arm: Any, singularity: dict[str, Any]) -> SingularSets:
-    """The named singular sets of ``robot`` (compiled as ``arm``) from its derivation, built once per arm and
-    derivation (parsing and lambdifying the factors takes milliseconds; a room's followers all ask for the same).
-    A :class:`SingularSets` is read-only, so sessions share it."""
-    key = json.dumps(singularity, sort_keys=True, separators=(",", ":"))
-    with _shared_lock:
-        sets = _sets.get(arm, {}).get(key)
-    if sets is None:
-        sets = SingularSets.from_derivation(robot, singularity, arm.parameters, length=arm.characteristic_length(home_of(arm)))
-        with _shared_lock:
-            known = _sets.setdefault(arm, {})
-            if len(known) >= SETS_PER_ARM:
-                known.pop(next(iter(known)))
-            known[key] = sets
-    return sets
 
 
 def finite(value: float, cap: float = 1e12) -> float:

@@ -102,7 +102,8 @@ def test_page_sessions_of_one_robot_share_its_home_and_named_singular_sets():
     from app.model import load_robot
     from app.numeric.evaluate import compiled_robot
     from app.numeric.metrics import home_configuration
-    from app.viewer.session import PageSession, home_of, singular_sets_of
+    from app.numeric.per_arm import home_of, singular_sets_of
+    from app.viewer.session import PageSession
 
     robot = load_robot("planar-2r")
     arm = compiled_robot(robot)

@@ -21,8 +21,8 @@ from app.api.schemas import Number, RobotInput, Step, problem_responses
 from app.model.robot import Robot
 from app.numeric.evaluate import compiled_robot
 from app.numeric.ik_closed import inverse_kinematics_answer
+from app.numeric.per_arm import singular_sets_of
 from app.symbolic.ik_steps import inverse_kinematics_steps
-from app.viewer.session import singular_sets_of
 
 router = APIRouter(prefix="/api", tags=["evaluate"])
 SETS_WAIT = 5.0  # s: how long a degenerate target's answer waits for the kinematics derivation's singular sets
