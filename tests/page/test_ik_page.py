@@ -111,6 +111,11 @@ def test_on_the_wrist_singular_set_the_list_is_shorter_and_names_it(page):
     assert wrist and all(math.isclose(s["q"][3] + s["q"][5], q[3] + q[5], abs_tol=1e-9) for s in wrist)  # only θ4 + θ6 fixed
     page.wait_for_function("() => !document.querySelector('#banner').hidden", timeout=TIMEOUT)
     assert "wrist" in page.inner_text("#banner").lower()  # the banner names the same singular set
+    # and the note says which set of the kinematics derivation this is, once the derivation is there
+    named = page.locator("#ik-solutions .ik-degenerate .ik-set", has_text="found in the kinematics derivation")
+    named.first.wait_for(timeout=TIMEOUT)
+    assert "wrist singularity" in named.first.inner_text()
+    page.locator("#ik-solutions .ik-degenerate").screenshot(path=str(SCREENSHOTS / "ik-degenerate-note.png"))
 
     # the derivation, collapsible, in KaTeX: the elbow's law of cosines with the PUMA's own numbers,
     # |u(θ3)|² = a2² + a3² + d4² + 2 a2 a3 c3 − 2 a2 d4 s3 (Spong §4.3 with the offset d4 of the forearm)
