@@ -92,10 +92,16 @@ def _planar_2r_value(text: str, point: dict[str, float]) -> float:
     return float(expr)
 
 
+def _without_cache_detail(health: dict) -> dict:
+    return {**health, "derivation_cache": {k: v for k, v in health.get("derivation_cache", {}).items() if k != "detail"}}
+
+
 def same_answer(request, actual: dict, expected: dict) -> bool:
     """Equal answers; for /api/check, the counterexample may be another valid one (which one depends on the worker
     process that searched for it): it must be there exactly when expected, and its numbers right."""
     _, path, body = request
+    if path == "/healthz" and isinstance(actual, dict) and isinstance(expected, dict):  # each app names its own cache directory
+        return _without_cache_detail(actual) == _without_cache_detail(expected)
     if path == "/api/evaluate" and isinstance(actual, dict) and "frames" in actual and isinstance(expected, dict):
         try:  # to round-off: the robot's compiled kernel may answer one and the direct algorithms the other
             assert_same_answer(actual, expected)
