@@ -313,8 +313,11 @@ def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, 
     if output_format == "json":
         return json.dumps(answer, indent=2)
     count = len(answer["solutions"])
-    out = [f"{robot.name}: {count} solution{'s' if count != 1 else ''} ({answer['method']}: {answer['structure']})",
-           "target T0^n =", _numbers_text(answer["T"])]
+    out = [
+        f"{robot.name}: {count} solution{'s' if count != 1 else ''} ({answer['method']}: {answer['structure']})",
+        "target T0^n =",
+        _numbers_text(answer["T"]),
+    ]
     for entry in answer["degenerate_sets"]:
         out.append(f"degenerate: {entry['note']}")
         if entry["singular_sets"]:
@@ -369,7 +372,11 @@ def command_check(robot_source: str, target: str, answer: str, output_format: st
         return json.dumps(result, indent=2)
     if result["correct"]:
         return f"correct: {target} = {_expression_text(result['expected'], robot)}"
-    lines = [f"not correct: {result['hint']}", f"  expected: {_expression_text(result['expected'], robot)}", f"  yours:    {_expression_text(result['answer'], robot)}"]
+    lines = [
+        f"not correct: {result['hint']}",
+        f"  expected: {_expression_text(result['expected'], robot)}",
+        f"  yours:    {_expression_text(result['answer'], robot)}",
+    ]
     example = result["counterexample"]
     if example:
         at = ", ".join(f"{k} = {v:.4g}" for k, v in example["q"].items())
@@ -426,8 +433,7 @@ def command_convert(robot_source: str, to: str, output_format: str) -> str:
         conversion = convert_convention(robot, to)
     except ConversionError as error:
         raise UsageError(str(error)) from None
-    fixed = [("tool", conversion.tool, "T0^n(original) = T0^n(converted) * T_tool"),
-             ("base", conversion.base, "T0^n(original) = T_base * T0^n(converted)")]
+    fixed = [("tool", conversion.tool, "T0^n(original) = T0^n(converted) * T_tool"), ("base", conversion.base, "T0^n(original) = T_base * T0^n(converted)")]
     if output_format == "yaml":
         lines = [f"# {robot.name} in {to} DH, converted by dhlab from its {robot.convention} DH table."]
         for name, matrix, meaning in fixed:
@@ -448,8 +454,10 @@ def command_convert(robot_source: str, to: str, output_format: str) -> str:
         out.append("\nno fixed tool or base transform is needed")
     out.append("\nframes (original frame k = base * converted frame k * G_k):")
     for k, G in enumerate(conversion.frame_transforms[1:], start=1):
-        out.append(f"  frame {k}: " + ("the same" if G == G.eye(4) else "G_k = " + "; ".join(
-            ", ".join(_shorthand(str(G[r, c]), robot) for c in range(4)) for r in range(3))))
+        out.append(
+            f"  frame {k}: "
+            + ("the same" if G == G.eye(4) else "G_k = " + "; ".join(", ".join(_shorthand(str(G[r, c]), robot) for c in range(4)) for r in range(3)))
+        )
     if robot.links is not None:
         out.append("links: com and inertia re-expressed in the new frames (see --format yaml or json)")
     proof = "proved symbolically" if conversion.symbolic_proof else "checked numerically only"
@@ -469,8 +477,10 @@ def command_import(path: str, tip: str | None, convention: str, output_format: s
     answer = import_urdf(data.decode("utf-8", "replace"), tip, convention)
     if output_format == "json":
         return json.dumps(answer, indent=2)
-    lines = [f"# {answer['robot']['name']}: {convention} DH table of the URDF chain to '{answer['tip']}', imported by dhlab.",
-             "# DH rows drive the URDF joints " + ", ".join(answer["joints"]) + "."]
+    lines = [
+        f"# {answer['robot']['name']}: {convention} DH table of the URDF chain to '{answer['tip']}', imported by dhlab.",
+        "# DH rows drive the URDF joints " + ", ".join(answer["joints"]) + ".",
+    ]
     for name in ("base", "tool"):
         if answer[name] is not None:
             lines.append(f"# T_URDF(q) = T_base * T0^n(q) * T_tool; T_{name} =")
@@ -493,9 +503,15 @@ def command_serve(host: str, port: int) -> None:
 
     print(f"dhlab: serving on http://{host}:{port}/ (Ctrl+C to stop)", flush=True)
     app = create_app()
-    uvicorn.run(app, host=host, port=port, log_level="warning", ws_max_size=app.state.settings.max_body_bytes,
-                # per-message deflate costs ~40 % of a room's fan-out CPU for small JSON messages
-                ws_per_message_deflate=False)
+    uvicorn.run(
+        app,
+        host=host,
+        port=port,
+        log_level="warning",
+        ws_max_size=app.state.settings.max_body_bytes,
+        # per-message deflate costs ~40 % of a room's fan-out CPU for small JSON messages
+        ws_per_message_deflate=False,
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -10,9 +10,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-from typing import Any
-
 from pathlib import Path
+from typing import Any
 
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import FileResponse
@@ -30,10 +29,10 @@ from app.api.routes import simulate as simulation
 from app.api.settings import Settings
 from app.api.spec_schema import publish_spec_schema
 from app.api.workers import DerivationService
+from app.classroom.rooms import RoomRegistry
 from app.model.spec import builtin_robot_ids, load_robot
 from app.numeric import kernels
 from app.viewer.hub import ViewerHub
-from app.classroom.rooms import RoomRegistry
 
 log = logging.getLogger("dhlab")
 STATIC = Path(__file__).resolve().parents[1] / "static"

@@ -447,12 +447,28 @@ def run(args: argparse.Namespace) -> dict:
                     if conc == 1 and label == "id":
                         report.add(f"{what} p50", r["p50_ms"], "ms", direct["p50_ms"], "the direct algorithms p50", 2.0, note=path_note)
                     else:
-                        report.add(f"{what} p50", r["p50_ms"], "ms", base["p50_ms"], "healthz p50", 2.0 if conc == 1 else None,
-                                   note="" if conc == 1 or label == "spec" else
-                                   f"no latency target at {conc} clients: in a closed loop latency ≈ clients / throughput")
+                        report.add(
+                            f"{what} p50",
+                            r["p50_ms"],
+                            "ms",
+                            base["p50_ms"],
+                            "healthz p50",
+                            2.0 if conc == 1 else None,
+                            note=""
+                            if conc == 1 or label == "spec"
+                            else f"no latency target at {conc} clients: in a closed loop latency ≈ clients / throughput",
+                        )
                     report.add(f"{what} p99", r["p99_ms"], "ms", base["p99_ms"], "healthz p99", 20.0 if conc == 1 else None)
-                    report.add(f"{what} req/s", r["rps"], "req/s", base["rps"], "healthz req/s", 1000.0, "min",
-                               note=f"{r['errors']} errors: {r['first_error']}" if r["errors"] else "")
+                    report.add(
+                        f"{what} req/s",
+                        r["rps"],
+                        "req/s",
+                        base["rps"],
+                        "healthz req/s",
+                        1000.0,
+                        "min",
+                        note=f"{r['errors']} errors: {r['first_error']}" if r["errors"] else "",
+                    )
             if time.perf_counter() - begin - (info.get("kernel_wait_s") or 0.0) > DEADLINE_S - 60:
                 raise RuntimeError("out of time before the derivation figures")
 
@@ -472,14 +488,26 @@ def run(args: argparse.Namespace) -> dict:
             id_cold_s, status, _ = post_json(client, "/api/kinematics", {"robot": "articulated-6r-spherical-wrist"})
             cached_id = [post_json(client, "/api/kinematics", {"robot": "articulated-6r-spherical-wrist"})[0] for _ in range(20)]
             cached_p50 = percentile(cached, 50)
-            results["kinematics"] = {"cold_s": cold_s, "cached_p50_ms": cached_p50 * 1e3, "cached_p99_ms": percentile(cached, 99) * 1e3,
-                                     "by_id_cold_s": id_cold_s, "by_id_cached_p50_ms": percentile(cached_id, 50) * 1e3,
-                                     "answer_bytes": len(data)}
+            results["kinematics"] = {
+                "cold_s": cold_s,
+                "cached_p50_ms": cached_p50 * 1e3,
+                "cached_p99_ms": percentile(cached, 99) * 1e3,
+                "by_id_cold_s": id_cold_s,
+                "by_id_cached_p50_ms": percentile(cached_id, 50) * 1e3,
+                "answer_bytes": len(data),
+            }
             report.add("kinematics 6R cold (inline spec)", cold_s * 1e3, "ms", note="first request for a spec never seen: one derivation in a worker")
             report.add("kinematics 6R cached p50 (inline spec)", cached_p50 * 1e3, "ms", cold_s * 1e3, "cold", 20.0)
             report.add("kinematics 6R speed-up, cold / cached p50", cold_s / cached_p50, "x", target=50.0, target_kind="min")
-            report.add("kinematics 6R cached p50 (by id)", percentile(cached_id, 50) * 1e3, "ms", id_cold_s * 1e3, "cold by id", 20.0,
-                       note="robot given as the built-in id: its YAML is read and validated again on every request")
+            report.add(
+                "kinematics 6R cached p50 (by id)",
+                percentile(cached_id, 50) * 1e3,
+                "ms",
+                id_cold_s * 1e3,
+                "cold by id",
+                20.0,
+                note="robot given as the built-in id: its YAML is read and validated again on every request",
+            )
 
             # ---- single-flight: one cold derivation vs 30 identical ones at once
             # three variants of planar-3r with every symbol renamed, so each is equally cold (server cache and
@@ -523,24 +551,49 @@ def run(args: argparse.Namespace) -> dict:
             cpu_one = (before_cpu + after_cpu) / 2 if before_cpu is not None and after_cpu is not None else None
             cpu_many = cpu_end - cpu_start if cpu_start is not None and cpu_end is not None else None
             serial = one_s * args.identical / workers
-            results["single_flight"] = {"one_before_s": before_s, "one_after_s": after_s, "concurrent": args.identical, "wall_s": wall,
-                                        "statuses": statuses, "distinct_answers": distinct, "worker_cpu_one_before_s": before_cpu,
-                                        "worker_cpu_one_after_s": after_cpu, "worker_cpu_concurrent_s": cpu_many,
-                                        "without_single_flight_s": serial, "cached_p50_s": repeat_p50}
-            report.add("planar-3r cold kinematics, 1 request", one_s * 1e3, "ms",
-                       note=f"mean of one before ({before_s * 1e3:.0f} ms) and one after ({after_s * 1e3:.0f} ms), each a fresh variant")
-            report.add(f"planar-3r cold, {args.identical} identical at once (wall)", wall * 1e3, "ms", one_s * 1e3, "one request",
-                       (2 * one_s + args.identical * repeat_p50) * 1e3,
-                       note=f"statuses {statuses}, {distinct} distinct answer(s); without single-flight about "
-                            f"{args.identical}/{workers} x one = {serial * 1e3:.0f} ms; expected with single-flight: one derivation plus "
-                            f"{args.identical} cached answers = {(one_s + args.identical * repeat_p50) * 1e3:.0f} ms; target shown: "
-                            f"less than a second derivation more than that")
+            results["single_flight"] = {
+                "one_before_s": before_s,
+                "one_after_s": after_s,
+                "concurrent": args.identical,
+                "wall_s": wall,
+                "statuses": statuses,
+                "distinct_answers": distinct,
+                "worker_cpu_one_before_s": before_cpu,
+                "worker_cpu_one_after_s": after_cpu,
+                "worker_cpu_concurrent_s": cpu_many,
+                "without_single_flight_s": serial,
+                "cached_p50_s": repeat_p50,
+            }
+            report.add(
+                "planar-3r cold kinematics, 1 request",
+                one_s * 1e3,
+                "ms",
+                note=f"mean of one before ({before_s * 1e3:.0f} ms) and one after ({after_s * 1e3:.0f} ms), each a fresh variant",
+            )
+            report.add(
+                f"planar-3r cold, {args.identical} identical at once (wall)",
+                wall * 1e3,
+                "ms",
+                one_s * 1e3,
+                "one request",
+                (2 * one_s + args.identical * repeat_p50) * 1e3,
+                note=f"statuses {statuses}, {distinct} distinct answer(s); without single-flight about "
+                f"{args.identical}/{workers} x one = {serial * 1e3:.0f} ms; expected with single-flight: one derivation plus "
+                f"{args.identical} cached answers = {(one_s + args.identical * repeat_p50) * 1e3:.0f} ms; target shown: "
+                f"less than a second derivation more than that",
+            )
             report.add("planar-3r cached p50 (same spec, repeated)", repeat_p50 * 1e3, "ms", one_s * 1e3, "one cold request")
             if cpu_one is not None and cpu_many is not None:
-                report.add(f"worker CPU, {args.identical} identical at once", cpu_many * 1e3, "ms", cpu_one * 1e3, "one derivation",
-                           2 * cpu_one * 1e3,
-                           note="utime+stime of the server's worker processes from /proc (10 ms ticks), standing in for "
-                                "app.state.derivations.computed: ratio ~1 means one derivation ran, ~30 means 30 ran")
+                report.add(
+                    f"worker CPU, {args.identical} identical at once",
+                    cpu_many * 1e3,
+                    "ms",
+                    cpu_one * 1e3,
+                    "one derivation",
+                    2 * cpu_one * 1e3,
+                    note="utime+stime of the server's worker processes from /proc (10 ms ticks), standing in for "
+                    "app.state.derivations.computed: ratio ~1 means one derivation ran, ~30 means 30 ran",
+                )
             info["elapsed_s"] = time.perf_counter() - begin
             with contextlib.suppress(OSError):
                 info["loadavg_after"] = os.getloadavg()
@@ -550,8 +603,10 @@ def run(args: argparse.Namespace) -> dict:
 
     print_header("REST", info)
     report.print()
-    print("\nLatencies are client-side (request written to answer read) on loopback; client and server share the CPUs, "
-          "so on a loaded machine every figure is pessimistic.")
+    print(
+        "\nLatencies are client-side (request written to answer read) on loopback; client and server share the CPUs, "
+        "so on a loaded machine every figure is pessimistic."
+    )
     return {"info": info, "figures": report.rows, "raw": results}
 
 
@@ -563,18 +618,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--identical", type=int, default=30, help="identical cold derivations at once (default 30)")
     parser.add_argument("--app", metavar="MODULE:ATTR", help="serve this ASGI app with uvicorn instead of 'dhlab serve' (to A/B a change)")
     parser.add_argument("--workers", type=int, help="DHLAB_WORKERS for the server (default: the environment's, else 2)")
-    parser.add_argument("--kernel-wait", type=float, default=600.0,
-                        help="seconds to wait for the PUMA's compiled kernel (a fresh cache derives its dynamics first: 30-230 s)")
+    parser.add_argument(
+        "--kernel-wait", type=float, default=600.0, help="seconds to wait for the PUMA's compiled kernel (a fresh cache derives its dynamics first: 30-230 s)"
+    )
     parser.add_argument("--cache-dir", help="the server's DHLAB_CACHE_DIR (default: a fresh temporary one); a kept one skips the derivations")
     return run_and_write(run, parser.parse_args(argv), "bench_api", (threading.BrokenBarrierError,))
 
 
 def print_header(kind: str, info: dict) -> None:
     """The line above a benchmark's table: the machine, its load before and after, the server's start-up and the run."""
-    print(f"dhlab {kind} benchmark: server on {HOST}, {info['cpus']} CPUs, load average before "
-          f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_before', ()))}, after "
-          f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_after', ()))}; server start {info['startup_s']:.1f} s; "
-          f"run {info['elapsed_s']:.0f} s\n")
+    print(
+        f"dhlab {kind} benchmark: server on {HOST}, {info['cpus']} CPUs, load average before "
+        f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_before', ()))}, after "
+        f"{' '.join(f'{x:.2f}' for x in info.get('loadavg_after', ()))}; server start {info['startup_s']:.1f} s; "
+        f"run {info['elapsed_s']:.0f} s\n"
+    )
 
 
 def run_and_write(run, args, name: str, failures: tuple[type[BaseException], ...] = ()) -> int:

@@ -43,6 +43,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_api import HOST, Server, free_port, percentile  # noqa: E402
 from bench_rooms import cpu_seconds  # noqa: E402
+
 from tests.classroom import load, pages  # noqa: E402
 
 PAGES_SCRIPT = ROOT / "tests" / "classroom" / "pages.py"
@@ -152,32 +153,42 @@ def print_report(results: list[dict], base: dict, args) -> None:
           f"{args.processes} client processes; each student: page session + room socket + 3D view, all read")
     print(f"  baseline (1 follower alone): {b['rate_min']:.1f} updates/s, lag p50 {b['lag_p50']:.0f} ms p95 {b['lag_p95']:.0f} ms, "
           f"server CPU {base['server_cpu_per_s']:.2f} s/s, {base['cpu_ms_per_state']:.1f} ms per state")
-    print(f"  {'N':>4} {'CPU ms/state':>12} {'/delivered':>10} {'upd/s min':>10} {'median':>7} {'lag p50':>8} {'p95':>6} {'max':>6} {'numbers p95':>12} {'CPU s/s':>8} "
-          f"{'gaps':>5} {'final':>7} {'scenes':>7} {'plain':>6} {'load':>5}")
+    print(
+        f"  {'N':>4} {'CPU ms/state':>12} {'/delivered':>10} {'upd/s min':>10} {'median':>7} {'lag p50':>8} {'p95':>6} {'max':>6} {'numbers p95':>12} {'CPU s/s':>8} "
+        f"{'gaps':>5} {'final':>7} {'scenes':>7} {'plain':>6} {'load':>5}"
+    )
     for r in results:
         f = r["figures"]
-        print(f"  {r['students']:>4}{'' if r.get('joined', r['students']) >= r['students'] else '*'} {r['cpu_ms_per_state']:>12.1f} {r['cpu_ms_per_delivered']:>10.2f} {f['rate_min']:>10.1f} {f['rate_median']:>7.1f} {f['lag_p50']:>8.0f} {f['lag_p95']:>6.0f} "
-              f"{f['lag_max']:>6.0f} {f['numbers_lag_p95']:>12.0f} {r['server_cpu_per_s']:>8.2f} {f['gaps']:>5} "
-              f"{f['final']:>3}/{f['count']:<3} {f['scenes_matched'] / max(1, f['numbers']):>6.0%} {f['plain']:>6} {r['load_average']:>5.1f}")
+        print(
+            f"  {r['students']:>4}{'' if r.get('joined', r['students']) >= r['students'] else '*'} {r['cpu_ms_per_state']:>12.1f} {r['cpu_ms_per_delivered']:>10.2f} {f['rate_min']:>10.1f} {f['rate_median']:>7.1f} {f['lag_p50']:>8.0f} {f['lag_p95']:>6.0f} "
+            f"{f['lag_max']:>6.0f} {f['numbers_lag_p95']:>12.0f} {r['server_cpu_per_s']:>8.2f} {f['gaps']:>5} "
+            f"{f['final']:>3}/{f['count']:<3} {f['scenes_matched'] / max(1, f['numbers']):>6.0%} {f['plain']:>6} {r['load_average']:>5.1f}"
+        )
         if f["errors"]:
             print(f"       errors: {f['errors']}")
     short = [f"{r['students']} ({r['joined']} joined in 180 s, the stalled page included)" for r in results if r.get("joined", r["students"]) < r["students"]]
     if short:
         print("  * not every student joined: " + ", ".join(short))
-    print("  (CPU ms/state: the server's CPU time from the first state until every follower had the last, per room state; "
-          f"× {RATE_HZ:g} Hz / 1000 = the cores the lecture needs when the machine gives them; /delivered: the same CPU "
-          "time per evaluated state a follower received)")
-    print("  (lag: room sent_at → the student has the numbers and the scene update; scenes: states whose scene update was "
-          "matched — viser merges updates to one node within its ~60 Hz batch; plain: states that came without their "
-          "evaluation; load: the machine's load average, other work included)")
+    print(
+        "  (CPU ms/state: the server's CPU time from the first state until every follower had the last, per room state; "
+        f"× {RATE_HZ:g} Hz / 1000 = the cores the lecture needs when the machine gives them; /delivered: the same CPU "
+        "time per evaluated state a follower received)"
+    )
+    print(
+        "  (lag: room sent_at → the student has the numbers and the scene update; scenes: states whose scene update was "
+        "matched — viser merges updates to one node within its ~60 Hz batch; plain: states that came without their "
+        "evaluation; load: the machine's load average, other work included)"
+    )
     if results and results[0].get("flooded"):
         print(f"  a flooding page sent {results[0]['flooded']} states on its own session meanwhile; a stalled page held its sockets unread")
     top = max(results, key=lambda r: r["students"])
     f = top["figures"]
-    checks = [(f"{top['students']} followers ≥ {TARGET_RATE:g} updates/s", f["rate_min"] >= TARGET_RATE),
-              (f"p95 ≤ {TARGET_P95_MS:g} ms", f["lag_p95"] <= TARGET_P95_MS),
-              (f"server ≤ {TARGET_CPU:g} core", top["server_cpu_per_s"] <= TARGET_CPU),
-              ("no gaps, everyone at the final state", f["gaps"] == 0 and f["final"] == f["count"])]
+    checks = [
+        (f"{top['students']} followers ≥ {TARGET_RATE:g} updates/s", f["rate_min"] >= TARGET_RATE),
+        (f"p95 ≤ {TARGET_P95_MS:g} ms", f["lag_p95"] <= TARGET_P95_MS),
+        (f"server ≤ {TARGET_CPU:g} core", top["server_cpu_per_s"] <= TARGET_CPU),
+        ("no gaps, everyone at the final state", f["gaps"] == 0 and f["final"] == f["count"]),
+    ]
     print("  targets: " + "; ".join(f"{name}: {'met' if ok else 'MISSED'}" for name, ok in checks))
 
 
@@ -204,8 +215,11 @@ def main(argv: list[str] | None = None) -> int:
             for n in args.students:
                 results.append(asyncio.run(lecture(url, pid, n, args.processes, args.seconds, workdir, extras=True)))
                 f = results[-1]["figures"]
-                print(f"N={n}: {f['rate_min']:.1f} updates/s min, lag p95 {f['lag_p95']:.0f} ms, "
-                      f"server CPU {results[-1]['server_cpu_per_s']:.2f} s/s, {results[-1]['cpu_ms_per_state']:.1f} ms per state", flush=True)
+                print(
+                    f"N={n}: {f['rate_min']:.1f} updates/s min, lag p95 {f['lag_p95']:.0f} ms, "
+                    f"server CPU {results[-1]['server_cpu_per_s']:.2f} s/s, {results[-1]['cpu_ms_per_state']:.1f} ms per state",
+                    flush=True,
+                )
         finally:
             if server is not None:
                 server.stop()

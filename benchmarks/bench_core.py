@@ -112,7 +112,7 @@ COLD_SNIPPETS = {
 def cold(kind: str, robot: str, timeout: float) -> float | None:
     """Seconds for one cold run in a fresh process, or None when over ``timeout``."""
     body = textwrap.dedent(COLD_SNIPPETS[kind].format(robot=robot))
-    code = "import time, sys\nsys.path.insert(0, %r)\n" % str(ROOT) + body + "\nprint(time.perf_counter() - start)\n"
+    code = f"import time, sys\nsys.path.insert(0, {str(ROOT)!r})\n" + body + "\nprint(time.perf_counter() - start)\n"
     try:
         result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout, check=True)
     except subprocess.TimeoutExpired:
@@ -127,7 +127,7 @@ def per_call(function, repeat: int = 5, number: int = 2000) -> float:
 
 def show(name: str, value: float | None, unit: str, baseline: float | None = None, baseline_name: str = "", target: str = "") -> dict:
     scale = {"s": 1.0, "ms": 1e3, "µs": 1e6}[unit]
-    text = f"> timeout" if value is None else f"{value * scale:.3g} {unit}"
+    text = "> timeout" if value is None else f"{value * scale:.3g} {unit}"
     if baseline is not None and value is not None:
         text += f"  ({baseline / value:.1f}× faster than {baseline_name}: {baseline * scale:.3g} {unit})"
     elif baseline_name and value is not None and baseline is None:
@@ -272,21 +272,22 @@ def compiled_section() -> list[dict]:
             pin.rnea(model, data, qa, qda, qdda)
 
         pin_all = per_call(pinocchio_all, number=20000)
-        print(f"{'Pinocchio C++ FK + Jacobians + crba + Coriolis + gravity + rnea':58} {pin_all * 1e6:.3g} µs: the kernel is "
-              f"{call / pin_all:.1f}× Pinocchio's time [target ≤ 3×]")
+        print(
+            f"{'Pinocchio C++ FK + Jacobians + crba + Coriolis + gravity + rnea':58} {pin_all * 1e6:.3g} µs: the kernel is "
+            f"{call / pin_all:.1f}× Pinocchio's time [target ≤ 3×]"
+        )
         rows.append({"name": "pinocchio all terms", "seconds": pin_all, "baseline": None, "baseline_name": ""})
     except ImportError as error:
         print(f"(Pinocchio baseline skipped: {error})")
     inputs_symbols, outputs, _ = kernels.kernel_outputs(robot, kinematics, None)
     n = robot.dof
-    fk_j = symengine.Lambdify(inputs_symbols, outputs[:18 * n], backend="llvm", cse=True, real=True)
+    fk_j = symengine.Lambdify(inputs_symbols, outputs[: 18 * n], backend="llvm", cse=True, real=True)
     Q = np.zeros((10_000, len(inputs_symbols)))
     Q[:, :n] = rng.uniform(-1, 1, (10_000, n))
     batch = min(timeit.repeat(lambda: fk_j(Q), repeat=5, number=1))
     rows.append(show("batch: 10,000 configurations, FK + J (LLVM kernel)", batch, "ms", call * 10_000, "10,000 full kernel calls", "≤ 5 ms"))
     stdlib_json = per_call(lambda: json.dumps(answer), number=5000)
-    rows.append(show("the reply as JSON bytes (orjson)", per_call(lambda: orjson.dumps(answer), number=5000), "µs",
-                     stdlib_json, "json.dumps"))
+    rows.append(show("the reply as JSON bytes (orjson)", per_call(lambda: orjson.dumps(answer), number=5000), "µs", stdlib_json, "json.dumps"))
     return rows
 
 

@@ -97,7 +97,8 @@ def main() -> None:
             lift = np.eye(4)
             lift[2, 3] = puma.links[0].d  # RTB's PUMA stands on a 0.672 m pedestal; ours starts at the shoulder
             configs = ("lun", "luf", "ldn", "ldf", "run", "ruf", "rdn", "rdf")
-            all_eight = lambda T, puma=puma, lift=lift, configs=configs: [puma.ikine_a(lift @ T, config=c) for c in configs]
+            def all_eight(T, puma=puma, lift=lift, configs=configs):
+                return [puma.ikine_a(lift @ T, config=c) for c in configs]
             analytic = per_call(all_eight, targets, args.repeat)
             print(f"  RTB ikine_a, all eight configurations: {analytic * 1e6:.0f} µs (ours / RTB = {ours / analytic:.3f})")
             ours_fastest = fastest_call(lambda T, arm=arm: inverse_kinematics(arm, T), targets, 10 * args.repeat)

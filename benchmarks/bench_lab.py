@@ -120,7 +120,7 @@ def run(args: argparse.Namespace) -> dict:
             if status != 200:
                 raise RuntimeError(f"kinematics answered {status}")
             right, wrong = [], []
-            for round_ in range(args.rounds):
+            for _round in range(args.rounds):
                 for (target, answer), (wtarget, wanswer) in zip(RIGHT.items(), PRINTED.items()):
                     elapsed, body = checked(client, variant, target, answer)
                     if not body["correct"]:

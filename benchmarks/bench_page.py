@@ -45,7 +45,6 @@ sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_api import percentile  # noqa: E402  (one percentile definition across the benchmarks)
-
 from page.support import launch_chromium, live_server, local_only, scene_of  # noqa: E402
 
 READY = "document.body.dataset.ready === '1'"

@@ -45,6 +45,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_api import HOST, Server, free_port, percentile  # noqa: E402
+
 from tests.classroom import load  # noqa: E402
 
 LOAD_SCRIPT = ROOT / "tests" / "classroom" / "load.py"
@@ -144,9 +145,20 @@ async def classroom(url: str, pid: int, students: int, processes: int, seconds: 
     leaver = next(log for log in logs if log["name"] == "leaver")
     healthy = [log for log in logs if log is not leaver]
     by_process = [percentile([v for log in entries if log["name"] != "leaver" for v in log["fanout_ms"]], 95) for entries in per_process]
-    return {"sent": sent, "join_s": join_s, "fanout_p95_by_process": by_process, "server_cpu_per_s": cpu, "client_cpu_s": client_cpu, "load_average": load_average, "figures": summarize(healthy, sent["sent"], sent["seconds"]),
-            "leaver_states": len(leaver["end_to_end_ms"]), "leaver_final": leaver["final"],
-            "members_before": info_before["students"], "members_after": info_after["students"], "conflated": info_after["conflated"]}
+    return {
+        "sent": sent,
+        "join_s": join_s,
+        "fanout_p95_by_process": by_process,
+        "server_cpu_per_s": cpu,
+        "client_cpu_s": client_cpu,
+        "load_average": load_average,
+        "figures": summarize(healthy, sent["sent"], sent["seconds"]),
+        "leaver_states": len(leaver["end_to_end_ms"]),
+        "leaver_final": leaver["final"],
+        "members_before": info_before["students"],
+        "members_after": info_after["students"],
+        "conflated": info_after["conflated"],
+    }
 
 
 def print_report(base: dict, room: dict, args: argparse.Namespace) -> None:
@@ -155,10 +167,14 @@ def print_report(base: dict, room: dict, args: argparse.Namespace) -> None:
     def ratio(x: float, y: float) -> str:
         return f"{x / y:5.2f}×" if y else "   n/a"
 
-    print(f"\nclassroom room: 1 instructor at {args.rate:g} Hz for {args.seconds:g} s, {args.students} students "
-          f"in {args.processes} client process(es) + 1 stalled + 1 leaving; baseline: 1 student alone")
-    print(f"  instructor sent {room['sent']['sent']} states at {room['sent']['rate_hz']:.1f} Hz "
-          f"(baseline run {base['sent']['rate_hz']:.1f} Hz); {args.students + 2} joined in {room['join_s']:.2f} s")
+    print(
+        f"\nclassroom room: 1 instructor at {args.rate:g} Hz for {args.seconds:g} s, {args.students} students "
+        f"in {args.processes} client process(es) + 1 stalled + 1 leaving; baseline: 1 student alone"
+    )
+    print(
+        f"  instructor sent {room['sent']['sent']} states at {room['sent']['rate_hz']:.1f} Hz "
+        f"(baseline run {base['sent']['rate_hz']:.1f} Hz); {args.students + 2} joined in {room['join_s']:.2f} s"
+    )
     rows = [
         ("updates/s per student, min", r["rate_min"], b["rate_min"], "/s"),
         ("updates/s per student, median", r["rate_median"], b["rate_median"], "/s"),
@@ -175,17 +191,28 @@ def print_report(base: dict, room: dict, args: argparse.Namespace) -> None:
     for name, value, baseline, unit in rows:
         print(f"  {name:34}{value:8.1f}{unit:>2}{baseline:8.1f}{unit:>2}{ratio(value, baseline):>9}")
     own, own_base = room["sent"].get("own_ms") or [], base["sent"].get("own_ms") or []
-    print(f"  the instructor's own copy back (its send → the broadcast it receives): p50 {percentile(own, 50):.1f} ms, "
-          f"p95 {percentile(own, 95):.1f} ms (baseline run {percentile(own_base, 95):.1f} ms)")
-    print(f"  dropped states (seq gaps), healthy students: {r['gaps']} in {r['students_with_gaps']} students; "
-          f"final state received by {r['final']}/{r['students']}; fewest states received {r['received_min']}/{r['sent']}")
-    print(f"  deliveries measured: {r['deliveries']}; server CPU {room['server_cpu_per_s']:.2f} s/s while driving; "
-          f"student processes {room['client_cpu_s']:.1f} s CPU in all; load average {room['load_average']:.1f} at the end "
-          f"(on {os.cpu_count()} CPUs, other work included); states conflated for slow members: {room['conflated']}")
-    print("  fan-out p95 by client process: " + ", ".join(f"{v:.1f} ms" for v in room["fanout_p95_by_process"])
-          + " (one process far above the others: that client process was short of CPU, not the server)")
-    print(f"  leaver got {room['leaver_states']} states before leaving; members {room['members_before']} before, "
-          f"{room['members_after']} after (the stalled one stays)")
+    print(
+        f"  the instructor's own copy back (its send → the broadcast it receives): p50 {percentile(own, 50):.1f} ms, "
+        f"p95 {percentile(own, 95):.1f} ms (baseline run {percentile(own_base, 95):.1f} ms)"
+    )
+    print(
+        f"  dropped states (seq gaps), healthy students: {r['gaps']} in {r['students_with_gaps']} students; "
+        f"final state received by {r['final']}/{r['students']}; fewest states received {r['received_min']}/{r['sent']}"
+    )
+    print(
+        f"  deliveries measured: {r['deliveries']}; server CPU {room['server_cpu_per_s']:.2f} s/s while driving; "
+        f"student processes {room['client_cpu_s']:.1f} s CPU in all; load average {room['load_average']:.1f} at the end "
+        f"(on {os.cpu_count()} CPUs, other work included); states conflated for slow members: {room['conflated']}"
+    )
+    print(
+        "  fan-out p95 by client process: "
+        + ", ".join(f"{v:.1f} ms" for v in room["fanout_p95_by_process"])
+        + " (one process far above the others: that client process was short of CPU, not the server)"
+    )
+    print(
+        f"  leaver got {room['leaver_states']} states before leaving; members {room['members_before']} before, "
+        f"{room['members_after']} after (the stalled one stays)"
+    )
     if r["errors"]:
         print(f"  student errors: {r['errors']}")
     checks = [
@@ -213,10 +240,11 @@ def main(argv: list[str] | None = None) -> int:
         try:
             startup = server.wait_healthy()
             url = f"http://{HOST}:{port}"
-            print(f"dhlab serve on {url} (healthy after {startup:.1f} s); machine: {os.cpu_count()} CPUs, "
-                  f"load average {os.getloadavg()[0]:.1f}")
+            print(f"dhlab serve on {url} (healthy after {startup:.1f} s); machine: {os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f}")
             base = asyncio.run(one_student_baseline(url, min(args.seconds, 5.0), args.rate, args.pad))
-            room = asyncio.run(classroom(url, server.process.pid, args.students, args.processes, args.seconds, args.rate, workdir, args.pad, not args.no_deflate))
+            room = asyncio.run(
+                classroom(url, server.process.pid, args.students, args.processes, args.seconds, args.rate, workdir, args.pad, not args.no_deflate)
+            )
         except Exception as error:  # noqa: BLE001 - reported, exit status 1
             print(f"bench_rooms: {type(error).__name__}: {error}\n{server.output()}", file=sys.stderr)
             return 1

@@ -84,7 +84,7 @@ def main() -> None:
         whole = cold(source, "whole answer", args.whole_timeout)
         name = source if isinstance(source, str) else source["name"]
         joints = "" if isinstance(source, str) else len(source["joints"])
-        print(f"{name:28} {joints!s:>6} {first:11.2f}s {('> %.0f s' % args.whole_timeout) if whole is None else f'{whole:.2f} s':>14}", flush=True)
+        print(f"{name:28} {joints!s:>6} {first:11.2f}s {f'> {args.whole_timeout:.0f} s' if whole is None else f'{whole:.2f} s':>14}", flush=True)
         firsts.append(first)
         wholes.append(args.whole_timeout if whole is None else whole)
     over = sum(1 for w in wholes if w >= args.whole_timeout)

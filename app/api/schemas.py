@@ -39,13 +39,17 @@ RobotInput = Annotated[
 
 
 class DerivationRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"robot": "planar-2r"}, {"robot": EXAMPLE_SPEC}, {"robot": "puma560", "budget": 2}]})
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"robot": "planar-2r"}, {"robot": EXAMPLE_SPEC}, {"robot": "puma560", "budget": 2}]}
+    )
     robot: RobotInput
     budget: Number | None = Field(
-        default=None, ge=0, le=600,
+        default=None,
+        ge=0,
+        le=600,
         description="seconds the answer may wait, once the first part (A_i, T, J; D) is there, for the parts still "
-                    "running (default: until every part has ended within its own budget); the derivation goes on after "
-                    "the answer, so asking again gets more (docs/contract.md, 'Staged answers')",
+        "running (default: until every part has ended within its own budget); the derivation goes on after "
+        "the answer, so asking again gets more (docs/contract.md, 'Staged answers')",
     )
 
 
@@ -105,11 +109,12 @@ class Part(BaseModel):
 
 
 class Singularity(BaseModel):
-    expression: Expression = Field(description="det J; empty (expr \"\") while the analysis has not reached it")
+    expression: Expression = Field(description='det J; empty (expr "") while the analysis has not reached it')
     factors: list[Expression]
     conditions: list[Condition]
-    status: PartStatus = Field(description="complete; partial (what it found, the rest in unfinished); unfinished "
-                                           "(over its budget); running (still being derived: ask again)")
+    status: PartStatus = Field(
+        description="complete; partial (what it found, the rest in unfinished); unfinished (over its budget); running (still being derived: ask again)"
+    )
     unfinished: list[str]
 
 
@@ -170,9 +175,9 @@ class EvaluateResponse(BaseModel):
 
 class CheckResponse(BaseModel):
     correct: bool
-    expected: "Expression"
-    answer: "Expression"
-    difference: "Expression"
+    expected: Expression
+    answer: Expression
+    difference: Expression
     counterexample: Counterexample | None
     hint: str
 
@@ -193,7 +198,9 @@ class RoomBusStatus(BaseModel):
 
 
 class CacheStatus(BaseModel):
-    kind: Literal["memory", "sqlite", "redis"] = Field(description="where derivations are cached behind this process's memory: nowhere, SQLite (DHLAB_CACHE_DIR) or Redis (DHLAB_CACHE_REDIS_URL)")
+    kind: Literal["memory", "sqlite", "redis"] = Field(
+        description="where derivations are cached behind this process's memory: nowhere, SQLite (DHLAB_CACHE_DIR) or Redis (DHLAB_CACHE_REDIS_URL)"
+    )
     connected: bool = Field(description="false while that store is unusable or unreachable (derivations are then kept in memory only)")
     detail: str
 

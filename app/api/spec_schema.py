@@ -28,7 +28,10 @@ CELL: dict[str, Any] = {
     ],
     "description": "an expression: numbers, + - * / ** ^, parentheses, names, pi, sin cos tan asin acos atan atan2 sqrt Abs",
 }
-ROW_CELL = {"anyOf": [*CELL["anyOf"], {"type": "null"}], "description": CELL["description"] + "; null or absent: 0 (θ of an R joint, d of a P joint: the joint variable)"}
+ROW_CELL = {
+    "anyOf": [*CELL["anyOf"], {"type": "null"}],
+    "description": CELL["description"] + "; null or absent: 0 (θ of an R joint, d of a P joint: the joint variable)",
+}
 VECTOR = {"type": "array", "items": CELL, "minItems": 3, "maxItems": 3}
 INERTIA = {"type": "array", "items": VECTOR, "minItems": 3, "maxItems": 3, "description": "3×3, symmetric, about the centre of mass"}
 ROW_CELLS = {key: ROW_CELL for key in ("a", "alpha", "d", "theta")}
@@ -42,8 +45,10 @@ JOINT = {
         "type": {"enum": ["R", "P"], "description": "revolute or prismatic (default R)"},
         "q": {"type": "string", "pattern": NAME, "description": "the joint variable's name (default q{i}, 1-based)"},
         **ROW_CELLS,
-        "limits": {"anyOf": [{"type": "array", "items": LIMIT, "minItems": 2, "maxItems": 2}, {"type": "null"}],
-                   "description": "[lower, upper], lower < upper; null or absent: ±π for R, [0, 1] for P"},
+        "limits": {
+            "anyOf": [{"type": "array", "items": LIMIT, "minItems": 2, "maxItems": 2}, {"type": "null"}],
+            "description": "[lower, upper], lower < upper; null or absent: ±π for R, [0, 1] for P",
+        },
     },
 }
 LINK = {"type": "object", "additionalProperties": False, "required": ["mass"], "properties": INERTIAL}
@@ -79,8 +84,13 @@ ROBOT_SPEC_SCHEMA: dict[str, Any] = {
         "links": {"type": ["array", "null"], "items": LINK, "minItems": 1, "maxItems": MAX_JOINTS, "description": "one per joint; null or absent: no dynamics"},
         "bodies": {"type": ["array", "null"], "items": BODY, "maxItems": MAX_BODIES},
         "gravity": VECTOR,
-        "home": {"type": ["array", "null"], "items": {"type": "number"}, "minItems": 1, "maxItems": MAX_JOINTS,
-                 "description": "the configuration shown first: one number per joint, inside its limits; null or absent: chosen by dhlab"},
+        "home": {
+            "type": ["array", "null"],
+            "items": {"type": "number"},
+            "minItems": 1,
+            "maxItems": MAX_JOINTS,
+            "description": "the configuration shown first: one number per joint, inside its limits; null or absent: chosen by dhlab",
+        },
     },
 }
 ROBOT_ID_SCHEMA = {"type": "string", "minLength": 1, "maxLength": 200, "description": "a built-in robot id (GET /api/robots)"}

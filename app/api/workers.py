@@ -30,9 +30,9 @@ import logging
 import multiprocessing
 import time
 from collections import Counter
-from dataclasses import dataclass, field
 from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
 from typing import Any
 
 from pebble import ProcessExpired, ProcessPool
@@ -115,7 +115,7 @@ class _Job:
                 return
             try:
                 await asyncio.wait_for(event.wait(), left)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 return
 
 
@@ -308,7 +308,11 @@ class DerivationService:
         except Exception as error:  # noqa: BLE001 - a job never dies silently: its waiters get an answer
             log.exception("%s derivation job failed", job.kind)
             if not job.parts:
-                job.error = error if isinstance(error, ProblemError) else ProblemError(503, "the derivation failed unexpectedly; try again", headers={"Retry-After": "1"})
+                job.error = (
+                    error
+                    if isinstance(error, ProblemError)
+                    else ProblemError(503, "the derivation failed unexpectedly; try again", headers={"Retry-After": "1"})
+                )
         finally:
             job.final = True
             job.notify()

@@ -30,8 +30,9 @@ import contextlib
 import json
 import logging
 from abc import ABC, abstractmethod
+from collections.abc import AsyncIterator
 from dataclasses import asdict, dataclass
-from typing import Any, AsyncIterator
+from typing import Any
 
 log = logging.getLogger("dhlab.classroom")
 
@@ -60,7 +61,7 @@ class Envelope:
         return json.dumps(asdict(self), separators=(",", ":"))
 
     @classmethod
-    def from_wire(cls, wire: str) -> "Envelope":
+    def from_wire(cls, wire: str) -> Envelope:
         return cls(**json.loads(wire))
 
 
@@ -94,10 +95,10 @@ class RoomBus(ABC):
     #: this process's name among the replicas sharing the bus (member records name it), or None
     replica: str | None = None
 
-    async def start(self) -> None:
+    async def start(self) -> None:  # noqa: B027 (a hook: the in-memory bus has nothing to connect)
         """Connect (a shared bus); nothing to do in memory."""
 
-    async def stop(self) -> None:
+    async def stop(self) -> None:  # noqa: B027
         """Disconnect."""
 
     def status(self) -> dict[str, Any]:
@@ -131,7 +132,7 @@ class RoomBus(ABC):
     async def publish(self, code: str, envelope: Envelope) -> None: ...
 
     @abstractmethod
-    def subscribe(self, code: str) -> "Subscription": ...
+    def subscribe(self, code: str) -> Subscription: ...
 
 
 class Subscription:

@@ -36,8 +36,9 @@ import math
 import secrets
 import unicodedata
 from collections import deque
+from collections.abc import AsyncIterator
 from dataclasses import dataclass, field
-from typing import Any, AsyncIterator
+from typing import Any
 
 from app.classroom.bus import Envelope, InMemoryBus, RoomBus, RoomError
 
@@ -232,7 +233,7 @@ class Member:
 class Room:
     """This process's view of one room: its local members and the pump from the room's channel to them."""
 
-    def __init__(self, registry: "RoomRegistry", code: str):
+    def __init__(self, registry: RoomRegistry, code: str):
         self.registry = registry
         self.bus = registry.bus
         self.clock = registry.clock

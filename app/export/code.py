@@ -134,9 +134,23 @@ def _functions(results: Results) -> list[_Function]:
     if results.has_dynamics:
         functions += [
             _Function("inertia_matrix", ("q",), "D", (n, n), list(results.D), "The inertia matrix D(q) (kinetic energy K = 1/2 qd^T D qd)."),
-            _Function("coriolis_matrix", ("q", "qd"), "C", (n, n), list(results.C), "The Coriolis and centrifugal matrix C(q, qd), C_kj = sum_i c_ijk qd_i (Christoffel symbols)."),
+            _Function(
+                "coriolis_matrix",
+                ("q", "qd"),
+                "C",
+                (n, n),
+                list(results.C),
+                "The Coriolis and centrifugal matrix C(q, qd), C_kj = sum_i c_ijk qd_i (Christoffel symbols).",
+            ),
             _Function("gravity_vector", ("q",), "phi", (n,), list(results.phi), "The gravity terms phi(q) = dV/dq."),
-            _Function("joint_torques", ("q", "qd", "qdd"), "tau", (n,), list(results.tau), "The joint torques (forces at prismatic joints) tau = D(q) qdd + C(q, qd) qd + phi(q)."),
+            _Function(
+                "joint_torques",
+                ("q", "qd", "qdd"),
+                "tau",
+                (n,),
+                list(results.tau),
+                "The joint torques (forces at prismatic joints) tau = D(q) qdd + C(q, qd) qd + phi(q).",
+            ),
         ]
     return functions
 
@@ -260,7 +274,7 @@ def python_module(results: Results) -> str:
         "def _vector(values, name):",
         "    values = [float(v) for v in np.asarray(values, dtype=float).ravel()]",
         "    if len(values) != DOF:",
-        "        raise ValueError(f\"{name} must have {DOF} values (one per joint), got {len(values)}\")",
+        '        raise ValueError(f"{name} must have {DOF} values (one per joint), got {len(values)}")',
         "    return values",
     ]
     for f in functions:
@@ -317,9 +331,22 @@ def c_sources(results: Results) -> tuple[str, str]:
         comment.append(" * No dynamics functions: the derivation did not finish them (" + _plain("; ".join(results.missing)) + ").")
     elif not results.has_dynamics:
         comment.append(" * The robot has no links (masses and inertias): no dynamics functions.")
-    header = ["/*", f" * {results.robot_id}.h", *comment, " */", f"#ifndef {guard}", f"#define {guard}", "",
-              "#ifdef __cplusplus", 'extern "C" {', "#endif", "", f"#define {prefix.upper()}_DOF {n}", "",
-              "typedef struct {"]
+    header = [
+        "/*",
+        f" * {results.robot_id}.h",
+        *comment,
+        " */",
+        f"#ifndef {guard}",
+        f"#define {guard}",
+        "",
+        "#ifdef __cplusplus",
+        'extern "C" {',
+        "#endif",
+        "",
+        f"#define {prefix.upper()}_DOF {n}",
+        "",
+        "typedef struct {",
+    ]
     for s in names.parameters:
         default = robot.parameters.get(s.name)
         note = f"default {default!r}" if default is not None else "no default in the spec: set it"
@@ -337,8 +364,21 @@ def c_sources(results: Results) -> tuple[str, str]:
         header += [f"/* {f.doc} */", prototypes[-1][1] + ";", ""]
     header += ["#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {guard} */", ""]
 
-    source = ["/*", f" * {results.robot_id}.c", *comment, " */", "#include <math.h>", "#include <stddef.h>", "",
-              f'#include "{results.robot_id}.h"', "", "#ifndef M_PI", "#define M_PI 3.14159265358979323846", "#endif", ""]
+    source = [
+        "/*",
+        f" * {results.robot_id}.c",
+        *comment,
+        " */",
+        "#include <math.h>",
+        "#include <stddef.h>",
+        "",
+        f'#include "{results.robot_id}.h"',
+        "",
+        "#ifndef M_PI",
+        "#define M_PI 3.14159265358979323846",
+        "#endif",
+        "",
+    ]
     defaults = []
     for s in names.parameters:
         value = robot.parameters.get(s.name)

@@ -54,8 +54,8 @@ def unicode_latex(char: str) -> str:
         if match.group(1) == "CAPITAL":
             letter = letter.capitalize()
             if letter in LATIN_LOOKING_GREEK:
-                return r"\ensuremath{\mathrm{%s}}" % LATIN_LOOKING_GREEK[letter]
-        return r"\ensuremath{\%s}" % letter
+                return r"\ensuremath{\mathrm{" + LATIN_LOOKING_GREEK[letter] + "}}"
+        return "\\ensuremath{\\" + letter + "}"
     plain = unicodedata.normalize("NFKD", char).encode("ascii", "ignore").decode("ascii")
     return plain or "?"
 

@@ -39,7 +39,6 @@ from app.model.spec import Problem, SpecError
 from app.numeric.compile import parameter_values
 
 
-
 def _number(x: float) -> str:
     """The shortest text that reads back as the same double."""
     return repr(float(x))
@@ -154,7 +153,7 @@ def urdf_document(robot: Robot, robot_id: str | None = None) -> str:
     n = robot.dof
     splits = [_split_row(robot, i, values) for i in range(n)]
     name = quoteattr(robot_id or robot.name)
-    lines = [f'<?xml version="1.0"?>', f"<!-- {robot.convention} DH robot written by dhlab: base_link is DH frame 0, flange is frame {n} -->",
+    lines = ['<?xml version="1.0"?>', f"<!-- {robot.convention} DH robot written by dhlab: base_link is DH frame 0, flange is frame {n} -->",
              f"<robot name={name}>"]
     world = _gravity_root(robot, values)
     if world is not None:

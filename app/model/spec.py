@@ -394,7 +394,7 @@ def _check_reserved_names(spec, raw_joints, joints, bodies, links, gravity, coll
     for joint in joints:
         for key in ROW_KEYS:
             cells.append((("joints", joint.index - 1, key), getattr(joint.row, key)))
-    for label, loc, inertial in _inertials_with_locations(links, bodies):
+    for _label, loc, inertial in _inertials_with_locations(links, bodies):
         cells += [(loc + ("mass",), inertial.mass), (loc + ("com",), sympy.Matrix(inertial.com)), (loc + ("inertia",), inertial.inertia)]
     for b, body in enumerate(bodies):
         for r, row in enumerate(body.chain):

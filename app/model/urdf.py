@@ -251,7 +251,9 @@ def parse_tree(text: str) -> tuple[str, dict[str, Inertia | None], dict[str, Urd
     if len(roots) != 1:
         if not roots:
             raise UrdfError([Problem(("urdf",), "every link has a parent joint: the joints form a cycle and there is no root link")])
-        raise UrdfError([Problem(("urdf", f"link '{roots[1]}'"), f"links {', '.join(repr(r) for r in roots[:4])} have no parent joint: a URDF has one root link")])
+        raise UrdfError(
+            [Problem(("urdf", f"link '{roots[1]}'"), f"links {', '.join(repr(r) for r in roots[:4])} have no parent joint: a URDF has one root link")]
+        )
     reached, frontier = {roots[0]}, [roots[0]]  # one root and one parent each: a cycle is what the root never reaches
     children: dict[str, list[str]] = {}
     for joint in tree.values():
@@ -297,9 +299,15 @@ def default_tip(links: dict, tree: dict[str, UrdfJoint]) -> str:
     if all(not j.movable for p in paths for j in p[common:]):
         return branch
     names = sorted({p[common].name for p in paths})
-    raise UrdfError([Problem(("urdf", f"link '{branch}'"),
-                             f"link '{branch}' has {len(children[branch])} child joints ({', '.join(repr(n) for n in names)}) "
-                             f"leading to equally long chains: choose a tip (one of {', '.join(repr(l) for l in longest[:4])})")])
+    raise UrdfError(
+        [
+            Problem(
+                ("urdf", f"link '{branch}'"),
+                f"link '{branch}' has {len(children[branch])} child joints ({', '.join(repr(n) for n in names)}) "
+                f"leading to equally long chains: choose a tip (one of {', '.join(repr(l) for l in longest[:4])})",
+            )
+        ]
+    )
 
 
 def read_urdf(text: str, tip: str | None = None) -> UrdfChain:
@@ -316,9 +324,15 @@ def read_urdf(text: str, tip: str | None = None) -> UrdfChain:
     for joint in path:
         where = ("urdf", f"joint '{joint.name}'")
         if joint.type in UNSUPPORTED:
-            problems.append(Problem(where + ("type",), f"joint '{joint.name}' is {joint.type}: only revolute, continuous, prismatic and fixed joints can be written as DH rows"))
+            problems.append(
+                Problem(
+                    where + ("type",), f"joint '{joint.name}' is {joint.type}: only revolute, continuous, prismatic and fixed joints can be written as DH rows"
+                )
+            )
         if joint.mimic is not None:
-            problems.append(Problem(where + ("mimic",), f"joint '{joint.name}' mimics '{joint.mimic}': coupled URDF joints are not imported; choose a tip before it"))
+            problems.append(
+                Problem(where + ("mimic",), f"joint '{joint.name}' mimics '{joint.mimic}': coupled URDF joints are not imported; choose a tip before it")
+            )
     movable = [joint for joint in path if joint.movable]
     if not movable and not problems:
         problems.append(Problem(("tip",), f"there is no revolute, continuous or prismatic joint between the root link '{root}' and the tip '{tip}'"))

@@ -12,13 +12,28 @@ workspace sampling and plots.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
 from app.numeric.kinematics import (
-    BODY, LOAD, ROT_X, ROT_Z, RX_HALF, RX_QUARTER, RZ_HALF, RZ_QUARTER, SAVE, TRANS_X, TRANS_Z,
-    VAR_RX, VAR_RZ, VAR_TX, VAR_TZ, cross,
+    BODY,
+    LOAD,
+    ROT_X,
+    ROT_Z,
+    RX_HALF,
+    RX_QUARTER,
+    RZ_HALF,
+    RZ_QUARTER,
+    SAVE,
+    TRANS_X,
+    TRANS_Z,
+    VAR_RX,
+    VAR_RZ,
+    VAR_TX,
+    VAR_TZ,
+    cross,
 )
 from app.numeric.metrics import batch_manipulability
 

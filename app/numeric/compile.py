@@ -35,8 +35,9 @@ arrays) and the rows of J the metrics use (:mod:`app.numeric.metrics`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 import sympy
@@ -44,8 +45,21 @@ import sympy
 from app.model.expressions import symbol
 from app.model.robot import Robot
 from app.numeric.kinematics import (  # the instruction set of a motion program
-    BODY, LOAD, ROT_X, ROT_Z, RX_HALF, RX_QUARTER, RZ_HALF, RZ_QUARTER, SAVE, TRANS_X, TRANS_Z,
-    VAR_RX, VAR_RZ, VAR_TX, VAR_TZ,
+    BODY,
+    LOAD,
+    ROT_X,
+    ROT_Z,
+    RX_HALF,
+    RX_QUARTER,
+    RZ_HALF,
+    RZ_QUARTER,
+    SAVE,
+    TRANS_X,
+    TRANS_Z,
+    VAR_RX,
+    VAR_RZ,
+    VAR_TX,
+    VAR_TZ,
 )
 from app.numeric.metrics import choose_task_rows, detect_rows_in_use
 

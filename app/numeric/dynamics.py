@@ -41,7 +41,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING, Any, Callable, NamedTuple, Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
@@ -274,8 +275,8 @@ def christoffel_symbols(model: Compiled, q: Any) -> np.ndarray:
     pairs = (eye[:, None, :] + eye[None, :, :]).reshape(n * n, n)  # row i*n + j: e_i + e_j
     rows = np.vstack((pairs, eye))
     h = _rnea_batch(model, st, rows, np.zeros_like(rows), np.zeros(len(rows)))
-    single = h[n * n:]  # (n, n): h(e_i)
-    return 0.5 * (h[:n * n].reshape(n, n, n) - single[:, None, :] - single[None, :, :])
+    single = h[n * n :]  # (n, n): h(e_i)
+    return 0.5 * (h[: n * n].reshape(n, n, n) - single[:, None, :] - single[None, :, :])
 
 
 def dynamics(model: Compiled, q: Any, qd: Any = None, qdd: Any = None) -> DynamicsTerms:
@@ -472,6 +473,7 @@ def simulate(
         def torque(t, q, qd):
             return zero
     elif callable(tau):
+
         def torque(t, q, qd):
             return check_vector(tau(t, q, qd), n, "tau")
     else:

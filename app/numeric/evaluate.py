@@ -10,18 +10,19 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from functools import lru_cache
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from app.model import load_robot
 from app.model.robot import Robot
+from app.numeric.compile import Compiled
 from app.numeric.dynamics import christoffel_symbols, dynamics
 from app.numeric.kernels import Kernel, kernel_for, request_kernel, robot_key
 from app.numeric.kinematics import chain_kinematics, check_vector, frames_to_array, jacobian_from
 from app.numeric.metrics import CONDITION_CAP, ROUND_OFF, chain_length, metrics_at, metrics_from  # noqa: F401 (ROUND_OFF: entries below it × their matrix's largest are printed as 0)
-from app.numeric.compile import Compiled
 from app.numeric.model import NumericRobot
 
 CACHE_SIZE = 128
@@ -155,7 +156,6 @@ def evaluate(
 
 def _direct_answer(model: Compiled, qv: list[float], qdv: list[float], qddv: list[float], christoffel: bool) -> dict[str, Any]:
     """The answer from the direct algorithms of :mod:`app.numeric` (the reference)."""
-    n = model.n
     chain = chain_kinematics(model, qv)
     F = frames_to_array(chain.frames)
     J = jacobian_from(model, chain)

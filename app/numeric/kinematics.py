@@ -36,7 +36,8 @@ that :func:`jacobian_from`, :func:`jacobian_derivative_from` and
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 

@@ -43,13 +43,20 @@ Definitions (J_t = the task rows of J, k = min(rows, n))
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from app.numeric.kinematics import (
-    ChainKinematics, chain_kinematics, check_vector, jacobian_derivative_from, jacobian_from, motion_values, run_program,
+    ChainKinematics,
+    chain_kinematics,
+    check_vector,
+    jacobian_derivative_from,
+    jacobian_from,
+    motion_values,
+    run_program,
 )
 
 if TYPE_CHECKING:

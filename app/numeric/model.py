@@ -22,7 +22,8 @@ the compiled model (:class:`~app.numeric.compile.Compiled`, from
 
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -47,7 +48,7 @@ class NumericRobot:
         self.name = name
 
     @classmethod
-    def from_robot(cls, robot: Robot, parameters: Mapping[str, float] | None = None) -> "NumericRobot":
+    def from_robot(cls, robot: Robot, parameters: Mapping[str, float] | None = None) -> NumericRobot:
         """Compile ``robot`` with its parameter values, overridden by ``parameters``.
 
         Raises ValueError naming every symbol that has no value, and for

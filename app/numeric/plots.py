@@ -19,7 +19,8 @@ reported as 0, not as the digits (1e-17 … 1e-15) of whichever SVD ran.
 
 from __future__ import annotations
 
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 

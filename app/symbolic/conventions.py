@@ -339,9 +339,14 @@ def _steps(robot, converted, notation, base, tool, G, explanation, link_steps, s
                                                    + notation.matrix_latex(tool)
                                                    + rf",\quad T_0^{{{n}}}(\mathrm{{{_SHORT[source]}}}) = T_0^{{{n}}}(\mathrm{{{_SHORT[to]}}})\,T_{{\mathrm{{tool}}}}"))
     if base is not None:
-        steps.append(_step("Fixed base transform", r"T_{\mathrm{base}} = \mathrm{Rot}_{x,\alpha_0}\,\mathrm{Trans}_{x,a_0} = "
-                                                   + notation.matrix_latex(base)
-                                                   + rf",\quad T_0^{{{n}}}(\mathrm{{{_SHORT[source]}}}) = T_{{\mathrm{{base}}}}\,T_0^{{{n}}}(\mathrm{{{_SHORT[to]}}})"))
+        steps.append(
+            _step(
+                "Fixed base transform",
+                r"T_{\mathrm{base}} = \mathrm{Rot}_{x,\alpha_0}\,\mathrm{Trans}_{x,a_0} = "
+                + notation.matrix_latex(base)
+                + rf",\quad T_0^{{{n}}}(\mathrm{{{_SHORT[source]}}}) = T_{{\mathrm{{base}}}}\,T_0^{{{n}}}(\mathrm{{{_SHORT[to]}}})",
+            )
+        )
     if source != to:
         lines = []
         for k in range(1, n + 1):
@@ -350,18 +355,29 @@ def _steps(robot, converted, notation, base, tool, G, explanation, link_steps, s
             if G[k] != sympy.eye(4):
                 rhs += r"\," + notation.matrix_latex(G[k])
             lines.append(f"{lhs} &= {rhs}")
-        where = ("standard frame k sits at the distal end of link k (on axis k+1), modified frame k at its proximal joint (axis k)")
-        steps.append(_step("Which frame is which", r"\begin{aligned}" + r" \\ ".join(lines) + r"\end{aligned}"
-                           + rf"\quad\text{{both frames }} k \text{{ ride on link }} k\text{{: {where}}}"))
+        where = "standard frame k sits at the distal end of link k (on axis k+1), modified frame k at its proximal joint (axis k)"
+        steps.append(
+            _step(
+                "Which frame is which",
+                r"\begin{aligned}" + r" \\ ".join(lines) + r"\end{aligned}" + rf"\quad\text{{both frames }} k \text{{ ride on link }} k\text{{: {where}}}",
+            )
+        )
     steps += link_steps
-    product = (r"T_{\mathrm{base}}\," if base is not None else "") + rf"T_0^{{{n}}}(\mathrm{{{_SHORT[to]}}})" + (r"\,T_{\mathrm{tool}}" if tool is not None else "")
-    how = (r"\text{symbolically (expanded, reduced modulo } s^2 + c^2 = 1\text{)}" if symbolic_proof
-           else r"\text{numerically only (a cell is not a polynomial in sines and cosines)}")
-    steps.append(_step(
-        "The same arm",
-        rf"T_0^{{{n}}}(\mathrm{{{_SHORT[source]}}}) - {product} = 0\;{how},\quad "
-        rf"\max |\Delta| = {sympy.latex(sympy.Float(error, 3))} \text{{ at {NUMERIC_POINTS} random configurations, every frame}}",
-    ))
+    product = (
+        (r"T_{\mathrm{base}}\," if base is not None else "") + rf"T_0^{{{n}}}(\mathrm{{{_SHORT[to]}}})" + (r"\,T_{\mathrm{tool}}" if tool is not None else "")
+    )
+    how = (
+        r"\text{symbolically (expanded, reduced modulo } s^2 + c^2 = 1\text{)}"
+        if symbolic_proof
+        else r"\text{numerically only (a cell is not a polynomial in sines and cosines)}"
+    )
+    steps.append(
+        _step(
+            "The same arm",
+            rf"T_0^{{{n}}}(\mathrm{{{_SHORT[source]}}}) - {product} = 0\;{how},\quad "
+            rf"\max |\Delta| = {sympy.latex(sympy.Float(error, 3))} \text{{ at {NUMERIC_POINTS} random configurations, every frame}}",
+        )
+    )
     return steps
 
 

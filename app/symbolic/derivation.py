@@ -23,7 +23,8 @@ that exist, saying which did not finish (docs/contract.md, "Staged answers").
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import sympy
 
@@ -161,7 +162,7 @@ def _jacobian_steps(robot: Robot, kinematics, frames, J: sympy.Matrix, notation:
             steps.append(_step(
                 f"Column {joint.index} ({'revolute' if joint.type == 'R' else 'prismatic'})",
                 rf"z_{{{k}}} = {notation.matrix_latex(z)},\; o_{{{k}}} = {notation.matrix_latex(o)},\; "
-                rf"J_{{{joint.index}}} = \begin{{bmatrix}} {formula} \\ {'z_{%d}' % k if joint.type == 'R' else '0'} \end{{bmatrix}} = "
+                rf"J_{{{joint.index}}} = \begin{{bmatrix}} {formula} \\ {f'z_{{{k}}}' if joint.type == 'R' else '0'} \end{{bmatrix}} = "
                 + notation.matrix_latex(column),
             ))
     else:
@@ -238,11 +239,13 @@ def christoffel_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, 
         nonzero.append({"i": i, "j": j, "k": k, "expr": notation.expression(value)["expr"], "latex": notation.latex(value)})
         parts = [sympy.diff(D[k - 1, j - 1], q[i - 1]), sympy.diff(D[k - 1, i - 1], q[j - 1]), sympy.diff(D[i - 1, j - 1], q[k - 1])]
         shown = [notation.latex(p) for p in parts]
-        steps.append(_step(
-            f"c_{i}{j}{k}",
-            rf"c_{{{i}{j}{k}}} = \tfrac12\left(\frac{{\partial d_{{{k}{j}}}}}{{\partial q_{i}}} + \frac{{\partial d_{{{k}{i}}}}}{{\partial q_{j}}} - \frac{{\partial d_{{{i}{j}}}}}{{\partial q_{k}}}\right)"
-            rf" = \tfrac12\left(({shown[0]}) + ({shown[1]}) - ({shown[2]})\right) = {notation.latex(value)}",
-        ))
+        steps.append(
+            _step(
+                f"c_{i}{j}{k}",
+                rf"c_{{{i}{j}{k}}} = \tfrac12\left(\frac{{\partial d_{{{k}{j}}}}}{{\partial q_{i}}} + \frac{{\partial d_{{{k}{i}}}}}{{\partial q_{j}}} - \frac{{\partial d_{{{i}{j}}}}}{{\partial q_{k}}}\right)"
+                rf" = \tfrac12\left(({shown[0]}) + ({shown[1]}) - ({shown[2]})\right) = {notation.latex(value)}",
+            )
+        )
     if not nonzero:
         steps.append(_step("All Christoffel symbols vanish", r"c_{ijk} = 0 \text{ for all } i, j, k: D \text{ is constant}"))
     return _part({"christoffel": nonzero}, steps), (bodies, D, christoffel)
@@ -266,8 +269,14 @@ def gravity_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, tupl
     g = sympy.Matrix(robot.gravity)
     steps = [_step("Potential energy", rf"V = -\sum_i m_i\, g^T r_{{ci}},\; g = {notation.matrix_latex(g)},\quad V = {notation.latex(V)}")]
     phi = gravity_vector(V, q, mass_symbols(robot))
-    steps.append(_step("Gravity terms", r"\begin{aligned}" + r" \\ ".join(
-        rf"\phi_{{{k + 1}}} = \frac{{\partial V}}{{\partial q_{{{k + 1}}}}} &= {notation.latex(phi[k])}" for k in range(robot.dof)) + r"\end{aligned}"))
+    steps.append(
+        _step(
+            "Gravity terms",
+            r"\begin{aligned}"
+            + r" \\ ".join(rf"\phi_{{{k + 1}}} = \frac{{\partial V}}{{\partial q_{{{k + 1}}}}} &= {notation.latex(phi[k])}" for k in range(robot.dof))
+            + r"\end{aligned}",
+        )
+    )
     return _part({"V": notation.expression(V), "phi": [notation.expression(p) for p in phi]}, steps), (D, C, phi)
 
 
@@ -277,13 +286,16 @@ def torque_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, None]
     notation = Notation.of(robot)
     q = robot.joint_variables
     tau = joint_torques(D, C, phi, velocity_symbols(q), acceleration_symbols(q))
-    steps = [_step(
-        "Euler–Lagrange equations",
-        r"\frac{d}{dt}\frac{\partial L}{\partial \dot q_k} - \frac{\partial L}{\partial q_k} = \tau_k,\; L = K - V"
-        r"\;\Rightarrow\; \sum_j d_{kj}\ddot q_j + \sum_{i,j} c_{ijk}\dot q_i \dot q_j + \phi_k = \tau_k",
-    )]
-    steps.append(_step("Joint torques", r"\begin{aligned}" + r" \\ ".join(
-        rf"\tau_{{{k + 1}}} &= {notation.latex(tau[k])}" for k in range(robot.dof)) + r"\end{aligned}"))
+    steps = [
+        _step(
+            "Euler–Lagrange equations",
+            r"\frac{d}{dt}\frac{\partial L}{\partial \dot q_k} - \frac{\partial L}{\partial q_k} = \tau_k,\; L = K - V"
+            r"\;\Rightarrow\; \sum_j d_{kj}\ddot q_j + \sum_{i,j} c_{ijk}\dot q_i \dot q_j + \phi_k = \tau_k",
+        )
+    ]
+    steps.append(
+        _step("Joint torques", r"\begin{aligned}" + r" \\ ".join(rf"\tau_{{{k + 1}}} &= {notation.latex(tau[k])}" for k in range(robot.dof)) + r"\end{aligned}")
+    )
     return _part({"tau": [notation.expression(t) for t in tau]}, steps), None
 
 
@@ -293,18 +305,24 @@ def torque_stage(robot: Robot, state: tuple, deadline=None) -> tuple[dict, None]
 
 STAGES: dict[str, list[tuple[str, Callable]]] = {
     "kinematics": [("kinematics", kinematics_stage), ("singularity", singularity_stage)],
-    "dynamics": [("D", inertia_stage), ("christoffel", christoffel_stage), ("C", coriolis_stage),
-                 ("phi", gravity_stage), ("tau", torque_stage)],
+    "dynamics": [("D", inertia_stage), ("christoffel", christoffel_stage), ("C", coriolis_stage), ("phi", gravity_stage), ("tau", torque_stage)],
 }
 PART_TITLES = {
-    "kinematics": "A_i, T_0^n and J", "singularity": "the singularity analysis (det J, its factors, the singular configurations)",
-    "D": "the inertia matrix D(q)", "christoffel": "the Christoffel symbols c_ijk", "C": "the Coriolis matrix C",
-    "phi": "V and the gravity terms φ", "tau": "the joint torques τ",
+    "kinematics": "A_i, T_0^n and J",
+    "singularity": "the singularity analysis (det J, its factors, the singular configurations)",
+    "D": "the inertia matrix D(q)",
+    "christoffel": "the Christoffel symbols c_ijk",
+    "C": "the Coriolis matrix C",
+    "phi": "V and the gravity terms φ",
+    "tau": "the joint torques τ",
 }
 # what an answer holds in place of a part that has not arrived (a blank singularity keeps its fields)
 EMPTY_FIELDS = {
     "singularity": {"singularity": {"expression": {"expr": "", "latex": ""}, "factors": [], "conditions": []}},
-    "christoffel": {"christoffel": None}, "C": {"C": None}, "phi": {"V": None, "phi": None}, "tau": {"tau": None},
+    "christoffel": {"christoffel": None},
+    "C": {"C": None},
+    "phi": {"V": None, "phi": None},
+    "tau": {"tau": None},
 }
 
 

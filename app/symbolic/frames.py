@@ -365,35 +365,57 @@ def assignment_steps(assignment: Assignment, spec: dict, error: float) -> list[d
     chain, n = assignment.chain, len(assignment.rows)
     folded = [j.name for j in chain.path if not j.movable]
     names = r",\; ".join(_text(j.name) for j in chain.joints)
-    steps = [{"title": "The serial chain in the URDF",
-              "latex": rf"{_text(chain.root)} \to {_text(chain.tip)}:\; n = {n} \text{{ joints }} ({names})"
-                       + (rf"\text{{; {len(folded)} fixed joint(s) folded into the neighbouring transforms}}" if folded else "")}]
+    steps = [
+        {
+            "title": "The serial chain in the URDF",
+            "latex": rf"{_text(chain.root)} \to {_text(chain.tip)}:\; n = {n} \text{{ joints }} ({names})"
+            + (rf"\text{{; {len(folded)} fixed joint(s) folded into the neighbouring transforms}}" if folded else ""),
+        }
+    ]
     axes = r" \\ ".join(rf"\ell_{{{i}}}:\; {_vec(p)} + t\,{_vec(u)}" for i, (p, u) in enumerate(zip(assignment.points, assignment.directions), start=1))
-    steps.append({"title": "Step 1: each joint axis as a line in the base (URDF root) frame, q = 0",
-                  "latex": r"\begin{gathered}" + axes + r"\end{gathered}"})
+    steps.append({"title": "Step 1: each joint axis as a line in the base (URDF root) frame, q = 0", "latex": r"\begin{gathered}" + axes + r"\end{gathered}"})
     F = assignment.frames
-    steps.append({"title": "Step 2: frame 0 (z_0 along axis 1)",
-                  "latex": rf"z_0 = {_vec(F[0][:3, 2])},\; o_0 = {_vec(F[0][:3, 3])} \text{{ (the foot of the root origin on axis 1)}},\; "
-                           rf"x_0 = x_1 \text{{ at }} q = 0 \text{{ so }} \theta_1 \text{{ has no offset}}"})
+    steps.append(
+        {
+            "title": "Step 2: frame 0 (z_0 along axis 1)",
+            "latex": rf"z_0 = {_vec(F[0][:3, 2])},\; o_0 = {_vec(F[0][:3, 3])} \text{{ (the foot of the root origin on axis 1)}},\; "
+            rf"x_0 = x_1 \text{{ at }} q = 0 \text{{ so }} \theta_1 \text{{ has no offset}}",
+        }
+    )
     for i, pair in enumerate(assignment.pairs, start=1):
         rule = _CASE_RULE[pair.case] % {"i": i, "j": i + 1, "k": i, "p": i - 1}
-        normal = (rf",\; \text{{normal from }} {_vec(pair.foot_on_i)} \text{{ to }} {_vec(pair.foot_on_next)}"
-                  if pair.case in ("skew", "parallel") else "")
-        steps.append({"title": f"Step 3.{i}: axes {i} and {i + 1} are {pair.case}; frame {i}",
-                      "latex": rule + normal + rf",\; o_{{{i}}} = {_vec(F[i][:3, 3])},\; x_{{{i}}} = {_vec(F[i][:3, 0])},\; z_{{{i}}} = {_vec(F[i][:3, 2])}"})
-    steps.append({"title": f"Step 4: frame {n} (the last one; z_{n} along axis {n})",
-                  "latex": rf"o_{{{n}}} = {_vec(F[n][:3, 3])} \text{{ (the foot of the tip origin on axis {n})}},\; x_{{{n}}} = x_{{{n - 1}}},\; z_{{{n}}} = z_{{{n - 1}}}"
-                           rf"\text{{ so }} a_{{{n}}} = \alpha_{{{n}}} = 0"})
+        normal = rf",\; \text{{normal from }} {_vec(pair.foot_on_i)} \text{{ to }} {_vec(pair.foot_on_next)}" if pair.case in ("skew", "parallel") else ""
+        steps.append(
+            {
+                "title": f"Step 3.{i}: axes {i} and {i + 1} are {pair.case}; frame {i}",
+                "latex": rule + normal + rf",\; o_{{{i}}} = {_vec(F[i][:3, 3])},\; x_{{{i}}} = {_vec(F[i][:3, 0])},\; z_{{{i}}} = {_vec(F[i][:3, 2])}",
+            }
+        )
+    steps.append(
+        {
+            "title": f"Step 4: frame {n} (the last one; z_{n} along axis {n})",
+            "latex": rf"o_{{{n}}} = {_vec(F[n][:3, 3])} \text{{ (the foot of the tip origin on axis {n})}},\; x_{{{n}}} = x_{{{n - 1}}},\; z_{{{n}}} = z_{{{n - 1}}}"
+            rf"\text{{ so }} a_{{{n}}} = \alpha_{{{n}}} = 0",
+        }
+    )
     for i, (a, alpha, d, theta) in enumerate(assignment.rows, start=1):
-        steps.append({"title": f"Step 5.{i}: row {i} read off A_{i} = F_{i - 1}⁻¹ F_{i} at q = 0",
-                      "latex": rf"a_{{{i}}} = {_num(a)} \text{{ (along }} x_{{{i}}}\text{{)}},\; \alpha_{{{i}}} = {_num(alpha)} \text{{ (}} z_{{{i - 1}}} \to z_{{{i}}} \text{{ about }} x_{{{i}}}\text{{)}},\; "
-                               rf"d_{{{i}}} = {_num(d)} \text{{ (along }} z_{{{i - 1}}}\text{{)}},\; \theta_{{{i}}} = {_num(theta)} \text{{ at }} q = 0 \text{{ (}} x_{{{i - 1}}} \to x_{{{i}}} \text{{ about }} z_{{{i - 1}}}\text{{)}}"})
+        steps.append(
+            {
+                "title": f"Step 5.{i}: row {i} read off A_{i} = F_{i - 1}⁻¹ F_{i} at q = 0",
+                "latex": rf"a_{{{i}}} = {_num(a)} \text{{ (along }} x_{{{i}}}\text{{)}},\; \alpha_{{{i}}} = {_num(alpha)} \text{{ (}} z_{{{i - 1}}} \to z_{{{i}}} \text{{ about }} x_{{{i}}}\text{{)}},\; "
+                rf"d_{{{i}}} = {_num(d)} \text{{ (along }} z_{{{i - 1}}}\text{{)}},\; \theta_{{{i}}} = {_num(theta)} \text{{ at }} q = 0 \text{{ (}} x_{{{i - 1}}} \to x_{{{i}}} \text{{ about }} z_{{{i - 1}}}\text{{)}}",
+            }
+        )
     robot = robot_from_spec(spec)
     notation = Notation.of(robot)
     steps.append({"title": "The DH table (standard)", "latex": dh_table_latex(robot, notation)})
-    steps.append({"title": "Base and tool: what the table cannot hold",
-                  "latex": rf"T_{{\mathrm{{URDF}}}}(q) = T_{{\mathrm{{base}}}}\, T_0^{{{n}}}(q)\, T_{{\mathrm{{tool}}}},\; T_{{\mathrm{{base}}}} = {matrix_latex(assignment.base)},\; "
-                           rf"T_{{\mathrm{{tool}}}} = {matrix_latex(assignment.tool)},\; \max|\Delta| = {_num(error)} \text{{ at {CHECK_POINTS} random configurations}}"})
+    steps.append(
+        {
+            "title": "Base and tool: what the table cannot hold",
+            "latex": rf"T_{{\mathrm{{URDF}}}}(q) = T_{{\mathrm{{base}}}}\, T_0^{{{n}}}(q)\, T_{{\mathrm{{tool}}}},\; T_{{\mathrm{{base}}}} = {matrix_latex(assignment.base)},\; "
+            rf"T_{{\mathrm{{tool}}}} = {matrix_latex(assignment.tool)},\; \max|\Delta| = {_num(error)} \text{{ at {CHECK_POINTS} random configurations}}",
+        }
+    )
     return steps
 
 

@@ -377,11 +377,15 @@ def spherical_wrist_steps(robot: Robot) -> list[dict]:
         left += "\\,R_{C_6}^T"
     steps.append(_step("Wrist: R_3^6 and its Euler angles",
                        f"M = {left},\\quad " + ("R_0^3" if robot.convention == "standard" else "R_0^3 R_x(\\alpha_3)") + " = " + notation.matrix_latex(_simple(R03)) + ",\\quad M = " + notation.matrix_latex(E)))
-    steps.append(_step("θ5, θ4, θ6",
-                       f"M_{{33}} = {latex(E[2, 2])}\\;\\Rightarrow\\;\\theta_5 \\text{{ (two roots: the wrist flip)}};\\quad "
-                       f"\\theta_4 \\text{{ from }} (M_{{13}}, M_{{23}}) = ({latex(E[0, 2])}, {latex(E[1, 2])}),\\quad "
-                       f"\\theta_6 \\text{{ from }} (M_{{31}}, M_{{32}}) = ({latex(E[2, 0])}, {latex(E[2, 1])})"
-                       "\\quad\\text{(}s_5 = 0\\text{: axes 4 and 6 aligned, only } \\theta_4 \\pm \\theta_6 \\text{ is determined)}"))
+    steps.append(
+        _step(
+            "θ5, θ4, θ6",
+            f"M_{{33}} = {latex(E[2, 2])}\\;\\Rightarrow\\;\\theta_5 \\text{{ (two roots: the wrist flip)}};\\quad "
+            f"\\theta_4 \\text{{ from }} (M_{{13}}, M_{{23}}) = ({latex(E[0, 2])}, {latex(E[1, 2])}),\\quad "
+            f"\\theta_6 \\text{{ from }} (M_{{31}}, M_{{32}}) = ({latex(E[2, 0])}, {latex(E[2, 1])})"
+            "\\quad\\text{(}s_5 = 0\\text{: axes 4 and 6 aligned, only } \\theta_4 \\pm \\theta_6 \\text{ is determined)}",
+        )
+    )
     if offsets:
         steps.append(_step("Joint variables", ",\\quad ".join(f"{latex(s)} = {latex(value)}" for s, value in offsets)))
     return steps

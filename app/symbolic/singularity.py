@@ -642,14 +642,24 @@ def _geometric_facts(robot: Robot, geometry: tuple[list, np.ndarray]) -> list[tu
                 facts.append((("aligned", ia, ib), f"{kind}: axes {ia} and {ib} are aligned; θ{ia} and θ{ib} can no longer be told apart (only their sum or difference matters)"))
             elif ta != tb and parallel(ua, ub):
                 prismatic, revolute = (ia, ib) if ta == "P" else (ib, ia)
-                facts.append((("parallel", ia, ib), f"the axis of prismatic joint {prismatic} is parallel to the axis of joint {revolute}: their motions no longer span independent directions"))
+                facts.append(
+                    (
+                        ("parallel", ia, ib),
+                        f"the axis of prismatic joint {prismatic} is parallel to the axis of joint {revolute}: their motions no longer span independent directions",
+                    )
+                )
     revolute = [(i, u, p) for i, t, u, p in axes if t == "R"]
     for start in range(len(revolute)):  # four or more parallel revolute axes move the tool in one plane only
         group = [i for i, u, _ in revolute if parallel(u, revolute[start][1])]
         if len(group) >= 4 and group[0] == revolute[start][0]:
             kind = "wrist singularity" if len(set(group) & set(i for i, _, _ in revolute[-3:])) >= 2 else "singularity"
             names = ", ".join(map(str, group[:-1])) + f" and {group[-1]}"
-            facts.append((("parallel-group", tuple(group)), f"{kind}: axes {names} are parallel; together they only move the tool in one plane (three independent motions for {len(group)} joints)"))
+            facts.append(
+                (
+                    ("parallel-group", tuple(group)),
+                    f"{kind}: axes {names} are parallel; together they only move the tool in one plane (three independent motions for {len(group)} joints)",
+                )
+            )
     if len(revolute) >= 2 and not parallel(revolute[0][1], revolute[1][1]):
         (ia, ua, pa), (ib, ub, _) = revolute[0], revolute[1]
         normal = np.cross(ua, ub) / np.linalg.norm(np.cross(ua, ub))
@@ -661,12 +671,22 @@ def _geometric_facts(robot: Robot, geometry: tuple[list, np.ndarray]) -> list[tu
                 points.append((f"the point where axes {i} and {j} meet", p + t[0] * u))
         for name, point in points:
             if abs(np.dot(point - pa, normal)) < tolerance and np.linalg.norm(np.cross(ua, point - pa)) > tolerance:
-                facts.append((("coplanar", ia, ib, name), f"shoulder singularity: {name} lies in the plane through axis {ia} parallel to axis {ib}; joint {ia} moves it only along the direction joints {ib} and beyond also produce"))
+                facts.append(
+                    (
+                        ("coplanar", ia, ib, name),
+                        f"shoulder singularity: {name} lies in the plane through axis {ia} parallel to axis {ib}; joint {ia} moves it only along the direction joints {ib} and beyond also produce",
+                    )
+                )
     arm = axes[:-3] if wrist_centre is not None else axes
     for index, joint_type, axis, point in arm:
         if joint_type == "R" and np.linalg.norm(np.cross(axis, reference - point)) < tolerance:
             if not any(t == "R" for _, t, _, _ in axes[: index - 1]):
-                facts.append((("on-axis", index), f"shoulder singularity: {reference_name} lies on the axis of joint {index} (the z{index - 1} axis); rotating joint {index} does not move it"))
+                facts.append(
+                    (
+                        ("on-axis", index),
+                        f"shoulder singularity: {reference_name} lies on the axis of joint {index} (the z{index - 1} axis); rotating joint {index} does not move it",
+                    )
+                )
             else:
                 facts.append((("on-axis", index), f"{reference_name} lies on the axis of joint {index}; rotating that joint does not move it"))
     later_points = [(i, p) for i, t, _, p in axes] + [(n + 1, reference)]
@@ -682,8 +702,15 @@ def _geometric_facts(robot: Robot, geometry: tuple[list, np.ndarray]) -> list[tu
                 # the links from axis a to axis b and on to point c lie on one line: stretched or folded
                 d1 = pb - pa - np.dot(pb - pa, ua) * ua
                 d2 = pc - pb - np.dot(pc - pb, ub) * ub
-                if min(np.linalg.norm(d1), np.linalg.norm(d2)) > tolerance and np.linalg.norm(np.cross(d1, d2)) < tolerance * (np.linalg.norm(d1) + np.linalg.norm(d2)):
-                    facts.append((("stretched", ia, ib), f"elbow singularity: the links between joints {ia} and {ib} and beyond are fully stretched or folded back (the boundary of the workspace)"))
+                if min(np.linalg.norm(d1), np.linalg.norm(d2)) > tolerance and np.linalg.norm(np.cross(d1, d2)) < tolerance * (
+                    np.linalg.norm(d1) + np.linalg.norm(d2)
+                ):
+                    facts.append(
+                        (
+                            ("stretched", ia, ib),
+                            f"elbow singularity: the links between joints {ia} and {ib} and beyond are fully stretched or folded back (the boundary of the workspace)",
+                        )
+                    )
                     break
     facts += _meeting_point_in_parallel_plane(axes, tolerance)
     priority = {"aligned": 0, "parallel-group": 1, "on-axis": 2, "stretched": 3, "parallel": 4, "coplanar": 5, "in-plane": 6}
@@ -716,9 +743,13 @@ def _meeting_point_in_parallel_plane(axes: list, tolerance: float) -> list[tuple
         for group, point in points:
             if not group & {a, b} and abs(np.dot(point - pa, normal)) < tolerance:
                 names = ", ".join(map(str, sorted(group)[:-1])) + f" and {sorted(group)[-1]}"
-                facts.append((("in-plane", a, b, tuple(sorted(group))),
-                              f"singularity: axes {a} and {b} are parallel and their plane holds the point where axes {names} "
-                              f"meet; some end-effector velocities cannot be produced"))
+                facts.append(
+                    (
+                        ("in-plane", a, b, tuple(sorted(group))),
+                        f"singularity: axes {a} and {b} are parallel and their plane holds the point where axes {names} "
+                        f"meet; some end-effector velocities cannot be produced",
+                    )
+                )
     return facts
 
 

@@ -26,8 +26,9 @@ import asyncio
 import json
 import logging
 import math
+from collections.abc import Awaitable, Callable
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Awaitable, Callable
+from typing import Any
 
 import viser
 from viser._messages import SetCameraLookAtMessage, SetCameraPositionMessage, SetCameraUpDirectionMessage
@@ -142,8 +143,14 @@ class ServerView:
 class RoomStage:
     """One room's shared evaluation and scene in this process (see the module docstring)."""
 
-    def __init__(self, code: str, hub: Any, compile_robot: Callable[[Any], Robot],
-                 name_singular_sets: Callable[[Robot], Awaitable[dict[str, Any]]], on_refresh: Callable[[], Any]):
+    def __init__(
+        self,
+        code: str,
+        hub: Any,
+        compile_robot: Callable[[Any], Robot],
+        name_singular_sets: Callable[[Robot], Awaitable[dict[str, Any]]],
+        on_refresh: Callable[[], Any],
+    ):
         self.code = code
         self.hub = hub
         self._compile = compile_robot
@@ -214,8 +221,14 @@ class RoomStage:
             body = session.set_state(q if q is not None else session.q)
         self.renders += 1
         evaluated = json.dumps({"type": "numbers", "seq": envelope.seq, **body}, separators=(",", ":"), allow_nan=False)
-        return Envelope(envelope.kind, _with_evaluation(envelope.text, evaluated), envelope.audience, envelope.seq,
-                        envelope.robot_rev, _with_evaluation(envelope.slim, evaluated) if envelope.slim else None)
+        return Envelope(
+            envelope.kind,
+            _with_evaluation(envelope.text, evaluated),
+            envelope.audience,
+            envelope.seq,
+            envelope.robot_rev,
+            _with_evaluation(envelope.slim, evaluated) if envelope.slim else None,
+        )
 
     def _name_sets(self, robot: Robot) -> None:
         if self._naming is not None:

@@ -5,8 +5,6 @@ from __future__ import annotations
 import concurrent.futures
 import threading
 
-import pytest
-
 from .support import assert_problem, open_client
 
 

@@ -251,15 +251,6 @@ def test_dynamics_values(service, numeric, robot_id):
 # ---------------------------------------------------------------------------
 
 
-def assert_same_answer(actual: dict, expected: dict) -> None:
-    assert set(actual) == set(expected), (set(actual) ^ set(expected))
-    for key, value in expected.items():
-        if isinstance(value, (bool, int, str)) or key == "warnings":
-            assert actual[key] == value, key
-        else:
-            assert close(actual[key], value, rtol=1e-12, atol=1e-12), key
-
-
 @pytest.mark.parametrize("robot_id", ROBOTS)
 def test_evaluate_values(service, numeric, robot_id):
     client, _, _ = service

@@ -67,7 +67,7 @@ async def lecture(url: str) -> tuple[list[pages.FollowerLog], list[dict], str]:
     assert await load.wait_for_students(teacher, FOLLOWERS + 1, 60) == FOLLOWERS + 1
     await wait_until(lambda: all(log.viewer_connects for log in logs))
     for log in logs:  # every view has moved to the room's shared scene
-        await wait_until(lambda: (s := scene_of(url, log.sid)).get("room") == room["code"] and s["connected"])
+        await wait_until(lambda log=log: (s := scene_of(url, log.sid)).get("room") == room["code"] and s["connected"])
     drain = asyncio.create_task(pages._drain(teacher))
     for k in range(1, STATES + 1):
         await teacher.send(json.dumps({"type": "state", "q": q_of(k), "step": pages.FINAL_STEP if k == STATES else k}))

@@ -14,7 +14,6 @@ import sqlite3
 import threading
 import time
 
-import numpy as np
 import pytest
 
 from app.model import load_robot

@@ -41,8 +41,7 @@ def generated(server, tmp_path_factory):
 
 def test_the_generated_client_evaluates_a_builtin_and_a_spec(server, generated):
     from dhlab_client.api.evaluate import evaluate_api_evaluate_post
-    from dhlab_client.models import EvaluateRequest, EvaluateResponse, RobotSpec, RobotSpecJointsItem, RobotSpecJointsItemType
-    from dhlab_client.models import RobotSpecParametersType0
+    from dhlab_client.models import EvaluateRequest, EvaluateResponse, RobotSpec, RobotSpecJointsItem, RobotSpecJointsItemType, RobotSpecParametersType0
 
     client = generated.Client(base_url=server, timeout=__import__("httpx").Timeout(60.0))
     # openapi-python-client 0.29.1 cannot parse a model with a property named d or D back (its from_dict names its

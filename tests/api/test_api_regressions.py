@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import concurrent.futures
 import sqlite3
-import time
 
 import pytest
 
@@ -122,7 +121,7 @@ def test_results_with_abs_of_a_joint_variable_parse_back(client, kind):
     "-l1*sin(q1) - sin(q1 + q2)*Abs(q1) + cos(q1 + q2)*sign(q1)"; parse_expression refuses 'sign'."""
     response = client.post(f"/api/{kind}", json={"robot": two_link_spec(**{"1.a": "Abs(q1)"})})
     assert response.status_code == 200
-    for where, text in result_strings(response.json()):
+    for _where, text in result_strings(response.json()):
         read_back(text)
 
 

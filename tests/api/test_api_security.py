@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from .support import SECURE_HEADERS, assert_secure_headers, open_client, wait_for
+from .support import assert_secure_headers, open_client, wait_for
 
 EXTERNAL_URL = re.compile(r"""(?:https?:)?//[A-Za-z0-9.-]+\.[A-Za-z]{2,}""")
 REFERENCE = re.compile(r"""(?:src|href)\s*=\s*["']([^"']+)["']""", re.IGNORECASE)

@@ -13,8 +13,7 @@ import re
 import pytest
 
 from app.classroom.bus import Envelope, InMemoryBus
-from app.classroom.rooms import (ALPHABET, IDLE_TIMEOUT_S, MAX_LIFETIME_S, MEMBERS_DELAY_S, ManualClock, Outbox, RoomError,
-                                 RoomRegistry, normalize_code)
+from app.classroom.rooms import ALPHABET, IDLE_TIMEOUT_S, MAX_LIFETIME_S, MEMBERS_DELAY_S, ManualClock, Outbox, RoomError, RoomRegistry, normalize_code
 
 
 def run(coroutine):

@@ -9,7 +9,6 @@ for τ) at random states.
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from app import __version__

@@ -92,7 +92,10 @@ def test_all_problems_are_reported_at_once():
 def test_coupled_drive_is_accepted():
     spec = copy.deepcopy(PLANAR_2R)
     spec["joints"][1]["theta"] = "q2 - q1"
-    assert robot_from_spec(spec).joints[1].row.theta.free_symbols == {robot_from_spec(PLANAR_2R).joint_variables[0], robot_from_spec(PLANAR_2R).joint_variables[1]}
+    assert robot_from_spec(spec).joints[1].row.theta.free_symbols == {
+        robot_from_spec(PLANAR_2R).joint_variables[0],
+        robot_from_spec(PLANAR_2R).joint_variables[1],
+    }
 
 
 @pytest.mark.parametrize(

@@ -32,7 +32,7 @@ except ModuleNotFoundError:  # pragma: no cover - tests/numeric not on sys.path
 SMALL_BUILTINS = ["planar-2r", "planar-2r-remote", "planar-3r", "cartesian-3p", "scara"]  # derived in seconds
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def derivations(robot_id: str):
     robot = load_robot(robot_id)
     return derive_kinematics(robot), derive_dynamics(robot) if robot.has_dynamics else None

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -19,7 +19,7 @@ from tests.oracles import NumericDHRobot, first_principles_jacobian
 BUILTIN = builtin_robot_ids()
 
 
-@lru_cache(maxsize=None)
+@cache
 def arm(name: str) -> NumericRobot:
     return NumericRobot.from_robot(load_robot(name))
 

@@ -11,7 +11,7 @@ double pendulum whirls); the five-bar's decoupled links swing like two simple pe
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -20,12 +20,18 @@ from hypothesis import strategies as st
 
 from app.model import load_robot
 from app.model.spec import robot_from_spec
+from app.numeric import simulation
 from app.numeric.dynamics import SimulationTimeLimit, inertia_matrix
 from app.numeric.metrics import home_configuration
-from app.numeric import simulation
 from app.numeric.model import NumericRobot
 from app.numeric.simulation import (
-    computed_torque_gains, critically_damped_error, direct_terms, pd_decay_rate, pd_gains, sampling, settling_time,
+    computed_torque_gains,
+    critically_damped_error,
+    direct_terms,
+    pd_decay_rate,
+    pd_gains,
+    sampling,
+    settling_time,
     simulate_motion,
 )
 from app.symbolic.answer_codegen import dynamics_terms_function
@@ -34,12 +40,12 @@ from app.symbolic.derivation import derive_dynamics
 GENERATED = ["planar-2r", "planar-3r", "five-bar-parallelogram", "scara"]
 
 
-@lru_cache(maxsize=None)
+@cache
 def arm(name: str) -> NumericRobot:
     return NumericRobot.from_robot(load_robot(name))
 
 
-@lru_cache(maxsize=None)
+@cache
 def generated(name: str):
     robot = load_robot(name)
     return dynamics_terms_function(robot, derive_dynamics(robot))

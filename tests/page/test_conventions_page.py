@@ -159,7 +159,9 @@ def wait_for_check(page) -> dict:
     page.locator(f"{VIEW} .conv-check[data-state=same], {VIEW} .conv-check[data-state=different]").wait_for(timeout=TIMEOUT)
     check = page.eval_on_selector(f"{VIEW} .conv-check", "e => ({q: JSON.parse(e.dataset.q), diff: Number(e.dataset.maxDifference), state: e.dataset.state})")
     check["matrices"] = page.eval_on_selector_all(
-        f"{VIEW} .conv-matrix", "ts => Object.fromEntries(ts.map(t => [t.dataset.matrix, [...t.rows].map(r => [...r.cells].map(c => Number(c.dataset.value)))]))")
+        f"{VIEW} .conv-matrix",
+        "ts => Object.fromEntries(ts.map(t => [t.dataset.matrix, [...t.rows].map(r => [...r.cells].map(c => Number(c.dataset.value)))]))",
+    )
     return check
 
 
@@ -269,8 +271,7 @@ def random_spec(seed: int, convention: str) -> tuple[dict, list[float]]:
         a = rng.choice([number(0.1, 0.8), "L1", "0"])
         alpha = rng.choice([number(-3, 3), "pi/2", "-pi/2", "0"])
         if kinds[i - 1] == "R":
-            joint = {"type": "R", "q": f"q{i}", "a": str(a), "alpha": str(alpha), "d": rng.choice([number(-0.4, 0.4), "h"]),
-                     "theta": f"q{i} + {number(-1, 1)}"}
+            joint = {"type": "R", "q": f"q{i}", "a": str(a), "alpha": str(alpha), "d": rng.choice([number(-0.4, 0.4), "h"]), "theta": f"q{i} + {number(-1, 1)}"}
             q.append(round(float(rng.uniform(-2.5, 2.5)), 4))
         else:
             joint = {"type": "P", "q": f"q{i}", "a": str(a), "alpha": str(alpha), "d": f"q{i} + {number(0, 0.3)}", "theta": number(-2, 2)}
@@ -340,12 +341,19 @@ def test_planar_2r_needs_a_tool_transform_and_opens_converted(page):
 def test_problems_are_shown(page):
     problems = {
         504: {"type": "about:blank", "title": "Gateway Timeout", "status": 504, "detail": "the conversion took longer than 20 s"},
-        422: {"type": "about:blank", "title": "Unprocessable Content", "status": 422, "detail": "the robot in modified DH is not a valid spec",
-              "errors": [{"loc": ["joints", 1, "a"], "msg": "a cell over 200 characters"}]},
+        422: {
+            "type": "about:blank",
+            "title": "Unprocessable Content",
+            "status": 422,
+            "detail": "the robot in modified DH is not a valid spec",
+            "errors": [{"loc": ["joints", 1, "a"], "msg": "a cell over 200 characters"}],
+        },
     }
     answer = {"status": 504}
-    page.route("**/api/convert", lambda route: route.fulfill(status=answer["status"], content_type="application/problem+json",
-                                                             body=json.dumps(problems[answer["status"]])))
+    page.route(
+        "**/api/convert",
+        lambda route: route.fulfill(status=answer["status"], content_type="application/problem+json", body=json.dumps(problems[answer["status"]])),
+    )
     open_page(page, "#robot=planar-2r")
     wait_for_robot(page, "Planar 2R", 2)
     page.click("#tab-conventions")

@@ -7,7 +7,6 @@ compared with the numeric forward kinematics at the slider values.
 
 from __future__ import annotations
 
-import json
 import math
 import re
 

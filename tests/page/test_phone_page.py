@@ -116,8 +116,9 @@ def test_a_phone_shows_the_arm_first_with_controls_sized_for_a_finger(device):
         hit = frame.evaluate(f"document.elementFromPoint(innerWidth * {fx}, innerHeight * {fy})?.tagName")
         assert hit == "CANVAS", (fx, fy, hit)
     # then the numbers, then the joints; the DH editor behind a labelled section
-    tops = {name: tab.locator(selector).bounding_box()["y"] for name, selector in
-            (("numbers", ".panel-numbers"), ("joints", ".panel-joints"), ("dh", ".panel-dh"))}
+    tops = {
+        name: tab.locator(selector).bounding_box()["y"] for name, selector in (("numbers", ".panel-numbers"), ("joints", ".panel-joints"), ("dh", ".panel-dh"))
+    }
     assert viewer["y"] < tops["numbers"] < tops["joints"] < tops["dh"]
     assert not tab.locator("#dh-editor").is_visible()
     assert tab.locator(".panel-dh .section-toggle").inner_text().startswith("DH table")
@@ -191,7 +192,8 @@ def test_a_room_followed_from_a_phone(page, device):
     title = step.locator(".step-name").inner_text()
     student.wait_for_function(
         "title => { const s = document.querySelector('#derivation details.step.current'); return s && s.open && s.querySelector('.step-name').textContent === title; }",
-        arg=title)
+        arg=title,
+    )
     height = student.evaluate("innerHeight")
     viewer = student.locator("#viewer").bounding_box()
     shown = student.locator("#derivation details.step.current .step-title").bounding_box()

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from .support import SCREENSHOTS, local_only, scene_of, wait_until
-from .test_page import READY_TIMEOUT, numbers_T, open_page, set_joint, wait_for_robot
+from .test_page import numbers_T, open_page, set_joint, wait_for_robot
 
 L1, L2, L3 = 1.0, 0.8, 0.5  # robots/planar-3r.yaml
 
@@ -102,7 +102,8 @@ def test_a_student_follows_the_instructor_and_explores_alone(page, student_conte
     title = page.locator("section[data-kind=kinematics] details.step").nth(2).locator(".step-name").inner_text()
     student.wait_for_function(
         "title => { const s = document.querySelector('#derivation details.step.current'); return s && s.open && s.querySelector('.step-name').textContent === title; }",
-        arg=title)
+        arg=title,
+    )
 
     # the instructor's camera reaches the student's 3D view (the student's viser holds it on the server)
     page.wait_for_function("window.dhlab.lastNumbers !== null")

@@ -20,7 +20,6 @@ from scipy.integrate import solve_ivp
 
 from app.model import load_robot
 from app.numeric.model import NumericRobot
-
 from tests.oracles import NumericDHRobot, first_principles_jacobian
 
 from .support import SCREENSHOTS, get_json, scene_of, wait_until

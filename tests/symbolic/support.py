@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import re
 import sys
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -393,6 +393,6 @@ def numerically_equal(a, b, variables, *, points: int = 20, seed: int = 0, rtol:
     return True
 
 
-@lru_cache(maxsize=None)
+@cache
 def q_symbols(n: int) -> tuple[sympy.Symbol, ...]:
     return tuple(real(f"q{i}") for i in range(1, n + 1))

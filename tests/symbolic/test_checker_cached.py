@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
-from functools import lru_cache
+from functools import cache
 
 import pytest
 import sympy
@@ -14,15 +14,14 @@ import sympy
 from app.model import load_robot
 from app.model.expressions import parse_expression
 from app.model.spec import spec_key
-from app.symbolic import checker
+from app.symbolic import checker, singularity
 from app.symbolic import dynamics as dyn
 from app.symbolic import kinematics as kin
-from app.symbolic import singularity
 from app.symbolic.checker import check_answer, expected_text, expected_value, parse_target, target_kind
 from app.symbolic.derivation import derive_dynamics, derive_kinematics
 from app.symbolic.simplify import canonical_polynomial
 
-from .test_checker import H, PRINTED_6R, RIGHT_6R, SIX_R
+from .test_checker import PRINTED_6R, RIGHT_6R, SIX_R, H
 
 # right answers in other forms than the textbook's (expanded, factored, written out, other angle sums)
 OTHER_FORMS_6R = {
@@ -59,7 +58,7 @@ PLANAR_2R = [
 ]
 
 
-@lru_cache(maxsize=None)
+@cache
 def derivation(name: str, kind: str) -> dict:
     robot = load_robot(name)
     return derive_kinematics(robot) if kind == "kinematics" else derive_dynamics(robot)

@@ -7,7 +7,16 @@ from app.model import load_robot
 from app.numeric.model import NumericRobot
 from app.symbolic.codegen import dynamics_function, kinematics_function
 
-KINEMATICS_ROBOTS = ["planar-2r", "planar-2r-remote", "five-bar-parallelogram", "cartesian-3p", "scara", "stanford", "puma560", "articulated-6r-spherical-wrist"]
+KINEMATICS_ROBOTS = [
+    "planar-2r",
+    "planar-2r-remote",
+    "five-bar-parallelogram",
+    "cartesian-3p",
+    "scara",
+    "stanford",
+    "puma560",
+    "articulated-6r-spherical-wrist",
+]
 DYNAMICS_ROBOTS = ["planar-2r", "planar-2r-remote", "five-bar-parallelogram", "planar-3r", "scara"]
 
 

@@ -13,9 +13,6 @@ gives the same T; and D(q), φ(q) and the Newton–Euler τ of the converted rob
 
 from __future__ import annotations
 
-import functools
-import math
-
 import numpy as np
 import pytest
 import sympy

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 import sympy
 
-from app.model.expressions import ExpressionError
 from app.model.expressions import parse_expression as _parse_cell
 from app.model.spec import builtin_spec
 from app.symbolic.dynamics import christoffel_symbols, inertia_matrix

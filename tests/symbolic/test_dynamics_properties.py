@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -65,7 +65,7 @@ class Dyn:
     christoffel_ref: object  # q -> n×n×n from sympy.diff of the core's D
 
 
-@lru_cache(maxsize=None)
+@cache
 def dyn(key) -> Dyn:
     seed, n, convention, types, gravity, angles = key
     r = o.random_robot(np.random.default_rng(seed), n, convention, types, gravity=gravity)

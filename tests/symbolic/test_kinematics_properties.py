@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
@@ -60,7 +60,7 @@ class Case:
     jacobian_fn: object
 
 
-@lru_cache(maxsize=None)
+@cache
 def case(key) -> Case:
     seed, n, convention, types, angles = key
     r = o.random_robot(np.random.default_rng(seed), n, convention, types)
@@ -178,7 +178,7 @@ def tool_transform(a_n: str, alpha_n: str) -> sympy.Matrix:
     return sympy.Matrix([[1, 0, 0, a], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
 
 
-@lru_cache(maxsize=None)
+@cache
 def modified_rewrite(key):
     """The core's FK (with the tool) and J of the modified-DH rewrite of a standard case, as numpy functions."""
     c = case(key)

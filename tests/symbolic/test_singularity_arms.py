@@ -74,7 +74,7 @@ def root_along_joint(f, variables, all_variables, rng, tries: int = 30):
         index = all_variables.index(variables[attempt % len(variables)])
         grid = np.linspace(-math.pi, math.pi, 181)
 
-        def along(x):
+        def along(x, q=q, index=index):
             p = q.copy()
             p[index] = x
             return f(*p)
@@ -157,7 +157,7 @@ def _minor_checks(name: str):
                 index = q.index(variable)
                 g = numeric(robot, f)
 
-                def along(x, index=index, g=g):
+                def along(x, index=index, g=g, point=point):
                     p = point.copy()
                     p[index] = x
                     return g(*p)

@@ -114,7 +114,7 @@ def test_set_state_moves_the_frames_viser_holds(hub):
 
 
 def test_two_sessions_have_independent_scenes(hub):
-    (a, page_a), (b, page_b) = open_tab(hub), open_tab(hub)
+    (a, _), (b, _) = open_tab(hub), open_tab(hub)
     arm_a = NumericRobot.from_robot(load_robot("planar-2r"))
     arm_b = NumericRobot.from_robot(load_robot("stanford"))
     try:
@@ -221,7 +221,7 @@ def test_port_is_a_real_free_port_on_loopback(hub):
     assert 0 < hub.port < 65536
     stopped = ViewerHub()
     with pytest.raises(RuntimeError):
-        stopped.port
+        _ = stopped.port
 
 
 def test_the_camera_is_reported_to_the_page_and_can_be_pointed(hub):

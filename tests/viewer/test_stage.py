@@ -63,7 +63,7 @@ def test_a_camera_change_is_one_broadcast_message_each_that_later_clients_get_to
         camera.position = (1.5, -1.8, 1.1)
         camera.look_at = (0.0, 0.0, 0.2)
         for client in (first, second):
-            wait_for(lambda: client.cameras("SetCameraLookAtMessage") and client.cameras("SetCameraLookAtMessage")[-1] == [0.0, 0.0, 0.2],
+            wait_for(lambda client=client: client.cameras("SetCameraLookAtMessage") and client.cameras("SetCameraLookAtMessage")[-1] == [0.0, 0.0, 0.2],
                      what="the look-at point")
             assert client.cameras("SetCameraPositionMessage") == [[1.5, -1.8, 1.1]]
             assert client.cameras("SetCameraUpDirectionMessage") == [[0.0, 0.0, 1.0]]

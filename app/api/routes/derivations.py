@@ -28,5 +28,7 @@ async def dynamics(body: DerivationRequest, request: Request) -> dict:
     robot's links)."""
     robot = await run_in_threadpool(robot_from_request, body.robot)  # parsing is CPU work: off the event loop
     if not robot.has_dynamics:
-        raise ProblemError(422, "this robot has no links (masses and inertias), so it has no dynamics", [{"loc": ["links"], "msg": "links are required for dynamics"}])
+        raise ProblemError(
+            422, "this robot has no links (masses and inertias), so it has no dynamics", [{"loc": ["links"], "msg": "links are required for dynamics"}]
+        )
     return await request.app.state.derivations.derive("dynamics", robot, budget=body.budget)

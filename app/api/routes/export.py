@@ -126,7 +126,7 @@ async def _export(request: Request, robot_input: str | dict[str, Any], fmt: str,
 async def export_builtin(
     robot_id: str,
     request: Request,
-    format: Format = Query(description="the document: " + ", ".join(FORMATS)),
+    format: Format = Query(description="the document: " + ", ".join(FORMATS)),  # noqa: B008 (FastAPI reads the default)
     dynamics: bool = Query(default=True, description="include the dynamics (when the robot has links)"),
 ) -> Response:
     """The derivation of a built-in robot as a LaTeX document, Markdown, a Python module or C sources, or the robot as a URDF."""

@@ -39,13 +39,18 @@ class IKRequest(BaseModel):
     T: list[Row] | None = Field(default=None, min_length=4, max_length=4, description="the target pose T0^n, 4 × 4 (give T or q)")
     q: list[Number] | None = Field(default=None, min_length=1, max_length=8, description="a configuration whose pose is the target (give T or q)")
     parameters: dict[str, Number] | None = Field(default=None, max_length=200, description="override parameter values")
-    steps: Annotated[bool, Strict()] = Field(default=False, description="also the closed-form derivation as steps, in the robot's symbols (symbolic: in the worker pool, with the derivation time limit)")
+    steps: Annotated[bool, Strict()] = Field(
+        default=False,
+        description="also the closed-form derivation as steps, in the robot's symbols (symbolic: in the worker pool, with the derivation time limit)",
+    )
 
 
 class IKSolutionModel(BaseModel):
     q: list[float]
-    branch: dict[str, str] = Field(description="shoulder right/left, elbow up/down (a boom forward/reversed), wrist flip/noflip; "
-                                               "'singular' on a degenerate set; empty for the numeric method")
+    branch: dict[str, str] = Field(
+        description="shoulder right/left, elbow up/down (a boom forward/reversed), wrist flip/noflip; "
+        "'singular' on a degenerate set; empty for the numeric method"
+    )
     within_limits: bool
     residual: float = Field(description="‖[Δp; Δφ]‖ over the robot's task rows at this q, by forward kinematics (m, rad)")
 
@@ -73,7 +78,7 @@ class IKResponse(BaseModel):
     degenerate: list[str] = Field(description="one note per degenerate set the target lies on (empty in general position)")
     degenerate_sets: list[IKDegenerateCase] = Field(description="for each note of `degenerate`, the singular set of the kinematics derivation it is")
     solutions: list[IKSolutionModel]
-    steps: list[Step] | None = Field(default=None, description="with \"steps\": true: the derivation (app.symbolic.ik_steps)")
+    steps: list[Step] | None = Field(default=None, description='with "steps": true: the derivation (app.symbolic.ik_steps)')
 
 
 def _solve(robot: Robot, body: IKRequest, singularity: dict[str, Any] | None = None, unavailable: str | None = None) -> dict[str, Any]:
@@ -104,8 +109,7 @@ async def inverse_kinematics(body: IKRequest, request: Request) -> JSONResponse:
     if body.steps:
         service = request.app.state.derivations
         limit = service.settings.derive_timeout
-        answer["steps"] = await service.run_task("ik-steps", inverse_kinematics_steps, (robot, singularity, unavailable), limit,
-                                                 "the inverse-kinematics steps")
+        answer["steps"] = await service.run_task("ik-steps", inverse_kinematics_steps, (robot, singularity, unavailable), limit, "the inverse-kinematics steps")
     return JSONResponse(answer)
 
 
@@ -115,8 +119,9 @@ async def _singularity(request: Request, robot: Robot) -> tuple[dict[str, Any] |
     try:
         derivation = await asyncio.wait_for(request.app.state.derivations.derive("kinematics", robot), SETS_WAIT)
     except TimeoutError:
-        return None, (f"the kinematics derivation's singularity analysis did not arrive within {SETS_WAIT:g} s "
-                      "(it goes on in the background: ask again shortly)")
+        return None, (
+            f"the kinematics derivation's singularity analysis did not arrive within {SETS_WAIT:g} s (it goes on in the background: ask again shortly)"
+        )
     except ProblemError as error:
         return None, f"the kinematics derivation is not available: {error.detail}"
     except Exception as error:  # noqa: BLE001 - the solutions stand without it; the answer says why the sets are not named

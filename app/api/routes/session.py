@@ -90,7 +90,11 @@ async def session_socket(websocket: WebSocket) -> None:
                 elif kind == "ik_solutions":
                     reply = await _ik_solutions(session, message)
                 else:
-                    raise ProblemError(422, "unknown message type; expected robot, state, view, camera, workspace, assignment or ik_solutions", [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}])
+                    raise ProblemError(
+                        422,
+                        "unknown message type; expected robot, state, view, camera, workspace, assignment or ik_solutions",
+                        [{"loc": ["type"], "msg": f"unknown message type {kind!r}"}],
+                    )
             except ProblemError as problem:
                 reply = {"type": "problem", "request": _request_id(text), "problem": problem_body(problem.status, problem.detail, problem.errors)}
             if reply is not None:
@@ -109,8 +113,7 @@ async def session_socket(websocket: WebSocket) -> None:
             await sender
 
 
-@router.get("/api/sessions/{sid}/scene", tags=["page"], summary="What a page session's 3D view shows",
-            responses=problem_responses(404, 422))
+@router.get("/api/sessions/{sid}/scene", tags=["page"], summary="What a page session's 3D view shows", responses=problem_responses(404, 422))
 def scene_state(sid: str, request: Request, points: bool = False) -> dict[str, Any]:
     """The frame poses the session's viser client holds (and was sent), its robot and q, and the workspace point
     cloud (its size; with ``points=true`` its positions and colours).
@@ -166,8 +169,11 @@ def _vector(value: Any, loc: list) -> list[float]:
 def assignment_geometry(message: dict[str, Any]) -> dict[str, Any]:
     """The ``frames`` of a URDF import sent back by the page, checked: at most 8 axes and normals, 9 frames, finite numbers."""
     axes, normals, frames = message.get("axes"), message.get("normals"), message.get("frames")
-    for name, value, most in (("axes", axes, MAX_ASSIGNMENT_FRAMES - 1), ("normals", normals, MAX_ASSIGNMENT_FRAMES - 2),
-                              ("frames", frames, MAX_ASSIGNMENT_FRAMES)):
+    for name, value, most in (
+        ("axes", axes, MAX_ASSIGNMENT_FRAMES - 1),
+        ("normals", normals, MAX_ASSIGNMENT_FRAMES - 2),
+        ("frames", frames, MAX_ASSIGNMENT_FRAMES),
+    ):
         if not isinstance(value, list) or len(value) > most or (name != "normals" and not value):
             raise ProblemError(422, f"{name} must be a list of at most {most}", [{"loc": [name], "msg": f"expected at most {most} items"}])
     checked: dict[str, Any] = {"axes": [], "normals": [], "frames": []}
@@ -182,11 +188,15 @@ def assignment_geometry(message: dict[str, Any]) -> dict[str, Any]:
     for i, normal in enumerate(normals):
         if not isinstance(normal, dict) or normal.get("case") not in NORMAL_CASES:
             raise ProblemError(422, "each normal is {case, start, end}", [{"loc": ["normals", i, "case"], "msg": f"one of {', '.join(NORMAL_CASES)}"}])
-        checked["normals"].append({"case": normal["case"], "start": _vector(normal.get("start"), ["normals", i, "start"]),
-                                   "end": _vector(normal.get("end"), ["normals", i, "end"])})
+        checked["normals"].append(
+            {"case": normal["case"], "start": _vector(normal.get("start"), ["normals", i, "start"]), "end": _vector(normal.get("end"), ["normals", i, "end"])}
+        )
     for k, frame in enumerate(frames):
-        if not (isinstance(frame, list) and len(frame) == 4 and all(isinstance(row, list) and len(row) == 4 and
-                                                                       all(_finite_number(v) and abs(v) < 1e6 for v in row) for row in frame)):
+        if not (
+            isinstance(frame, list)
+            and len(frame) == 4
+            and all(isinstance(row, list) and len(row) == 4 and all(_finite_number(v) and abs(v) < 1e6 for v in row) for row in frame)
+        ):
             raise ProblemError(422, "each frame is a 4×4 matrix of finite numbers", [{"loc": ["frames", k], "msg": "expected 4×4 numbers"}])
         checked["frames"].append([[float(v) for v in row] for row in frame])
     return checked

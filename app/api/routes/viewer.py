@@ -55,7 +55,7 @@ async def _relay(websocket: WebSocket, sid: str, requested, port: int, switched:
     try:
         upstream = await connect(f"ws://127.0.0.1:{port}/?sid={sid}", subprotocols=requested, max_size=None,
                                  compression=None, open_timeout=10)
-    except (OSError, asyncio.TimeoutError, ConnectionClosed):
+    except (TimeoutError, OSError, ConnectionClosed):
         await websocket.close(code=1011, reason="the 3D viewer is not available")
         return
     await websocket.accept(subprotocol=upstream.subprotocol)
