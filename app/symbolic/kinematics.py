@@ -223,7 +223,8 @@ def partial_derivatives(vector: sympy.Matrix, variables: list[sympy.Symbol]) -> 
     """
     symbols = {s for e in vector for s in e.free_symbols} | set(variables)
     back = {sympy.Symbol(s.name): s for s in symbols}
-    if len(back) == len(symbols):  # no two symbols share a name
+    functions = {type(f) for e in vector for f in e.atoms(sympy.Function)}
+    if len(back) == len(symbols) and functions <= {sympy.sin, sympy.cos}:  # names unique; sympy writes d|x|/dx its way
         try:
             entries = [symengine.sympify(e) for e in vector]
             names = [symengine.Symbol(v.name) for v in variables]

@@ -96,3 +96,22 @@ def test_constant_angles_are_reduced_by_pythagoras(theta1, alpha1):
     squares = [p for p in sympy.Matrix(D).atoms(sympy.Pow) if p.base in constants and p.exp >= 2]
     assert not squares, f"unreduced {squares} in {D}"
     assert sum(sympy.count_ops(entry) for entry in D) < 40, D
+
+
+@pytest.mark.parametrize("cells", [
+    [("0.426", "pi/3", "0.29", "q1"), ("-0.091", "-pi/2", "q2 - 0.238", "pi/2"), ("0.496", "pi/4", "-0.402", "q3 + pi/2")],
+    [("l1", "pi/6", "d1", "q1"), ("sqrt(l2 + 1)", "0", "0", "q2 - q1"), ("0", "pi/2", "q3", "0")],
+    [("l1", "pi/6", "d1", "q1"), ("Abs(q1)", "0", "0", "q2 - q1"), ("0", "pi/2", "q3", "0")],
+])
+def test_the_position_jacobian_is_sympys_own_derivative(cells):
+    """J_v is differentiated by symengine for speed; it must be exactly the expression sympy's diff gives (the
+    derivation's steps and the checker read it), with the symbols' assumptions, for every function a cell may use."""
+    from app.symbolic.kinematics import chain_kinematics, partial_derivatives
+
+    joints = [{"type": "P" if "q" in d else "R", "q": f"q{i}", "a": a, "alpha": alpha, "d": d, "theta": theta}
+              for i, (a, alpha, d, theta) in enumerate(cells, start=1)]
+    robot = load_robot({"name": "t", "convention": "standard", "joints": joints})
+    o = chain_kinematics(robot).frames[-1][:3, 3]
+    ours = partial_derivatives(o, robot.joint_variables)
+    assert ours == o.jacobian(robot.joint_variables)
+    assert all(s.is_real for e in ours for s in e.free_symbols)

@@ -231,10 +231,11 @@ def test_deadline_gives_partial_within_a_bounded_overrun():
                                                ["0.3", "0", "0", "0.35", "0", "0.08"]))]})
     kinematics = chain_kinematics(robot)
     J = geometric_jacobian(robot, kinematics)
+    assert jacobian_singularity(robot, kinematics, J).status == COMPLETE  # warms sympy's caches, as for the runs below
     start = time.monotonic()
     assert jacobian_singularity(robot, kinematics, J).status == COMPLETE
-    whole = time.monotonic() - start  # the budgets are fractions of what the whole analysis takes on this machine
-    for budget in (whole / 20, whole / 3):
+    whole = time.monotonic() - start  # the budgets are fractions of what the whole (warm) analysis takes on this machine
+    for budget in (whole / 20, whole / 4):  # factoring is about 3/4 of it, naming the factors the rest
         start = time.monotonic()
         result = jacobian_singularity(robot, kinematics, J, deadline=start + budget)
         assert time.monotonic() - start < budget + 5.0  # one bounded step past the deadline (a loaded machine)
