@@ -350,7 +350,7 @@ def _rank_result(robot, kinematics, matrix, square, frame, reference, deadline) 
     conditions = [describe_factor(robot, kinematics, shown[f]) for f in shared]
     factors = [shown[f] for f in shared]
     if len(done) == len(subsets) and nonzero:
-        for together in _vanishing_together(robot, square, [e[2] for e in nonzero], shared):
+        for together in _vanishing_together(robot, square, [e[2] for e in nonzero], shared, deadline, unfinished):
             together = [in_user_scale(f, typed_numbers(robot))[1] for f in together]
             expression = sympy.sqrt(sympy.Add(*(f**2 for f in together)))
             factors.append(expression)
@@ -367,7 +367,7 @@ def _rank_result(robot, kinematics, matrix, square, frame, reference, deadline) 
               + what + "}")
     title = (f"The {size}×{size} minors (a hat marks the locked joints)" if n > m else f"The {size}×{size} minors (by their rows)")
     steps = [(title, "\\begin{aligned}" + " \\\\ ".join(lines) + "\\end{aligned}")]
-    if not factors and nonzero and len(done) == len(subsets):
+    if not factors and nonzero and not unfinished:
         steps.append(("Where the minors vanish together", "\\text{no factor is shared by every minor and no set of single-joint "
                       "conditions makes them all vanish (isolated configurations where they vanish together are not searched)}"))
     if shared:
@@ -380,9 +380,10 @@ def _rank_result(robot, kinematics, matrix, square, frame, reference, deadline) 
     return result
 
 
-def _vanishing_together(robot, square, minor_items, shared, size_limit: int = 3) -> list[list[sympy.Expr]]:
+def _vanishing_together(robot, square, minor_items, shared, deadline: float | None = None, unfinished: list[str] | None = None,
+                        size_limit: int = 3) -> list[list[sympy.Expr]]:
     """Sets of single-joint factors (s2, c3 …) whose zeros, taken together, make every minor vanish
-    (checked at random values of the other joints); the smallest such sets only."""
+    (checked at random values of the other joints); the smallest such sets only, those tried by ``deadline``."""
     q = robot.joint_variables
     candidates = []
     for items in minor_items:
@@ -390,17 +391,26 @@ def _vanishing_together(robot, square, minor_items, shared, size_limit: int = 3)
             variables = [v for v in q if v in f.free_symbols]
             if len(variables) == 1 and f not in shared and f not in candidates and not (f.free_symbols - set(q)):
                 candidates.append(f)
+    for joint in robot.joints:  # the book's own conditions, s_k = 0 and c_k = 0, where no minor factors into them
+        if joint.type == "R":
+            candidates += [f for f in (sympy.sin(joint.variable), sympy.cos(joint.variable)) if f not in shared and f not in candidates]
     parameters = _numeric_parameters(robot)
     entries = sympy.lambdify(q, [e.subs(parameters) for e in square], modules="math")
     m, n = square.shape
     rng = random.Random(5)
     found: list[list[sympy.Expr]] = []
+    variable_of = {f: next(v for v in q if v in f.free_symbols) for f in candidates}
+    roots = {f: _solutions(f, variable_of[f], (-math.pi, math.pi)) for f in candidates}  # once each, not per combination
     for size in range(2, size_limit + 1):
         for together in itertools.combinations(candidates, size):
-            variables = [next(v for v in q if v in f.free_symbols) for f in together]
+            if deadline is not None and time.monotonic() > deadline:
+                if unfinished is not None:
+                    unfinished.append("sets of single-joint conditions vanishing together: not all tried within the time limit")
+                return found
+            variables = [variable_of[f] for f in together]
             if len(set(variables)) < size or any(set(prior) <= set(together) for prior in found):
                 continue
-            choices = [_solutions(f, v, (-math.pi, math.pi)) for f, v in zip(together, variables)]
+            choices = [roots[f] for f in together]
             if not all(choices):
                 continue
             if all(_rank_drops(entries, q, dict(zip(variables, map(float, values))), m, n, rng)

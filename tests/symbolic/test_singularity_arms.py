@@ -36,7 +36,7 @@ from oracles import NumericDHRobot, first_principles_jacobian, rtb_dh_spec  # no
 rtb_models = pytest.importorskip("roboticstoolbox.models.DH")
 
 SIX_AXIS = ["UR3", "UR5", "UR10", "Puma560", "Stanford", "KR5", "IRB140", "Jaco", "Mico"]
-SEVEN_AXIS = ["LWR4", "Panda"]
+SEVEN_AXIS = ["LWR4", "Panda", "kinova-gen3"]  # kinova-gen3: the library's arm against the Gen3 user guide's table (Sawyer: sympy's factoring of one minor sometimes runs for minutes)
 GENERIC = "rank J drops where"
 
 
@@ -51,9 +51,13 @@ _cache: dict[str, tuple] = {}
 def arm(name: str):
     """(RTB model, dhlab robot, singularity result), derived once per arm."""
     if name not in _cache:
-        model = getattr(rtb_models, name)()
-        model.tool = np.eye(4)
-        robot = load_robot(rtb_dh_spec(model))
+        if name == "kinova-gen3":
+            from .test_library_arms import kinova_gen3_rtb
+            model, robot = kinova_gen3_rtb(), load_robot(name)
+        else:
+            model = getattr(rtb_models, name)()
+            model.tool = np.eye(4)
+            robot = load_robot(rtb_dh_spec(model))
         _cache[name] = (model, robot, jacobian_singularity(robot))
     return _cache[name]
 
@@ -182,7 +186,7 @@ def test_panda_offset_elbow_with_its_wrist_is_named_by_its_geometry():
     """RTB's Panda where rank J drops (s5 = 0 and the offset elbow's q4 root): axes 4 and 6 (z4, z6, modified DH) are
     parallel and their plane holds the shoulder, where axes 1, 2 and 3 meet; the set's description says so."""
     model, _, result = arm("Panda")
-    (condition,) = [c for c in result.conditions if "q_{5}" in c["latex"] or "s_{5}" in c["latex"]]
+    (condition,) = [c for c in result.conditions if "s_{5} = 0" in c["latex"] and "c_{4}" in c["latex"]]  # s5 = 0 with the offset elbow
     assert condition["description"].startswith("singularity: axes 4 and 6 are parallel and their plane holds the point where axes 1, 2 and 3 meet")
     q = np.random.default_rng(5).uniform(-1, 1, 7)
     q[4] = 0.0
