@@ -7,6 +7,7 @@ triad at that solution's T0^6.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 
@@ -28,6 +29,21 @@ Q = [0.3, -0.4, 0.5, 0.6, 0.7, 0.8]
 def same_rotation(wxyz, R) -> bool:
     w = np.asarray(wxyz)
     return bool(min(np.abs(w - quaternion_wxyz(R)).max(), np.abs(w + quaternion_wxyz(R)).max()) < 1e-6)
+
+
+@contextlib.contextmanager
+def puma_in_view(hub):
+    """A page session showing the PUMA at Q, its 3D view attached: (session, page, browser, client)."""
+    session, page = open_tab(hub)
+    try:
+        session.set_robot(load_robot("puma560"))
+        session.set_state(Q)
+        with FakeViserClient(url(hub, session.sid)) as browser:
+            client = attached(session)
+            wait_for(lambda: session.scene is not None, what="the scene")
+            yield session, page, browser, client
+    finally:
+        hub.close_session(session)
 
 
 def test_every_other_solution_is_a_ghost_at_its_own_pose(hub):
@@ -80,36 +96,28 @@ def test_on_the_wrist_singular_set_the_list_is_shorter_and_says_so(hub):
 
 def test_a_long_drag_ends_at_its_last_pose_whatever_order_the_callbacks_run_in(hub):
     """viser runs gizmo callbacks on other threads; the arm and the IK target must still follow the messages' order."""
-    session, page = open_tab(hub)
-    try:
-        session.set_robot(load_robot("puma560"))
-        session.set_state(Q)
-        with FakeViserClient(url(hub, session.sid)) as browser:
-            client = attached(session)
-            wait_for(lambda: session.scene is not None, what="the scene")
-            owner, name = str(client.client_id), "/arm/tool_gizmo"
-            path = [first_principles_link_frames(PUMA, np.array(Q) + s * np.array([0.04, -0.03, 0.05, 0.02, -0.04, 0.03]))[-1]
-                    for s in np.linspace(0.05, 1.0, 30)]
-            with session._lock:  # a busy session: the callbacks pile up behind it, as on a loaded server
-                browser.send({"type": "TransformControlsDragStartMessage", "name": name, "owner": owner})
-                for T in path:
-                    browser.send({"type": "TransformControlsUpdateMessage", "name": name, "owner": owner, "position": T[:3, 3].tolist(),
-                                  "wxyz": Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True).tolist()})
-                    time.sleep(0.005)
-                browser.send({"type": "TransformControlsDragEndMessage", "name": name, "owner": owner})
-                time.sleep(0.5)
-            end = wait_for(lambda: [m for m in page.of_type("ik") if m["ik"]["phase"] == "end"], what="the drag's end")[0]
-            reached = first_principles_link_frames(PUMA, end["q"])[-1]
-            assert np.abs(reached - path[-1]).max() < 1e-5  # the arm went to the last pose, not to one on the way
-            body = session.show_ik_solutions(True)
-            assert body["target"] == "gizmo"
-            for solution in body["solutions"]:
-                assert np.abs(first_principles_link_frames(PUMA, solution["q"])[-1] - path[-1]).max() < 1e-9
-            time.sleep(0.3)  # anything still queued from the drag has run by now
-            assert [m["ik"]["phase"] for m in page.of_type("ik")][-1] == "end"  # nothing moved the arm after the end
-            np.testing.assert_allclose(session.q, end["q"])
-    finally:
-        hub.close_session(session)
+    with puma_in_view(hub) as (session, page, browser, client):
+        owner, name = str(client.client_id), "/arm/tool_gizmo"
+        path = [first_principles_link_frames(PUMA, np.array(Q) + s * np.array([0.04, -0.03, 0.05, 0.02, -0.04, 0.03]))[-1]
+                for s in np.linspace(0.05, 1.0, 30)]
+        with session._lock:  # a busy session: the callbacks pile up behind it, as on a loaded server
+            browser.send({"type": "TransformControlsDragStartMessage", "name": name, "owner": owner})
+            for T in path:
+                browser.send({"type": "TransformControlsUpdateMessage", "name": name, "owner": owner, "position": T[:3, 3].tolist(),
+                              "wxyz": Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True).tolist()})
+                time.sleep(0.005)
+            browser.send({"type": "TransformControlsDragEndMessage", "name": name, "owner": owner})
+            time.sleep(0.5)
+        end = wait_for(lambda: [m for m in page.of_type("ik") if m["ik"]["phase"] == "end"], what="the drag's end")[0]
+        reached = first_principles_link_frames(PUMA, end["q"])[-1]
+        assert np.abs(reached - path[-1]).max() < 1e-5  # the arm went to the last pose, not to one on the way
+        body = session.show_ik_solutions(True)
+        assert body["target"] == "gizmo"
+        for solution in body["solutions"]:
+            assert np.abs(first_principles_link_frames(PUMA, solution["q"])[-1] - path[-1]).max() < 1e-9
+        time.sleep(0.3)  # anything still queued from the drag has run by now
+        assert [m["ik"]["phase"] for m in page.of_type("ik")][-1] == "end"  # nothing moved the arm after the end
+        np.testing.assert_allclose(session.q, end["q"])
 
 
 def test_an_update_that_runs_after_its_drags_end_is_dropped(hub):
@@ -133,28 +141,20 @@ def test_an_update_that_runs_after_its_drags_end_is_dropped(hub):
 
 
 def test_after_a_drag_the_solutions_are_for_the_gizmo_target_and_a_ghost_click_picks_one(hub):
-    session, page = open_tab(hub)
-    try:
-        session.set_robot(load_robot("puma560"))
-        session.set_state(Q)
-        with FakeViserClient(url(hub, session.sid)) as browser:
-            client = attached(session)
-            wait_for(lambda: session.scene is not None, what="the scene")
-            q_target = np.array(Q) + [0.04, -0.03, 0.05, 0.02, -0.04, 0.03]
-            T = first_principles_link_frames(PUMA, q_target)[-1]
-            browser.drag_gizmo(client.client_id, T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True))
-            wait_for(lambda: any(m["ik"]["phase"] == "end" for m in page.of_type("ik")), what="the drag's end")
-            body = session.show_ik_solutions(True)
-            assert body["target"] == "gizmo" and len(body["solutions"]) == 8
-            for solution in body["solutions"]:  # the dragged-to pose, not the pose the damped steps reached
-                assert np.abs(first_principles_link_frames(PUMA, solution["q"])[-1] - T).max() < 1e-9
-            ghost = next(g["index"] for g in session.scene_state()["ik_ghosts"])
-            browser.send({"type": "SceneNodeClickMessage", "name": f"/arm/ik_ghosts/{ghost}/links", "instance_index": None,
-                          "ray_origin": [0.0, 0.0, 2.0], "ray_direction": [0.0, 0.0, -1.0], "screen_pos": [0.5, 0.5], "modifier": None,
-                          "owner": str(client.client_id)})
-            pick = wait_for(lambda: page.of_type("ik_pick"), what="the ghost's click")[0]
-            assert pick["index"] == ghost and pick["q"] == body["solutions"][ghost]["q"]
-            session.set_state(Q)  # a slider move: the target is the pose at q again
-            assert session.show_ik_solutions(True)["target"] == "q"
-    finally:
-        hub.close_session(session)
+    with puma_in_view(hub) as (session, page, browser, client):
+        q_target = np.array(Q) + [0.04, -0.03, 0.05, 0.02, -0.04, 0.03]
+        T = first_principles_link_frames(PUMA, q_target)[-1]
+        browser.drag_gizmo(client.client_id, T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_quat(scalar_first=True))
+        wait_for(lambda: any(m["ik"]["phase"] == "end" for m in page.of_type("ik")), what="the drag's end")
+        body = session.show_ik_solutions(True)
+        assert body["target"] == "gizmo" and len(body["solutions"]) == 8
+        for solution in body["solutions"]:  # the dragged-to pose, not the pose the damped steps reached
+            assert np.abs(first_principles_link_frames(PUMA, solution["q"])[-1] - T).max() < 1e-9
+        ghost = next(g["index"] for g in session.scene_state()["ik_ghosts"])
+        browser.send({"type": "SceneNodeClickMessage", "name": f"/arm/ik_ghosts/{ghost}/links", "instance_index": None,
+                      "ray_origin": [0.0, 0.0, 2.0], "ray_direction": [0.0, 0.0, -1.0], "screen_pos": [0.5, 0.5], "modifier": None,
+                      "owner": str(client.client_id)})
+        pick = wait_for(lambda: page.of_type("ik_pick"), what="the ghost's click")[0]
+        assert pick["index"] == ghost and pick["q"] == body["solutions"][ghost]["q"]
+        session.set_state(Q)  # a slider move: the target is the pose at q again
+        assert session.show_ik_solutions(True)["target"] == "q"
