@@ -31,6 +31,7 @@ import numpy as np
 import sympy
 
 from app.model.expressions import parse_expression
+from tests.polling import wait_for as wait_for
 
 try:  # the answer comparison of the numeric tests (to round-off: compiled kernels and direct algorithms agree so)
     from numeric_support import assert_same_answer  # noqa: F401
@@ -310,17 +311,6 @@ def pool_workers(app=None) -> set[int]:
     except AttributeError:
         return alive
     return known & alive
-
-
-def wait_for(predicate, timeout: float, interval: float = 0.05, what: str = "a condition"):
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-        time.sleep(interval)
 
 
 def cpu_ticks(pid: int) -> int:

@@ -20,6 +20,7 @@ import pytest
 from websockets.asyncio.client import connect
 
 from tests.classroom import load, pages
+from tests.polling import wait_for_async
 
 from .support import LiveServer, make_app
 
@@ -48,14 +49,6 @@ def server(tmp_path_factory):
         yield live
 
 
-async def wait_until(predicate, timeout: float = 60.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError("timed out")
-        await asyncio.sleep(0.05)
-
-
 async def lecture(url: str) -> tuple[list[pages.FollowerLog], list[dict], str]:
     room = load.create_room(url)
     teacher = await load.instructor_connect(url, room)
@@ -65,14 +58,14 @@ async def lecture(url: str) -> tuple[list[pages.FollowerLog], list[dict], str]:
     runs = [asyncio.create_task(pages.follower(url, room["code"], log.name, until, log, ROBOT)) for log in logs]
     stalled = asyncio.create_task(pages.stalled_page(url, room["code"], until, ROBOT))
     assert await load.wait_for_students(teacher, FOLLOWERS + 1, 60) == FOLLOWERS + 1
-    await wait_until(lambda: all(log.viewer_connects for log in logs))
+    await wait_for_async(lambda: all(log.viewer_connects for log in logs), 60, what="every view connected")
     for log in logs:  # every view has moved to the room's shared scene
-        await wait_until(lambda log=log: (s := scene_of(url, log.sid)).get("room") == room["code"] and s["connected"])
+        await wait_for_async(lambda log=log: (s := scene_of(url, log.sid)).get("room") == room["code"] and s["connected"], 60, what="the shared scene")
     drain = asyncio.create_task(pages._drain(teacher))
     for k in range(1, STATES + 1):
         await teacher.send(json.dumps({"type": "state", "q": q_of(k), "step": pages.FINAL_STEP if k == STATES else k}))
         await asyncio.sleep(1 / 15)
-    await wait_until(lambda: all(log.final for log in logs))
+    await wait_for_async(lambda: all(log.final for log in logs), 60, what="everyone at the final state")
     scenes = [scene_of(url, log.sid) for log in logs[:2]]
     await teacher.send(json.dumps({"type": "end"}))
     await asyncio.gather(*runs)

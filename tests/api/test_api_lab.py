@@ -6,7 +6,6 @@ One app for the module (2 workers, a 60 s limit, a fresh cache), plus a small on
 from __future__ import annotations
 
 import copy
-import time
 
 import numpy as np
 import pytest
@@ -17,6 +16,7 @@ from app.model.spec import spec_key
 from app.numeric.model import NumericRobot
 from app.numeric.plots import joint_sweep, workspace_sample
 from app.numeric.simulation import simulate_motion
+from tests.polling import wait_for
 
 from .support import assert_problem, open_client, two_link_spec
 from .test_api_staged import PANDA
@@ -32,13 +32,6 @@ def client(tmp_path_factory):
 
 def service(client):
     return client.app.state.derivations
-
-
-def wait_for(condition, seconds: float = 120.0) -> None:
-    deadline = time.monotonic() + seconds
-    while not condition():
-        assert time.monotonic() < deadline, "timed out waiting"
-        time.sleep(0.2)
 
 
 # --------------------------------------------------------------------------- /api/simulate
@@ -234,7 +227,7 @@ def test_a_check_without_a_cached_derivation_starts_it(client):
     before = counts["kinematics"]
     body = client.post("/api/check", json={"robot": spec, "target": "T[2,4]", "answer": "l1*s1 + l2*s12"}).json()
     assert body["correct"] is True  # derived in the check, as before
-    wait_for(lambda: counts["kinematics"] == before + 1)  # and the derivation ran in the background, once
+    wait_for(lambda: counts["kinematics"] == before + 1, 120)  # and the derivation ran in the background, once
     assert client.post("/api/check", json={"robot": spec, "target": "T[2,4]", "answer": "l1*s1"}).json()["correct"] is False
     assert counts["kinematics"] == before + 1
 

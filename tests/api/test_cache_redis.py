@@ -218,7 +218,7 @@ def test_a_redis_that_goes_away_and_comes_back_is_used_again(tmp_path):
             assert client.get("/healthz").json()["derivation_cache"]["connected"] is False
             assert client.post("/api/kinematics", json={"robot": "planar-3r"}).json() == response.json()  # memory
             server.start()  # empty: no persistence
-            wait_for(lambda: client.get("/healthz").json()["derivation_cache"]["connected"], 40.0, 0.2, "the cache's Redis back")
+            wait_for(lambda: client.get("/healthz").json()["derivation_cache"]["connected"], 40.0, "the cache's Redis back", interval=0.2)
             assert client.post("/api/kinematics", json={"robot": "scara"}).status_code == 200
             written("dhlab:", 1, server.url)  # written to Redis again
             assert client.app.state.derivations.computed == 3

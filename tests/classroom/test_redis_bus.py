@@ -14,6 +14,7 @@ import redis
 
 from app.classroom.redis_bus import RedisBus
 from app.classroom.rooms import ManualClock, RoomError, RoomRegistry
+from tests.polling import wait_for_async
 
 from .redis_support import REDIS_URL, PrivateRedis, remove_keys, require_redis, unique_prefix
 
@@ -143,11 +144,6 @@ def test_redis_going_away_is_reported_members_told_and_the_bus_reconnects():
     server.start()
     prefix = unique_prefix()
 
-    async def wait_for(predicate, timeout=20.0):
-        async with asyncio.timeout(timeout):
-            while not predicate():
-                await asyncio.sleep(0.05)
-
     async def run():
         (a,) = await replicas(prefix, 1, url=server.url)
         try:
@@ -157,11 +153,11 @@ def test_redis_going_away_is_reported_members_told_and_the_bus_reconnects():
             server.stop()
             with pytest.raises(RoomError) as refused:
                 await a.create()
-            await wait_for(lambda: not a.bus.connected)
+            await wait_for_async(lambda: not a.bus.connected, 20)
             down = a.bus.status()
             server.start()  # a restarted Redis without persistence: the room's record is gone
-            await wait_for(lambda: a.bus.connected)
-            await wait_for(lambda: room.ended is not None)
+            await wait_for_async(lambda: a.bus.connected, 20)
+            await wait_for_async(lambda: room.ended is not None, 20)
             messages = await drain(student)
             fresh = await a.create()  # and new rooms work again
             return refused.value.status, down, messages, fresh

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tests.polling import wait_for
+
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--no-first-run"]
 SCREENSHOTS = Path(__file__).resolve().parents[2] / "tests" / "page" / "screenshots"
@@ -108,12 +110,4 @@ def project(camera: dict, point) -> tuple[float, float]:
     return camera["image_width"] / 2 + focal * p[0] / p[2], camera["image_height"] / 2 + focal * p[1] / p[2]
 
 
-def wait_until(predicate, timeout: float = 10.0, interval: float = 0.05):
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError("condition not met in time")
-        time.sleep(interval)
+wait_until = wait_for  # the pages' name for it

@@ -8,13 +8,13 @@ buffers never fill.  Gizmo drags are sent as the three messages the browser send
 from __future__ import annotations
 
 import threading
-import time
-from collections.abc import Callable
 from typing import Any
 
 import msgspec
 import viser
 from websockets.sync.client import connect
+
+from tests.polling import wait_for as wait_for
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 
@@ -65,11 +65,3 @@ class FakeViserClient:
         self.close()
 
 
-def wait_for(condition: Callable[[], Any], timeout: float = 10.0, what: str = "condition") -> Any:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = condition()
-        if value:
-            return value
-        time.sleep(0.01)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
