@@ -86,25 +86,13 @@ def robot_from_numeric(r):
 
 
 def dh_standard(a, alpha, d, theta) -> np.ndarray:
-    """Spong eq. (3.10), written out."""
-    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
-    return np.array([
-        [ct, -st * ca, st * sa, a * ct],
-        [st, ct * ca, -ct * sa, a * st],
-        [0.0, sa, ca, d],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
+    """Spong eq. (3.10) (tests/oracles.py)."""
+    return oracles.dh_matrix("standard", a, alpha, d, theta)
 
 
 def dh_modified(a, alpha, d, theta) -> np.ndarray:
-    """Craig eq. (3.6), written out (a = a_{i-1}, alpha = α_{i-1})."""
-    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
-    return np.array([
-        [ct, -st, 0.0, a],
-        [st * ca, ct * ca, -sa, -sa * d],
-        [st * sa, ct * sa, ca, ca * d],
-        [0.0, 0.0, 0.0, 1.0],
-    ])
+    """Craig eq. (3.6) (tests/oracles.py; a = a_{i-1}, alpha = α_{i-1})."""
+    return oracles.dh_matrix("modified", a, alpha, d, theta)
 
 
 def vee(S: np.ndarray) -> np.ndarray:

@@ -16,6 +16,8 @@ import math
 import numpy as np
 import sympy
 
+from tests.oracles import dh_matrix
+
 from .support import SCREENSHOTS, get_json
 from .test_page import open_page, wait_for_robot
 
@@ -27,11 +29,6 @@ VIEW = "#view-conventions"
 # ---------------------------------------------------------------------------
 # first principles: elementary matrices, the row mapping, cells read with sympy
 # ---------------------------------------------------------------------------
-
-
-def rot_z(t):
-    c, s = math.cos(t), math.sin(t)
-    return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
 
 
 def rot_x(t):
@@ -47,10 +44,6 @@ def trans(axis: int, value: float):
 
 def trans_x(a):
     return trans(0, a)
-
-
-def trans_z(d):
-    return trans(2, d)
 
 
 def symbols_of(spec: dict) -> dict:
@@ -86,10 +79,7 @@ def dh_product(spec: dict, q, rows=None, convention=None) -> np.ndarray:
     T = np.eye(4)
     for row in rows:
         a, alpha, d, theta = (value(spec, row.get(key, "0"), q) for key in ("a", "alpha", "d", "theta"))
-        if convention == "standard":
-            T = T @ rot_z(theta) @ trans_z(d) @ trans_x(a) @ rot_x(alpha)
-        else:
-            T = T @ rot_x(alpha) @ trans_x(a) @ rot_z(theta) @ trans_z(d)
+        T = T @ dh_matrix(convention, a, alpha, d, theta)
     return T
 
 

@@ -182,14 +182,6 @@ def random_q(rng: np.random.Generator, robot) -> np.ndarray:
 # ---------------------------------------------------------------------------
 
 
-def _dh_numeric(convention: str, a, alpha, d, theta) -> np.ndarray:
-    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
-    if convention == "standard":  # Spong (3.10), written out
-        return np.array([[ct, -st * ca, st * sa, a * ct], [st, ct * ca, -ct * sa, a * st], [0, sa, ca, d], [0, 0, 0, 1.0]])
-    # Craig (3.6), written out
-    return np.array([[ct, -st, 0, a], [st * ca, ct * ca, -sa, -sa * d], [st * sa, ct * sa, ca, ca * d], [0, 0, 0, 1.0]])
-
-
 def _vee(S: np.ndarray) -> np.ndarray:
     return np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]]) / 2.0
 
@@ -243,7 +235,7 @@ class SpecReference:
         return mass, com, inertia
 
     def _row_matrix(self, row, q) -> np.ndarray:
-        return _dh_numeric(self.convention, *(f(list(q)) for f in row))
+        return o.dh_matrix(self.convention, *(f(list(q)) for f in row))
 
     def frames(self, q) -> list[np.ndarray]:
         """[T0^1, ..., T0^n]."""
