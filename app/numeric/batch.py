@@ -13,7 +13,7 @@ workspace sampling and plots.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -36,9 +36,7 @@ from app.numeric.kinematics import (
     cross,
 )
 from app.numeric.metrics import batch_manipulability
-
-if TYPE_CHECKING:
-    from app.numeric.compile import Compiled
+from app.numeric.program import Compiled
 
 
 class BatchKinematics(NamedTuple):

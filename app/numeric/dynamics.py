@@ -42,15 +42,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from app.numeric.kinematics import check_vector, motion_derivatives, motion_second_derivatives, motion_values, run_program
 from app.numeric.kinematics import cross as _cross
-
-if TYPE_CHECKING:
-    from app.numeric.compile import Compiled
+from app.numeric.program import Compiled
 
 
 class DynamicsTerms(NamedTuple):

@@ -63,9 +63,9 @@ import numpy as np
 
 from app.numeric.ik import DAMPING, ik_step, pose_error, rotation_vector
 from app.numeric.kinematics import check_vector, end_pose
+from app.numeric.program import Compiled
 
 if TYPE_CHECKING:
-    from app.numeric.compile import Compiled
     from app.numeric.model import NumericRobot
     from app.numeric.singular_sets import SingularSets
 

@@ -37,23 +37,28 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from app.numeric.compile import Compiled
-
-# The instruction set of a motion program: (code, argument) pairs, emitted by
-# app.numeric.compile and run by run_program (and app.numeric.batch.run_program_batch).
-VAR_RZ, VAR_RX, VAR_TZ, VAR_TX = 0, 1, 2, 3  # variable motion, argument: index into v(q)
-ROT_Z, ROT_X = 4, 5  # constant rotation, arguments: (cos, sin)
-TRANS_Z, TRANS_X = 6, 7  # constant translation, argument: distance
-RZ_QUARTER, RX_QUARTER = 8, 9  # constant ±π/2 rotation, argument: sin (±1)
-RZ_HALF, RX_HALF = 10, 11  # constant π rotation
-SAVE = 12  # the current frame is DH frame k (argument k, 1-based)
-LOAD = 13  # restart from DH frame k (argument k; 0 = base) for a body branch
-BODY = 14  # the current frame is the frame of extra body b (argument b)
+from app.numeric.program import (  # the instruction set of a motion program, and the model it belongs to
+    BODY,
+    LOAD,
+    ROT_X,
+    ROT_Z,
+    RX_HALF,
+    RX_QUARTER,
+    RZ_HALF,
+    RZ_QUARTER,
+    SAVE,
+    TRANS_X,
+    TRANS_Z,
+    VAR_RX,
+    VAR_RZ,
+    VAR_TX,
+    VAR_TZ,
+    Compiled,
+)
 
 _cos = math.cos
 _sin = math.sin

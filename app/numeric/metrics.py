@@ -45,7 +45,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -58,9 +58,7 @@ from app.numeric.kinematics import (
     motion_values,
     run_program,
 )
-
-if TYPE_CHECKING:
-    from app.numeric.compile import Compiled
+from app.numeric.program import Compiled
 
 RANK_TOLERANCE = 1e-9
 NEAR_SINGULAR_DISTANCE = math.radians(5.0)

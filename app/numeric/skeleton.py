@@ -20,14 +20,12 @@ never a second implementation of the transforms.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from app.numeric.kinematics import BODY, LOAD, TRANS_X, TRANS_Z, VAR_TX, VAR_TZ, check_vector, motion_values, run_program
-
-if TYPE_CHECKING:
-    from app.numeric.compile import Compiled
+from app.numeric.program import Compiled
 
 _TRANSLATIONS = {TRANS_X, TRANS_Z, VAR_TX, VAR_TZ}
 _MIN_LENGTH = 1e-9
