@@ -621,6 +621,22 @@ def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[f
     return result, aligned, flips
 
 
+def _shoulder_roots(rows: list[list[float]], in_tool: tuple[float, float, float], base, axis2: tuple[float, float, float],
+                    height: float, tol: float) -> tuple[tuple[float, float, float], tuple[float, float, float], Any, str]:
+    """θ1 from a point fixed in the end frame (the wrist centre; a UR arm's point on axis 6), in plain floats.
+
+    ``rows`` are T's top three rows: the point in the base frame, then p in C_0's frame, where axis 2's direction
+    n turned by θ1 must put it at ``height``: a cos θ1 + b sin θ1 = c (:func:`cos_sin_roots`).
+    Returns (the point in the base frame, p, the roots, their kind)."""
+    (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z) = rows
+    cx, cy, cz = in_tool
+    point = (r00 * cx + r01 * cy + r02 * cz + x, r10 * cx + r11 * cy + r12 * cz + y, r20 * cx + r21 * cy + r22 * cz + z)
+    p = _inverse_apply(base, point)
+    n0, n1, n2 = axis2
+    roots, kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], height - n2 * p[2], tol)
+    return point, p, roots, kind
+
+
 def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     """Decoupling in plain floats (per target only a handful of numbers), the wrist's M for every arm solution in one batch.
 
@@ -628,12 +644,8 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     """
     plan = s.plan
     tol = plan.tolerance
-    (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z) = T[:3].tolist()
-    cx, cy, cz = plan.centre_in_tool
-    centre = (r00 * cx + r01 * cy + r02 * cz + x, r10 * cx + r11 * cy + r12 * cz + y, r20 * cx + r21 * cy + r22 * cz + z)
-    p = _inverse_apply(plan.base, centre)
+    centre, p, t1_roots, t1_kind = _shoulder_roots(T[:3].tolist(), plan.centre_in_tool, plan.base, plan.axis2, s.height, tol)
     n0, n1, n2 = plan.axis2
-    t1_roots, t1_kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], s.height - n2 * p[2], tol)
     notes: dict[str, str] = {}
     everywhere: tuple[str, ...] = ()  # the notes of every root
     if t1_kind == "free":
@@ -763,12 +775,10 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> Roots:
     R = B4 R_z(θ4) W, T0 = B4 W give R_z(θ4) = B4ᵀ R T0ᵀ B4."""
     plan = s.plan
     tol = plan.tolerance
-    (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz) = T[:3].tolist()
-    cx, cy, cz = plan.point_in_tool
-    point = (r00 * cx + r01 * cy + r02 * cz + ox, r10 * cx + r11 * cy + r12 * cz + oy, r20 * cx + r21 * cy + r22 * cz + oz)
-    p = _inverse_apply(plan.base, point)
+    rows = T[:3].tolist()
+    (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz) = rows
+    point, p, t1_roots, t1_kind = _shoulder_roots(rows, plan.point_in_tool, plan.base, plan.axis2, plan.height, tol)
     n0, n1, n2 = plan.axis2
-    t1_roots, t1_kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], plan.height - n2 * p[2], tol)
     notes: dict[str, str] = {}
     everywhere: tuple[str, ...] = ()
     if t1_kind == "free":
