@@ -64,6 +64,7 @@ def state_message(k: int, count: int) -> dict:
 
 async def drive(ws, seconds: float) -> dict:
     count = max(1, round(seconds * RATE_HZ))
+    started_ms = time.time() * 1000.0 - 1.0  # the room stamps sent_at after this (same machine, same clock)
     start = time.perf_counter()
     for k in range(count + 1):
         delay = start + k / RATE_HZ - time.perf_counter()
@@ -71,7 +72,7 @@ async def drive(ws, seconds: float) -> dict:
             await asyncio.sleep(delay)
         await ws.send(json.dumps(state_message(k, count)))
     elapsed = time.perf_counter() - start
-    return {"sent": count + 1, "seconds": elapsed}
+    return {"sent": count + 1, "seconds": elapsed, "started_ms": started_ms}
 
 
 async def drain(ws) -> None:
@@ -110,7 +111,7 @@ async def lecture(url: str, pid: int, students: int, processes: int, seconds: fl
         load_average = os.getloadavg()[0]
         await asyncio.sleep(1.0)
         await teacher.send(json.dumps({"type": "end"}))
-        flooded = await flood if flood is not None else 0
+        flooded = await flood if flood is not None else None
         for child in children:
             await asyncio.to_thread(child.wait, 120)
         cpu_all = cpu_seconds(pid) - cpu_before  # until every follower has the final state: all the work of the lecture
@@ -129,11 +130,14 @@ async def lecture(url: str, pid: int, students: int, processes: int, seconds: fl
 
 
 def summarize(logs: list[dict], sent: dict) -> dict:
+    """Per student: the evaluated states of the drive it received, per second from the drive's first state to the
+    later of the drive's end and the student's last arrival (so a student that falls behind counts its lag)."""
     rates = []
+    start_ms, seconds = sent["started_ms"], sent["seconds"]
     for log in logs:
-        times = log["numbers_times"]
-        span = (times[-1] - times[0]) / 1000.0 if len(times) > 1 else 0.0
-        rates.append((len(times) - 1) / span if span > 0 else 0.0)
+        arrivals = [arrived for sent_at, arrived in log["numbers_sent_arrived"] if sent_at >= start_ms]
+        span = max(seconds, (arrivals[-1] - start_ms) / 1000.0) if arrivals else seconds
+        rates.append(len(arrivals) / span)
     lags = [v for log in logs for v in log["lag_ms"]]
     numbers_lags = [v for log in logs for v in log["numbers_lag_ms"]]
     return {
@@ -180,7 +184,9 @@ def print_report(results: list[dict], base: dict, args) -> None:
         "evaluation; load: the machine's load average, other work included)"
     )
     if results and results[0].get("flooded"):
-        print(f"  a flooding page sent {results[0]['flooded']} states on its own session meanwhile; a stalled page held its sockets unread")
+        flood = results[0]["flooded"]
+        ended = f" (the server closed it: {flood['closed']})" if flood["closed"] else ""
+        print(f"  a flooding page sent {flood['sent']} states on its own session meanwhile{ended}; a stalled page held its sockets unread")
     top = max(results, key=lambda r: r["students"])
     f = top["figures"]
     checks = [

@@ -143,7 +143,8 @@ class FollowerLog:
         gaps = sum(b - a - 1 for a, b in zip(self.seqs, self.seqs[1:]) if b > a + 1)
         return {"name": self.name, "seqs": self.seqs, "gaps": gaps, "final": self.final, "final_q": self.final_q,
                 "numbers": len(self.numbers_ms), "scenes": len(self.scene_ms), "plain": self.plain,
-                "lag_ms": lags, "numbers_lag_ms": numbers_lag, "numbers_times": sorted(self.numbers_ms.values()),
+                "lag_ms": lags, "numbers_lag_ms": numbers_lag,
+                "numbers_sent_arrived": sorted((self.sent_at[seq], t) for seq, t in self.numbers_ms.items()),
                 "viewer_connects": self.viewer_connects, "error": self.error}
 
 
@@ -221,10 +222,12 @@ async def stalled_page(url: str, code: str, until_s: float, robot: str = ROBOT) 
         ws.transport.abort()
 
 
-async def flooding_page(url: str, until_s: float, robot: str = "planar-2r") -> int:
-    """A page that sends states on its own session as fast as the socket takes them (no room): how many it sent."""
+async def flooding_page(url: str, until_s: float, robot: str = "planar-2r") -> dict[str, Any]:
+    """A page that sends states on its own session as fast as the socket takes them (no room): how many it sent,
+    and how the server ended it if it did (it reads a flooding page slowly, so the page's own pongs wait behind its
+    states and the server may close it for a keepalive timeout: a fair end for a page that floods)."""
     base = ws_base(url)
-    sent = 0
+    sent, closed = 0, None
     async with connect(f"{base}/ws/session", max_size=None) as session:
         await session.recv()
         await session.send(json.dumps({"type": "robot", "request": 1, "robot": robot}))
@@ -235,9 +238,11 @@ async def flooding_page(url: str, until_s: float, robot: str = "planar-2r") -> i
                 await session.send(json.dumps({"type": "state", "seq": sent, "q": [0.001 * (sent % 1000), 0.5]}))
                 if sent % 50 == 0:
                     await asyncio.sleep(0)
+        except ConnectionClosed as error:
+            closed = str(error)
         finally:
             drain.cancel()
-    return sent
+    return {"sent": sent, "closed": closed}
 
 
 async def _drain(ws) -> None:

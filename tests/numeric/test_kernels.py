@@ -80,7 +80,10 @@ def small_specs():
     return random_specs().filter(lambda spec: len(spec["joints"]) <= 3)
 
 
-@settings(max_examples=6, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+# derandomized: a fresh random draw now and then is a 3-joint arm whose Christoffel symbols sympy simplifies for
+# minutes (358 s in one run), which tests sympy, not the kernels; these 12 fixed draws include a 3R and a 3P with links
+@settings(max_examples=12, deadline=None, database=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(spec=small_specs(), seed=st.integers(0, 2**32 - 1))
 def test_compiled_answer_is_the_direct_one_for_random_robots(spec, seed):
     if spec["links"] is None:
