@@ -4,14 +4,19 @@
     python benchmarks/bench_classroom.py --students 200 --seconds 10 --processes 3 --json out.json
 
 The server runs in a subprocess (benchmarks/bench_api.py's ``Server``: ``python
--m app.cli serve`` on 127.0.0.1, fresh cache, no warming).  The instructor (a
+-m app.cli serve`` on 127.0.0.1, fresh cache, no warming at start-up); before the
+first lecture the benchmark does what a lecture's server has done by then: the
+PUMA's derivations and its compiled kernel (:func:`warm`), then waits for an idle
+server.  Without that, the first minute's derivation work in the workers shares
+the two cores with the lecture (10-s lectures right after a cold start: 13.6
+updates/s, 12,000 gaps at N = 200; the same lecture after 30 s of baseline: 30/s).  The instructor (a
 websockets client) drives the PUMA 560 at 30 Hz — q, the derivation step, the
 camera and the view, as a driving page sends them.  The students are
 tests/classroom/pages.py followers in ``--processes`` client subprocesses: each
 holds its page session, the room socket (joined naming its session) and its 3D
 view socket, and reads everything, as room.js, main.js and viewer.js do.  One
 more page joins and never reads (stalled); one more page floods its own session
-with states in no room.
+with 2,000 states a second in no room (``pages.FLOOD_HZ``).
 
 Per student: updates/s (evaluated states received per second of driving, the
 minimum over students), the lag from the room's ``sent_at`` to the moment the
@@ -33,6 +38,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.request
 from pathlib import Path
 
 import websockets
@@ -52,6 +58,56 @@ TARGET_RATE = 25.0
 TARGET_P95_MS = 100.0
 TARGET_CPU = 1.0
 SETTLE_S = 4.0  # after the last join: the views move to the room's shared scene
+IDLE_CPU = 0.05  # cores: the server's processes count as idle below this
+
+
+def post(url: str, path: str, body: dict, timeout: float) -> None:
+    request = urllib.request.Request(url + path, json.dumps(body).encode(), {"content-type": "application/json"})
+    with urllib.request.urlopen(request, timeout=timeout) as response:
+        response.read()
+
+
+def tree_cpu_seconds(pid: int) -> float:
+    """CPU seconds of ``pid`` and its live descendants (the derivation workers)."""
+    parents: dict[int, int] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as handle:
+                    parents[int(entry)] = int(handle.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                continue
+    tree, frontier = {pid}, [pid]
+    while frontier:
+        parent = frontier.pop()
+        children = [child for child, ppid in parents.items() if ppid == parent and child not in tree]
+        tree.update(children)
+        frontier.extend(children)
+    total = 0.0
+    for member in tree:
+        try:
+            total += cpu_seconds(member)
+        except (OSError, ValueError, IndexError):
+            continue
+    return total
+
+
+def warm(url: str, pid: int | None, timeout: float = 600.0) -> float:
+    """What a lecture's server has done before the lecture starts: the robot's kinematics and dynamics derived (the
+    instructor's page shows them; ``dhlab serve`` warms the built-ins unless DHLAB_WARM=0, as here) and its compiled
+    kernel, which a worker builds after the first evaluate.  Then, for a server of our own, wait until its processes
+    are idle.  Seconds taken."""
+    start = time.perf_counter()
+    for kind in ("kinematics", "dynamics"):
+        post(url, f"/api/{kind}", {"robot": pages.ROBOT}, timeout)
+    post(url, "/api/evaluate", {"robot": pages.ROBOT, "q": [0.0] * 6}, timeout)
+    if pid is not None:
+        while time.perf_counter() - start < timeout:
+            before = tree_cpu_seconds(pid)
+            time.sleep(2.0)
+            if (tree_cpu_seconds(pid) - before) / 2.0 < IDLE_CPU:
+                break
+    return time.perf_counter() - start
 
 
 def state_message(k: int, count: int) -> dict:
@@ -138,12 +194,17 @@ def summarize(logs: list[dict], sent: dict) -> dict:
         arrivals = [arrived for sent_at, arrived in log["numbers_sent_arrived"] if sent_at >= start_ms]
         span = max(seconds, (arrivals[-1] - start_ms) / 1000.0) if arrivals else seconds
         rates.append(len(arrivals) / span)
-    lags = [v for log in logs for v in log["lag_ms"]]
-    numbers_lags = [v for log in logs for v in log["numbers_lag_ms"]]
+    driven = [(sent_at, lag) for log in logs for sent_at, lag in log["lag_ms"] if sent_at >= start_ms]
+    lags = [lag for _, lag in driven]
+    numbers_lags = [lag for log in logs for sent_at, lag in log["numbers_lag_ms"] if sent_at >= start_ms]
+    by_second: dict[int, list[float]] = {}
+    for sent_at, lag in driven:
+        by_second.setdefault(int((sent_at - start_ms) // 1000), []).append(lag)
     return {
         "rate_min": min(rates) if rates else 0.0, "rate_median": percentile(rates, 50),
         "lag_p50": percentile(lags, 50), "lag_p95": percentile(lags, 95), "lag_max": max(lags) if lags else float("nan"),
         "numbers_lag_p95": percentile(numbers_lags, 95),
+        "lag_p95_by_second": [round(percentile(by_second[k], 95)) for k in sorted(by_second)],
         "scenes_matched": sum(log["scenes"] for log in logs), "numbers": sum(log["numbers"] for log in logs),
         "plain": sum(log["plain"] for log in logs), "gaps": sum(log["gaps"] for log in logs),
         "final": sum(1 for log in logs if log["final"]), "count": len(logs), "sent": sent["sent"],
@@ -168,6 +229,7 @@ def print_report(results: list[dict], base: dict, args) -> None:
             f"{f['lag_max']:>6.0f} {f['numbers_lag_p95']:>12.0f} {r['server_cpu_per_s']:>8.2f} {f['gaps']:>5} "
             f"{f['final']:>3}/{f['count']:<3} {f['scenes_matched'] / max(1, f['numbers']):>6.0%} {f['plain']:>6} {r['load_average']:>5.1f}"
         )
+        print(f"       lag p95 in each second of the drive (ms): {f['lag_p95_by_second']}")
         if f["errors"]:
             print(f"       errors: {f['errors']}")
     short = [f"{r['students']} ({r['joined']} joined in 180 s, the stalled page included)" for r in results if r.get("joined", r["students"]) < r["students"]]
@@ -216,6 +278,8 @@ def main(argv: list[str] | None = None) -> int:
             server.wait_healthy()
             url, pid = f"http://{HOST}:{port}", server.process.pid
         try:
+            warmed = warm(url, None if args.url else pid)
+            print(f"warmed in {warmed:.1f} s (the robot's derivations and compiled kernel, then an idle server)", flush=True)
             base = asyncio.run(lecture(url, pid, 1, 1, args.seconds, workdir, extras=False))
             results = []
             for n in args.students:

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import msgspec.msgpack
+import orjson
 import zstandard
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
@@ -102,7 +103,7 @@ class FollowerLog:
     _seen_positions: dict[tuple, float] = field(default_factory=dict)
 
     def on_room(self, text: str) -> None:
-        message = json.loads(text)
+        message = orjson.loads(text)  # the browser's JSON.parse is native code; Python's json would be most of this client's CPU
         if message.get("type") != "state":
             return
         seq = message["seq"]
@@ -138,12 +139,12 @@ class FollowerLog:
         return any(str(message.get("type", "")).startswith("SetCamera") for message in messages)
 
     def summary(self) -> dict[str, Any]:
-        lags = [max(t, self.scene_ms[seq]) - self.sent_at[seq] for seq, t in self.numbers_ms.items() if seq in self.scene_ms]
-        numbers_lag = [t - self.sent_at[seq] for seq, t in self.numbers_ms.items()]
+        lags = [[self.sent_at[seq], max(t, self.scene_ms[seq]) - self.sent_at[seq]] for seq, t in self.numbers_ms.items() if seq in self.scene_ms]
+        numbers_lag = [[self.sent_at[seq], t - self.sent_at[seq]] for seq, t in self.numbers_ms.items()]
         gaps = sum(b - a - 1 for a, b in zip(self.seqs, self.seqs[1:]) if b > a + 1)
         return {"name": self.name, "seqs": self.seqs, "gaps": gaps, "final": self.final, "final_q": self.final_q,
                 "numbers": len(self.numbers_ms), "scenes": len(self.scene_ms), "plain": self.plain,
-                "lag_ms": lags, "numbers_lag_ms": numbers_lag,
+                "lag_ms": lags, "numbers_lag_ms": numbers_lag,  # [sent_at, lag] pairs
                 "numbers_sent_arrived": sorted((self.sent_at[seq], t) for seq, t in self.numbers_ms.items()),
                 "viewer_connects": self.viewer_connects, "error": self.error}
 
@@ -169,7 +170,7 @@ async def follower(url: str, code: str, name: str, until_s: float, log: Follower
 
         async def read_session() -> None:
             async for text in session:
-                message = json.loads(text)
+                message = orjson.loads(text)
                 if message.get("type") == "viewer" and message.get("connected") is False:
                     view_lost.set()
 
@@ -222,22 +223,32 @@ async def stalled_page(url: str, code: str, until_s: float, robot: str = ROBOT) 
         ws.transport.abort()
 
 
-async def flooding_page(url: str, until_s: float, robot: str = "planar-2r") -> dict[str, Any]:
-    """A page that sends states on its own session as fast as the socket takes them (no room): how many it sent,
-    and how the server ended it if it did (it reads a flooding page slowly, so the page's own pongs wait behind its
-    states and the server may close it for a keepalive timeout: a fair end for a page that floods)."""
+FLOOD_HZ = 2000.0  # a runaway page script: 33× a dragged slider's 60 states/s, 17× what the server evaluates
+
+
+async def flooding_page(url: str, until_s: float, robot: str = "planar-2r", rate_hz: float = FLOOD_HZ) -> dict[str, Any]:
+    """A page that floods its own session (no room) with ``rate_hz`` states a second: how many it sent, and how the
+    server ended it if it did (it reads a flooding page slowly, so the page's own pongs wait behind its states and
+    the server may close it for a keepalive timeout: a fair end for a page that floods).
+
+    A fixed rate, not "as fast as the socket takes them": the socket buffers on loopback hold megabytes, so an
+    unpaced flood never blocks and burns a whole core of the one machine the benchmark shares with the server."""
     base = ws_base(url)
     sent, closed = 0, None
+    burst = 20
     async with connect(f"{base}/ws/session", max_size=None) as session:
         await session.recv()
         await session.send(json.dumps({"type": "robot", "request": 1, "robot": robot}))
         drain = asyncio.create_task(_drain(session))
+        start = time.perf_counter()
         try:
             while time.time() < until_s:
-                sent += 1
-                await session.send(json.dumps({"type": "state", "seq": sent, "q": [0.001 * (sent % 1000), 0.5]}))
-                if sent % 50 == 0:
-                    await asyncio.sleep(0)
+                for _ in range(burst):
+                    sent += 1
+                    await session.send(f'{{"type":"state","seq":{sent},"q":[{0.001 * (sent % 1000):.3f},0.5]}}')
+                delay = start + sent / rate_hz - time.perf_counter()
+                if delay > 0:
+                    await asyncio.sleep(delay)
         except ConnectionClosed as error:
             closed = str(error)
         finally:
