@@ -28,6 +28,7 @@ from app.api.routes import rooms as classroom_rooms
 from app.api.routes import simulate as simulation
 from app.api.settings import Settings
 from app.api.spec_schema import publish_spec_schema
+from app.api.wire import WireMiddleware
 from app.api.workers import DerivationService
 from app.classroom.rooms import RoomRegistry
 from app.model.spec import builtin_robot_ids, load_robot
@@ -138,6 +139,7 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins, allow_methods=["GET", "POST"], allow_headers=["content-type"])
     app.add_middleware(SecureHeadersMiddleware)
     app.add_middleware(BodyLimitMiddleware, max_bytes=settings.max_body_bytes)
+    app.add_middleware(WireMiddleware)  # outermost: it sees the server's own websocket send (app.api.wire)
     return app
 
 

@@ -154,8 +154,13 @@ class Outbox:
         return len(self._items)
 
     def put(self, envelope: Envelope) -> None:
+        if self.add(envelope):
+            self.wake()
+
+    def add(self, envelope: Envelope) -> bool:
+        """Queue ``envelope`` by the outbox's rules without waking its sender; whether anything was queued."""
         if self.closed:
-            return
+            return False
         kind = envelope.kind
         if kind == "state" and envelope.seq is not None:
             if envelope.seq <= self.last_seq:
@@ -166,9 +171,16 @@ class Outbox:
             self._remove(kind)
         elif full and kind == "problem":
             self.dropped += 1
-            return
+            return False
         self._items.append(envelope)
+        return True
+
+    def wake(self) -> None:
         self._ready.set()
+
+    def take(self) -> Envelope | None:
+        """The next message now, without waiting (None if there is none)."""
+        return self._items.popleft() if self._items else None
 
     def _remove(self, kind: str) -> None:
         kept = deque(e for e in self._items if e.kind != kind)
@@ -207,6 +219,8 @@ class Member:
     close_code: int = 1000  # how its socket closes once its outbox is done (1012: this replica is stopping)
     page: Any = None  # the member's page session, if it said which (its states then come evaluated by the room's stage)
     staged: bool = False  # this member gets the stage's evaluated states (a following student with a page session)
+    wire: Any = None  # its socket's raw output (app.api.wire.Wire) when fan-outs may write frames straight to it
+    sending: bool = False  # its sender task holds a message it has not written yet
 
     def info(self) -> dict[str, Any]:
         info = {"name": self.name, "role": self.role, "follow": self.follow, "joined": self.joined_at}
@@ -225,9 +239,35 @@ class Member:
         self.robot_rev = envelope.robot_rev
         return envelope.text
 
+    def post(self, envelope: Envelope, frames: dict[str, bytes]) -> None:
+        """Queue ``envelope`` as :meth:`Outbox.put` does and, while the socket takes frames as they come, write
+        what is queued at once, in the fan-out's own pass, instead of waking the sender task (see app.api.wire).
+        ``frames``: the fan-out's encoded frames by text, shared by all its members."""
+        if not self.outbox.add(envelope):
+            return
+        if self.wire is None or self.sending or not self._write_queued(frames):
+            self.outbox.wake()
+
+    def _write_queued(self, frames: dict[str, bytes]) -> bool:
+        """Write the queued messages, in order, while the wire is writable; whether none is left."""
+        wire = self.wire
+        while wire.writable():
+            envelope = self.outbox.take()
+            if envelope is None:
+                return True
+            text = self.text_of(envelope)
+            frame = frames.get(text)
+            if frame is None:
+                frame = frames[text] = wire.text_frame(text)
+            wire.write(frame)
+        return False
+
     async def texts(self) -> AsyncIterator[str]:
+        """The sender task's messages; while it holds one it has not written, fan-outs queue behind it."""
         while (envelope := await self.outbox.get()) is not None:
+            self.sending = True
             yield self.text_of(envelope)
+            self.sending = False
 
 
 class Room:
@@ -380,13 +420,14 @@ class Room:
             except Exception:  # noqa: BLE001 - logged; the pages fall back to evaluating on their own sessions
                 log.exception("room %s: the stage could not render state %s", self.code, envelope.seq)
                 rendered = envelope
+            frames: dict[str, bytes] = {}
             for member in (list(targets) if targets is not None else list(self.members.values())):
                 if member.staged and self.members.get(member.id) is member:
                     if again:  # the member has this state already (plain, or evaluated before the stage knew more)
                         if member.outbox.last_seq > (envelope.seq or 0):
                             continue  # a newer state has reached it since: never step a page back
                         member.outbox.rewind(envelope.seq or 0)
-                    member.outbox.put(rendered)
+                    member.post(rendered, frames)
 
     def _same_state_queued(self, envelope: Envelope, targets: set[Member] | None, again: bool) -> set[Member] | None:
         """Take the other queued renders of ``envelope``'s state (a burst of joins queues one per member) out of the
@@ -566,11 +607,12 @@ class Room:
                     continue
                 instructors_only = envelope.audience == "instructors"
                 staged = False
+                frames: dict[str, bytes] = {}
                 for member in list(self.members.values()):
                     if envelope.kind == "state" and member.staged:
                         staged = True
                     elif not instructors_only or member.role == "instructor":
-                        member.outbox.put(envelope)
+                        member.post(envelope, frames)
                 if staged:
                     self._stage_state(envelope)
                 if envelope.kind == "control" and self.registry.stages is not None:

@@ -68,18 +68,23 @@ class Follower:
         self.after = None  # frames numbered up to this are in its copy of the scene; None: the copy is on its way
         self.camera: dict[str, Any] | None = None  # the browser's last ViewerCameraMessage
         self.closed = False
+        self.wire: Any = None  # its socket's raw output (app.api.wire.Wire) when frames may be written straight to it
+        self.sending = False  # its sender holds a frame it has not written yet
 
     def put(self, frame: bytes) -> None:
         self.frames.append(frame)
         self.ready.set()
 
     async def next(self) -> bytes | None:
-        """The next frame to send, or None once the feed let this tab go."""
+        """The next frame to send, or None once the feed let this tab go; the sender clears ``sending`` once it
+        has written it (until then the feed queues behind it)."""
+        self.sending = False
         while not self.frames:
             if self.closed:
                 return None
             self.ready.clear()
             await self.ready.wait()
+        self.sending = True
         return self.frames.popleft()
 
 
@@ -141,9 +146,18 @@ class SceneFeed:
         self._task.cancel()
 
     def _deliver(self, number: int, frame: bytes) -> None:
+        """Frame ``number`` to every follower: written straight to the sockets that take it as it comes (the
+        websocket frame encoded once for all), queued for the others' senders."""
+        framed = None
         for follower in self.followers.values():
             if follower.after is None or number <= follower.after:
                 continue  # its copy of the scene is on its way (or already has this frame)
+            wire = follower.wire
+            if wire is not None and not follower.frames and not follower.sending and wire.writable():
+                if framed is None:
+                    framed = wire.binary_frame(frame)
+                wire.write(framed)
+                continue
             if len(follower.frames) >= BACKLOG_FRAMES:
                 log.info("viewer %s: %d frames behind, sent the scene afresh", follower.key, len(follower.frames))
                 follower.frames.clear()

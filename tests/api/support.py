@@ -98,7 +98,8 @@ def post_json_text(client, path: str, text: str | bytes, **kwargs):
 class LiveServer:
     """uvicorn serving ``app`` on 127.0.0.1 (a free port) in a background thread, lifespan included."""
 
-    def __init__(self, app, start_timeout: float = 60.0):
+    def __init__(self, app, start_timeout: float = 60.0, **options):
+        """``options``: more of uvicorn.Config's settings (``ws_per_message_deflate=False``, as ``dhlab serve``)."""
         import uvicorn
 
         self.app = app
@@ -107,7 +108,7 @@ class LiveServer:
         self._socket.bind(("127.0.0.1", 0))
         self.port = self._socket.getsockname()[1]
         self.url = f"http://127.0.0.1:{self.port}"
-        config = uvicorn.Config(app, log_level="warning", lifespan="on", timeout_keep_alive=30, backlog=2048)
+        config = uvicorn.Config(app, log_level="warning", lifespan="on", timeout_keep_alive=30, backlog=2048, **options)
         self.server = uvicorn.Server(config)
         self._thread = threading.Thread(target=self.server.run, kwargs={"sockets": [self._socket]}, daemon=True)
         self._start_timeout = start_timeout

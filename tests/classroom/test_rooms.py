@@ -452,3 +452,56 @@ def test_followers_joining_at_one_state_share_one_render_of_it():
     for messages in received:
         states = [m for m in messages if m["type"] == "state"]
         assert [m["seq"] for m in states] == [seq, later] and all(m.get("evaluated") is True for m in states)
+
+
+# -- fan-outs that write straight to a member's socket (app.api.wire) ---------------------------------------------
+class RecordingWire:
+    """The two calls Member.post makes of an app.api.wire.Wire, recording the frames (tests/api/test_wire.py checks
+    the real one against uvicorn)."""
+
+    def __init__(self):
+        self.open = True
+        self.frames: list[bytes] = []
+
+    def writable(self) -> bool:
+        return self.open
+
+    def write(self, frame: bytes) -> None:
+        self.frames.append(frame)
+
+    @staticmethod
+    def text_frame(text: str) -> bytes:
+        return text.encode()
+
+
+def state(seq: int) -> Envelope:
+    return Envelope("state", json.dumps({"type": "state", "seq": seq}), seq=seq)
+
+
+def test_a_post_writes_at_once_in_order_and_behind_what_the_sender_holds():
+    from app.classroom.rooms import Member
+
+    async def scenario():
+        member = Member("m1", "student", "Ada", 0.0)
+        member.wire = RecordingWire()
+        frames: dict[str, bytes] = {}
+        member.post(state(1), frames)
+        member.post(state(2), frames)
+        assert [json.loads(f)["seq"] for f in member.wire.frames] == [1, 2] and len(member.outbox) == 0
+        member.wire.open = False  # the peer stopped reading: the outbox takes them, with its conflation
+        member.post(state(3), frames)
+        member.post(state(4), frames)
+        assert len(member.outbox) == 2
+        texts = member.texts()
+        held = await texts.__anext__()  # the sender task holds state 3 and has not written it yet
+        assert json.loads(held)["seq"] == 3 and member.sending
+        member.wire.open = True
+        member.post(state(5), frames)
+        assert [json.loads(f)["seq"] for f in member.wire.frames] == [1, 2]  # nothing jumps ahead of the held one
+        assert json.loads(await texts.__anext__())["seq"] == 4  # the sender goes on in order
+        assert json.loads(await texts.__anext__())["seq"] == 5
+        member.post(state(5), frames)  # a seq it already has is not sent again, as Outbox.put
+        assert len(member.outbox) == 0
+        await texts.aclose()
+
+    asyncio.run(scenario())

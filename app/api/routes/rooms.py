@@ -36,6 +36,7 @@ from app.api.problems import ProblemError, problem_body
 from app.api.robot_input import robot_from_request
 from app.api.routes.session import parse_message, receive_text
 from app.api.schemas import problem_responses
+from app.api.wire import wire_of
 from app.classroom.rooms import TITLE_MAX, Member, Room, RoomError, RoomRegistry
 from app.viewer.stage import RoomStage
 
@@ -173,6 +174,7 @@ async def room_socket(websocket: WebSocket, code: str) -> None:
     member = await _join(websocket, room, limit)
     if member is None:
         return
+    member.wire = wire_of(websocket)  # fan-outs write the room's messages straight to the socket while it takes them
     sender = asyncio.create_task(_send_all(websocket, member))
     try:
         await _receive_all(websocket, room, member, limit)

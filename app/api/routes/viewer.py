@@ -20,6 +20,7 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
+from app.api.wire import wire_of
 from app.viewer.feed import camera_report
 
 router = APIRouter()
@@ -97,6 +98,7 @@ async def _follow(websocket: WebSocket, sid: str, requested, stage, switched: as
         return
     await websocket.accept(subprotocol=VISER_SUBPROTOCOL)
     follower = stage.feed.add(sid)
+    follower.wire = wire_of(websocket)  # after its copy of the scene, frames go straight to the socket while it takes them
 
     async def feed_to_browser() -> None:
         while (frame := await follower.next()) is not None:
