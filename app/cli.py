@@ -327,6 +327,9 @@ def command_ik(robot_source: str, T: list[float] | None, q: list[float] | None, 
     for k, solution in enumerate(answer["solutions"], start=1):
         branch = ", ".join(f"{key} {value}" for key, value in solution["branch"].items())
         flags = "" if solution["within_limits"] else "  OUTSIDE the joint limits"
+        near = solution["nearest"]
+        if near is not None and near["merging"]:
+            flags += f"  merging with {near['solution'] + 1} (max |Δq| {near['distance']:.2g}: a singular set is near)"
         numbers = ", ".join(f"{v:.6g}" for v in solution["q"])
         out.append(f"{k}. q = [{numbers}]  {branch + '  ' if branch else ''}residual {solution['residual']:.1e}{flags}")
     if steps:

@@ -73,6 +73,7 @@ TWO_PI = 2.0 * math.pi
 DOUBLE_ROOT = 1e-10  # 1 − |C/ρ| below this: the two roots of A cos θ + B sin θ = C are one (a degenerate target)
 ALIGNED = 1e-9  # |sin| of the angle between two axes below this: aligned (s5 = 0)
 SAME = 1e-7  # two solutions closer than this in every joint (angles modulo 2π) are one
+MERGING = 0.2  # two solutions closer than this (rad or m) in every joint are shown merging: a singular set is near
 ACCEPT = 1e-7  # a closed-form root whose residual is above this × L is not a solution (never expected)
 MAX_REACH = 1e6  # m: a target position beyond it is an input mistake, not a pose
 NUMERIC_SEEDS = 16  # starting points of the numeric fallback
@@ -1311,6 +1312,29 @@ def numeric_inverse_kinematics(arm: NumericRobot, T: np.ndarray, hint: Any = Non
                     (UNREACHABLE,) * len(notes))
 
 
+def nearest_solutions(Q: Any, revolute: Any) -> list[tuple[int, float] | None]:
+    """For each solution (row of Q), the nearest other one and the distance max_k |q_k − q'_k| (revolute joints
+    modulo 2π); None when there is no other.
+
+    As the target nears a singular set, solutions merge pairwise and this distance goes to 0: elbow up and down as
+    D → ±1 (the law of cosines, Spong §5.3), the wrist and its flip as s5 → 0, shoulder left and right as the wrist
+    centre nears z0.
+
+    >>> [(j, round(d, 12)) for j, d in nearest_solutions([[0.0, 0.1], [0.0, -0.1], [3.0, 0.0]], [True, True])]
+    [(1, 0.2), (0, 0.2), (0, 3.0)]
+    >>> nearest_solutions([[3.1, 0.0], [-3.1, 0.0]], [True, False])[0][1] < 0.1  # 3.1 and −3.1 rad: 0.08 apart
+    True
+    """
+    if len(Q) < 2:
+        return [None] * len(Q)
+    Q = np.asarray(Q, dtype=float)
+    d = Q[:, None, :] - Q[None, :, :]
+    d = np.abs(np.where(np.asarray(revolute, dtype=bool), np.remainder(d + math.pi, TWO_PI) - math.pi, d)).max(axis=2)
+    np.fill_diagonal(d, np.inf)
+    nearest = d.argmin(axis=1)
+    return [(int(j), float(d[i, j])) for i, j in enumerate(nearest)]
+
+
 def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None, sets: SingularSets | None = None,
                               unavailable: str | None = None) -> dict[str, Any]:
     """The answer of ``POST /api/ik`` and ``dhlab ik`` (docs/contract.md, 'Inverse kinematics'), plain JSON types.
@@ -1341,6 +1365,9 @@ def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None, s
         "solutions": [{"q": list(s.q), "branch": dict(s.branch), "within_limits": s.within_limits, "residual": s.residual}
                       for s in result.solutions],
     }
+    revolute = [kind == "R" for kind in arm.joint_types]
+    for solution, near in zip(answer["solutions"], nearest_solutions([s.q for s in result.solutions], revolute)):
+        solution["nearest"] = None if near is None else {"solution": near[0], "distance": near[1], "merging": near[1] < MERGING}
     if result.degenerate:
         from app.numeric.ik_sets import NOT_CONSULTED, name_degenerate
 

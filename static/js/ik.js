@@ -105,7 +105,15 @@ export function createIkSolutionsView({toggle, panel}, page) {
       h("span", {class: "ik-q"}, values.join(", ")),
       h("span", {class: "ik-limits"}, solution.within_limits ? "within limits" : "outside limits"),
       h("span", {class: "ik-residual", title: "‖[Δp; Δφ]‖ by forward kinematics"}, `residual ${formatNumber(solution.residual)}`),
+      mergingNote(solution.nearest),
       button);
+  }
+
+  /** Near a singular set solutions merge pairwise: say which one this is about to become. */
+  function mergingNote(nearest) {
+    if (!nearest?.merging) return "";
+    return h("span", {class: "ik-merging", title: "max over the joints of |Δq|; it reaches 0 on the singular set"},
+      `merging with ${nearest.solution + 1} (Δq ${formatBrief(nearest.distance)})`);
   }
 
   toggle.addEventListener("change", () => setEnabled(toggle.checked));

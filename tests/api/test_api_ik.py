@@ -119,3 +119,37 @@ def test_the_steps_name_the_singular_set_of_each_degenerate_case(client):
     assert "this is the }\\text{wrist singularity}\\; s_{5} = 0\\text{ found in the kinematics derivation" in wrist
     elbow = next(step for step in steps if step["title"].startswith("Elbow"))["latex"]
     assert "elbow singularity}\\; 0.0203 s_{3} + 0.4318 c_{3} = 0" in elbow
+
+
+def joint_distance(a, b) -> float:
+    """max_k |a_k − b_k|, every PUMA joint revolute: angles modulo 2π (written out here, not the app's)."""
+    d = np.array(a) - np.array(b)
+    return float(np.abs((d + np.pi) % (2 * np.pi) - np.pi).max())
+
+
+def test_solutions_say_they_merge_as_the_target_nears_the_elbow_singular_set(client):
+    # the PUMA 560's elbow is stretched where a3 s3 + d4 c3 = 0 (0.0203 s3 + 0.4318 c3 with its DH table, the
+    # elbow factor of its det J): approaching that q3, elbow up and elbow down close in on each other
+    stretched = float(-np.arctan(0.4318 / 0.0203))
+    far = {"robot": "puma560", "q": [0.3, -0.4, 0.5, 0.6, 0.7, 0.8]}
+    answers = [client.post("/api/ik", json=far).json()]
+    for gap in (0.05, 0.01):
+        answers.append(client.post("/api/ik", json={"robot": "puma560", "q": [0.3, -0.4, stretched + gap, 0.6, 0.7, 0.8]}).json())
+    nearest_of_q = []
+    for answer in answers:
+        solutions = answer["solutions"]
+        for i, solution in enumerate(solutions):
+            others = [(joint_distance(solution["q"], other["q"]), j) for j, other in enumerate(solutions) if j != i]
+            distance, j = min(others)
+            assert solution["nearest"]["solution"] == j and abs(solution["nearest"]["distance"] - distance) < 1e-12
+            assert solution["nearest"]["merging"] == (distance < 0.2)
+        nearest_of_q.append(min(d for s in solutions for d in [s["nearest"]["distance"]]))
+    assert not any(s["nearest"]["merging"] for s in answers[0]["solutions"])  # general position: eight distinct arms
+    near = answers[2]["solutions"]
+    merging = [s for s in near if s["nearest"]["merging"]]
+    assert merging, "solutions 0.01 rad from the stretched elbow should be merging"
+    for s in merging:  # the pairs that merge are elbow up and elbow down of one shoulder and wrist
+        partner = near[s["nearest"]["solution"]]
+        assert {s["branch"]["elbow"], partner["branch"]["elbow"]} == {"up", "down"}
+        assert s["branch"]["shoulder"] == partner["branch"]["shoulder"]
+    assert nearest_of_q[0] > nearest_of_q[1] > nearest_of_q[2]  # closer to the set, closer together

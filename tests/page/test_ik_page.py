@@ -54,6 +54,7 @@ def test_every_puma_solution_is_listed_ghosted_and_can_be_taken(page):
     texts = rows(page)
     assert len(texts) == 8
     assert all(("within limits" in t) != ("outside limits" in t) for t in texts)
+    assert not any("merging" in t for t in texts)  # general position: eight arms well apart
     for text, solution in zip(texts, answer["solutions"]):
         assert f"shoulder {solution['branch']['shoulder']}" in text and f"elbow {solution['branch']['elbow']}" in text
         assert ("within limits" in text) == solution["within_limits"]
@@ -91,6 +92,26 @@ def test_every_puma_solution_is_listed_ghosted_and_can_be_taken(page):
     page.uncheck("#show-ik-solutions")
     wait_until(lambda: scene_of(page.base_url, sid_of(page))["ik_ghosts"] == [], timeout=30)
     assert page.locator("#ik-solutions").is_hidden()
+    assert page.errors == []
+
+
+def test_near_the_stretched_elbow_the_list_says_which_solutions_merge(page):
+    # the PUMA's elbow is stretched where a3 s3 + d4 c3 = 0; 0.01 rad from there elbow up and down are 0.02 apart
+    q3 = -math.atan(PUMA.d[3] / PUMA.a[2]) + 0.01
+    q = [0.3, -0.4, q3, 0.6, 0.7, 0.8]
+    open_page(page, "#robot=puma560&q=" + ",".join(map(str, q)))
+    wait_for_robot(page, "PUMA 560", 6)
+    page.check("#show-ik-solutions")
+    page.wait_for_function(LISTED + " === 8", timeout=TIMEOUT)
+    answer = listed(page)
+    texts = rows(page)
+    for index, (text, solution) in enumerate(zip(texts, answer["solutions"])):
+        partner = min((j for j in range(8) if j != index),
+                      key=lambda j: np.abs(np.array(answer["solutions"][j]["q"]) - solution["q"]).max())
+        other = answer["solutions"][partner]
+        assert {other["branch"]["elbow"], solution["branch"]["elbow"]} == {"up", "down"}  # its elbow twin
+        assert f"merging with {partner + 1}" in text, text
+    page.locator("#ik-solutions").screenshot(path=str(SCREENSHOTS / "ik-solutions-merging.png"))
     assert page.errors == []
 
 

@@ -45,6 +45,12 @@ class IKRequest(BaseModel):
     )
 
 
+class IKNearest(BaseModel):
+    solution: int = Field(description="its index in `solutions`")
+    distance: float = Field(description="max over the joints of |q − q'| (rad or m; revolute angles modulo 2π)")
+    merging: bool = Field(description="distance < 0.2: the two are merging, a singular set of the target is near")
+
+
 class IKSolutionModel(BaseModel):
     q: list[float]
     branch: dict[str, str] = Field(
@@ -53,6 +59,7 @@ class IKSolutionModel(BaseModel):
     )
     within_limits: bool
     residual: float = Field(description="‖[Δp; Δφ]‖ over the robot's task rows at this q, by forward kinematics (m, rad)")
+    nearest: IKNearest | None = Field(description="the nearest other solution (null when there is none)")
 
 
 class IKSingularSet(BaseModel):
