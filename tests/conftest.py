@@ -41,3 +41,15 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=_rank)  # stable: the tests of a file keep their order
     for item in items:
         item.add_marker(pytest.mark.xdist_group(_group(item)))
+
+
+@pytest.fixture
+def prefix():
+    """A key prefix of its own on the real Redis (tests/classroom/redis_support.py: skipped when none answers, a
+    failure under CI=true), every key under it removed afterwards."""
+    from tests.classroom.redis_support import REDIS_URL, remove_keys, require_redis, unique_prefix
+
+    require_redis()
+    value = unique_prefix()
+    yield value
+    remove_keys(REDIS_URL, value)

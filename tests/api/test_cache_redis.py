@@ -26,8 +26,6 @@ from tests.classroom.redis_support import (
     REDIS_URL,
     PrivateRedis,
     free_port,
-    remove_keys,
-    require_redis,
     unique_prefix,
 )
 
@@ -35,14 +33,6 @@ from .support import open_client, two_link_spec, wait_for
 from .test_api_faults import planar_2r_T_is_right
 
 DAY = 86400
-
-
-@pytest.fixture
-def prefix():
-    require_redis()
-    prefix = unique_prefix()
-    yield prefix
-    remove_keys(REDIS_URL, prefix)
 
 
 def plain(url: str = REDIS_URL) -> redis.Redis:

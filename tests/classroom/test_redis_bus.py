@@ -16,15 +16,7 @@ from app.classroom.redis_bus import RedisBus
 from app.classroom.rooms import ManualClock, RoomError, RoomRegistry
 from tests.polling import wait_for_async
 
-from .redis_support import REDIS_URL, PrivateRedis, remove_keys, require_redis, unique_prefix
-
-
-@pytest.fixture
-def prefix():
-    require_redis()
-    prefix = unique_prefix()
-    yield prefix
-    remove_keys(REDIS_URL, prefix)
+from .redis_support import REDIS_URL, PrivateRedis, unique_prefix
 
 
 async def replicas(prefix: str, count: int = 2, url: str = REDIS_URL, **options) -> list[RoomRegistry]:

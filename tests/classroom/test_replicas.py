@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 import websockets
 
-from .redis_support import REDIS_URL, free_port, remove_keys, require_redis, unique_prefix
+from .redis_support import REDIS_URL, free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow
@@ -118,14 +118,6 @@ async def drive(socket, ks) -> None:
 
 def contiguous(seqs: list[int]) -> bool:
     return seqs == list(range(seqs[0], seqs[0] + len(seqs))) if seqs else True
-
-
-@pytest.fixture
-def prefix():
-    require_redis()
-    prefix = unique_prefix()
-    yield prefix
-    remove_keys(REDIS_URL, prefix)
 
 
 def test_replicas_share_a_room_and_a_killed_replica_loses_nothing(prefix, tmp_path):
