@@ -17,7 +17,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from app.numeric.kinematics import (
+from app.numeric.kinematics import cross
+from app.numeric.metrics import batch_manipulability
+from app.numeric.program import (  # the instruction set of a motion program
     BODY,
     LOAD,
     ROT_X,
@@ -33,10 +35,8 @@ from app.numeric.kinematics import (
     VAR_RZ,
     VAR_TX,
     VAR_TZ,
-    cross,
+    Compiled,
 )
-from app.numeric.metrics import batch_manipulability
-from app.numeric.program import Compiled
 
 
 class BatchKinematics(NamedTuple):

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from app.numeric.kinematics import BODY, LOAD, TRANS_X, TRANS_Z, VAR_TX, VAR_TZ, check_vector, motion_values, run_program
-from app.numeric.program import Compiled
+from app.numeric.kinematics import check_vector, motion_values, run_program
+from app.numeric.program import BODY, LOAD, TRANS_X, TRANS_Z, VAR_TX, VAR_TZ, Compiled
 
 _TRANSLATIONS = {TRANS_X, TRANS_Z, VAR_TX, VAR_TZ}
 _MIN_LENGTH = 1e-9
