@@ -26,6 +26,7 @@ from typing import Any
 
 from websockets.frames import OP_BINARY, OP_TEXT, Frame
 from websockets.protocol import State
+from websockets.server import ServerProtocol
 
 SCOPE_KEY = "dhlab.wire"  # the websocket's protocol object, put in the ASGI scope by WireMiddleware
 
@@ -78,8 +79,8 @@ def wire_of(websocket: Any) -> Wire | None:
     protocol = websocket.scope.get(SCOPE_KEY)
     connection = getattr(protocol, "conn", None)
     needed = ("transport", "handshake_complete", "close_sent", "disconnected", "writable")
-    if connection is None or not all(hasattr(protocol, name) for name in needed) or getattr(connection, "extensions", None):
-        return None
+    if not isinstance(connection, ServerProtocol) or not all(hasattr(protocol, name) for name in needed) or connection.extensions:
+        return None  # another server (uvicorn's wsproto or legacy protocol, hypercorn, the test client) or an extension
     return Wire(protocol)
 
 
