@@ -104,8 +104,9 @@ class Sampling:
 
 
 @dataclass
-class Motion:
-    """A simulated motion at its samples: arrays over the samples (axis 0) and how it was computed."""
+class Trajectory:
+    """A simulated trajectory at its samples: arrays over the samples (axis 0) and how it was computed (not
+    app.model.robot.Motion, one elementary DH motion)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -246,7 +247,7 @@ def simulate_motion(
     path: str = "direct",
     reference: Reference | None = None,
     deadline: float | None = None,
-) -> Motion:
+) -> Trajectory:
     """Simulate ``robot`` from (q0, q̇0) in ``mode`` for ``duration`` seconds (module docstring).
 
     ``target`` (q*) is needed for ``pd`` and ``computed_torque`` unless a
@@ -315,5 +316,5 @@ def simulate_motion(
         tau[k] = torque(float(run.t[k]), q, qd, D, h, phi)
         kinetic[k] = 0.5 * qd @ D @ qd
         potential[k] = dyn.potential_energy(model, q.tolist())
-    return Motion(run.t, run.q, run.qd, tau, kinetic, potential, mode, path, plan, gains,
+    return Trajectory(run.t, run.q, run.qd, tau, kinetic, potential, mode, path, plan, gains,
                   time.perf_counter() - started, time.process_time() - cpu_started, _limit_warnings(robot, run.t, run.q))
