@@ -172,7 +172,7 @@ def numeric_section() -> list[dict]:
     qd = rng.uniform(-1, 1, 6)
     qdd = rng.uniform(-1, 1, 6)
     rows = []
-    from app.symbolic.codegen import dynamics_function, kinematics_function
+    from app.symbolic.fast_functions import dynamics_function, kinematics_function
 
     direct_fk_j = per_call(lambda: robot.frames_and_jacobian(q))
     direct_dyn = per_call(lambda: robot.dynamics(q, qd, qdd), number=500)

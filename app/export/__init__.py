@@ -6,8 +6,8 @@ the API caches them), so the slow part, the derivation, is never repeated:
 
 * ``tex``: :func:`app.export.latex.latex_document`;
 * ``md``: :func:`app.export.markdown.markdown_document`;
-* ``python``: :func:`app.export.code.python_module`;
-* ``c``: :func:`app.export.code.c_sources` (a header and a source file);
+* ``python``: :func:`app.export.source_code.python_module`;
+* ``c``: :func:`app.export.source_code.c_sources` (a header and a source file);
 * ``urdf``: :func:`app.export.urdf.urdf_document` (the robot itself, from its table: no derivation needed).
 
 >>> from app.model import load_robot
@@ -64,9 +64,9 @@ class Export:
 
 def export_derivation(robot: Robot, fmt: str, kinematics: dict | None, dynamics: dict | None = None, robot_id: str | None = None) -> Export:
     """Build the export ``fmt`` (one of FORMATS) of ``robot`` from its derivation answers (None for ``urdf``)."""
-    from app.export.code import c_identifier, c_sources, python_module, results_from_answers
     from app.export.latex import latex_document
     from app.export.markdown import markdown_document
+    from app.export.source_code import c_identifier, c_sources, python_module, results_from_answers
     from app.export.urdf import urdf_document
 
     if fmt not in FORMATS:

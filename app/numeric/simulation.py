@@ -37,7 +37,7 @@ K + V.
 
 The terms D, C q̇ and φ come from a ``terms(q, qd)`` function: by default the
 direct algorithms (:func:`app.numeric.dynamics.bias_terms`, the reference), or
-the generated code of :mod:`app.symbolic.answer_codegen` (about 10× faster;
+the generated code of :mod:`app.symbolic.answer_functions` (about 10× faster;
 the API uses it once compiled).  V always comes from the direct algorithms.
 
 >>> from app.model import load_robot

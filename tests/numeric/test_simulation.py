@@ -34,7 +34,7 @@ from app.numeric.simulation import (
     settling_time,
     simulate_motion,
 )
-from app.symbolic.answer_codegen import dynamics_terms_function
+from app.symbolic.answer_functions import dynamics_terms_function
 from app.symbolic.derivation import derive_dynamics
 
 GENERATED = ["planar-2r", "planar-3r", "five-bar-parallelogram", "scara"]

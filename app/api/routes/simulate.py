@@ -6,7 +6,7 @@
   limit, ``DHLAB_DERIVE_TIMEOUT``, 20 s by default) checked inside the
   integration (504; the worker stays up) with the pool's hard limit 10 s above
   it.  The dynamics terms come from code generated from the robot's cached
-  /api/dynamics answer (:mod:`app.symbolic.answer_codegen`, compiled once per
+  /api/dynamics answer (:mod:`app.symbolic.answer_functions`, compiled once per
   worker process and robot, about 10× faster) when that answer is cached;
   otherwise from the direct algorithms, while the derivation is started in the
   background.  The answer says which ``path`` answered.
@@ -139,7 +139,7 @@ def _generated_terms(robot: Robot, key: str, answer: dict[str, Any]):
     if terms is not None:
         _generated.move_to_end(key)
         return terms, 0.0
-    from app.symbolic.answer_codegen import dynamics_terms_function
+    from app.symbolic.answer_functions import dynamics_terms_function
 
     started = time.perf_counter()
     terms = dynamics_terms_function(robot, answer)

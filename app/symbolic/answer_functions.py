@@ -6,9 +6,9 @@ results printed in the expression language; they are read back with the
 whitelisting parser (:func:`app.model.expressions.parse_expression`), the
 robot's parameter values are substituted, rational coefficients become floats,
 and ``lambdify`` with common-subexpression elimination (``math`` module, as in
-:mod:`app.symbolic.codegen`) turns them into one flat function of (q, q̇).
+:mod:`app.symbolic.fast_functions`) turns them into one flat function of (q, q̇).
 
-Why from the answer and not :func:`app.symbolic.codegen.dynamics_function`:
+Why from the answer and not :func:`app.symbolic.fast_functions.dynamics_function`:
 that one derives and simplifies D and the Christoffel symbols again (PUMA 560:
 36–61 s on the loaded 2-core development machine), while the answer is cached
 (in memory and SQLite, warmed for the built-in robots at start-up), so

@@ -7,7 +7,7 @@ numpy overhead on tiny arrays).  The direct algorithms of :mod:`app.numeric`
 stay the reference; tests compare the two.
 
 :func:`common_subexpressions` and :func:`float_coefficients` are shared with the
-exported Python and C sources (:mod:`app.export.code`): all generated code is
+exported Python and C sources (:mod:`app.export.source_code`): all generated code is
 CSE'd the same way.
 
 Safe: the expressions were built by dhlab's own parser from whitelisted nodes,
@@ -64,7 +64,7 @@ def float_coefficients(expr: sympy.Expr) -> sympy.Expr:
 
 def common_subexpressions(exprs: Sequence[sympy.Expr]) -> tuple[list[tuple[sympy.Symbol, sympy.Expr]], list[sympy.Expr]]:
     """``sympy.cse`` of a flat list of results, as all of dhlab's generated code uses it (``lambdify`` here,
-    the Python and C sources of :mod:`app.export.code`): ``(assignments, reduced outputs)``.
+    the Python and C sources of :mod:`app.export.source_code`): ``(assignments, reduced outputs)``.
 
     The temporaries are named x0, x1, … unless a symbol of the results is already called so
     (then xx0, xx1, …), so they never shadow a joint variable or a parameter.

@@ -4,7 +4,7 @@ The results are read back from the derivation answers (the contract's
 ``entries`` strings, simplified, in textbook form) — T0^n, J, D, C, φ, τ — and
 the intermediate frames T0^k come from :func:`app.symbolic.kinematics.forward_kinematics`
 (the same textbook-form products the derivation's steps show).  Each generated
-function is one block of common subexpressions (:func:`app.symbolic.codegen.common_subexpressions`,
+function is one block of common subexpressions (:func:`app.symbolic.fast_functions.common_subexpressions`,
 the CSE all of dhlab's generated code uses) followed by the outputs, printed by
 sympy's own code printers (``PythonCodePrinter``, ``C99CodePrinter``).
 
@@ -36,8 +36,8 @@ from sympy.printing.pycode import PythonCodePrinter
 from app import __version__
 from app.model.expressions import ExpressionError, parse_expression
 from app.model.robot import Robot
-from app.symbolic.codegen import common_subexpressions, float_coefficients
 from app.symbolic.dynamics import acceleration_symbols, velocity_symbols
+from app.symbolic.fast_functions import common_subexpressions, float_coefficients
 from app.symbolic.kinematics import forward_kinematics
 
 READ_BACK_LENGTH = 10_000_000  # dhlab's own results are longer than a spec cell

@@ -5,7 +5,7 @@ import pytest
 
 from app.model import load_robot
 from app.numeric.model import NumericRobot
-from app.symbolic.codegen import dynamics_function, kinematics_function
+from app.symbolic.fast_functions import dynamics_function, kinematics_function
 
 KINEMATICS_ROBOTS = [
     "planar-2r",
