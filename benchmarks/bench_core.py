@@ -163,7 +163,7 @@ def symbolic_section(naive_timeout: float, quick: bool) -> list[dict]:
 
 def numeric_section() -> list[dict]:
     from app.model import load_robot
-    from app.numeric.model import NumericRobot
+    from app.numeric.numeric_robot import NumericRobot
 
     print("\n== numeric, puma560, per call ==")
     robot = NumericRobot.from_robot(load_robot("puma560"))

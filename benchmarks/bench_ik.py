@@ -72,7 +72,7 @@ def main() -> None:
 
     from app.model import load_robot
     from app.numeric.ik_closed import inverse_kinematics
-    from app.numeric.model import NumericRobot
+    from app.numeric.numeric_robot import NumericRobot
     from tests.numeric.test_ik_closed import rtb_of
 
     warnings.simplefilter("ignore")

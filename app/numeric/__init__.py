@@ -5,6 +5,6 @@
 """
 
 from app.numeric.evaluate import compiled_robot, evaluate
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 __all__ = ["NumericRobot", "compiled_robot", "evaluate"]

@@ -23,7 +23,7 @@ from app.numeric.dynamics import christoffel_symbols, dynamics
 from app.numeric.kernels import Kernel, kernel_for, request_kernel, robot_key
 from app.numeric.kinematics import chain_kinematics, check_vector, frames_to_array, jacobian_from
 from app.numeric.metrics import CONDITION_CAP, ROUND_OFF, chain_length, metrics_at, metrics_from  # noqa: F401 (ROUND_OFF: entries below it × their matrix's largest are printed as 0)
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 CACHE_SIZE = 128
 

@@ -17,7 +17,7 @@ characteristic length L, prismatic columns multiplied by L, as in
 :mod:`app.numeric.metrics`), so one damping λ suits every robot size.
 
 >>> from app.model import load_robot
->>> from app.numeric.model import NumericRobot
+>>> from app.numeric.numeric_robot import NumericRobot
 >>> arm = NumericRobot.from_robot(load_robot("planar-2r"))
 >>> target = arm.end_pose([0.3, 1.2])
 >>> q = solve_toward(arm, [0.0, 0.5], target, iterations=50).q
@@ -36,7 +36,7 @@ import numpy as np
 from app.numeric.metrics import scaled_jacobian
 
 if TYPE_CHECKING:
-    from app.numeric.model import NumericRobot
+    from app.numeric.numeric_robot import NumericRobot
 
 DAMPING = 0.05  # λ of the dimensionless Jacobian: joint speeds stay below 1/(2λ) = 10 per unit of task speed
 MAX_STEP = 0.25  # rad (or L for prismatic joints) per step: large gizmo jumps are followed in several steps

@@ -42,7 +42,7 @@ wrist centre on axis 2 (θ2 free), and axes 4 and 6 aligned (s5 = 0: only
 θ4 ± θ6 is fixed, θ6 = 0 is returned).
 
 >>> from app.model import load_robot
->>> from app.numeric.model import NumericRobot
+>>> from app.numeric.numeric_robot import NumericRobot
 >>> arm = NumericRobot.from_robot(load_robot("puma560"))
 >>> result = inverse_kinematics(arm, arm.end_pose([0.3, -0.4, 0.5, 0.6, 0.7, 0.8]))
 >>> result.method, len(result.solutions), max(s.residual for s in result.solutions) < 1e-12
@@ -66,7 +66,7 @@ from app.numeric.kinematics import check_vector, end_pose
 from app.numeric.program import Compiled
 
 if TYPE_CHECKING:
-    from app.numeric.model import NumericRobot
+    from app.numeric.numeric_robot import NumericRobot
     from app.numeric.singular_sets import SingularSets
 
 TWO_PI = 2.0 * math.pi
@@ -1284,7 +1284,7 @@ def numeric_inverse_kinematics(arm: NumericRobot, T: np.ndarray, hint: Any = Non
     dimensionless error); the steps keep q within the limits.
 
     >>> from app.model import load_robot
-    >>> from app.numeric.model import NumericRobot
+    >>> from app.numeric.numeric_robot import NumericRobot
     >>> arm = NumericRobot.from_robot(load_robot("scara"))
     >>> result = numeric_inverse_kinematics(arm, arm.end_pose([0.4, 1.0, 0.1, 0.2]))
     >>> result.method, len(result.solutions) >= 1, all(s.residual < 1e-9 for s in result.solutions)
@@ -1345,7 +1345,7 @@ def inverse_kinematics_answer(arm: NumericRobot, T: Any = None, q: Any = None, s
     (:mod:`app.numeric.ik_sets`); without them ``unavailable`` says why.
 
     >>> from app.model import load_robot
-    >>> from app.numeric.model import NumericRobot
+    >>> from app.numeric.numeric_robot import NumericRobot
     >>> answer = inverse_kinematics_answer(NumericRobot.from_robot(load_robot("planar-2r")), q=[0.3, 1.2])
     >>> answer["method"], [s["branch"]["elbow"] for s in answer["solutions"]]
     ('closed-form', ['down', 'up'])

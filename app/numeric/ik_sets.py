@@ -19,7 +19,7 @@ A target on two sets at once (s5 = 0 with the elbow stretched) names each case i
 alone could not tell which is which.
 
 >>> from app.model import load_robot
->>> from app.numeric.model import NumericRobot
+>>> from app.numeric.numeric_robot import NumericRobot
 >>> from app.numeric.ik_closed import inverse_kinematics
 >>> robot = load_robot("planar-2r")
 >>> sets = SingularSets.from_derivation(robot, {"factors": [{"expr": "sin(q2)", "latex": "s_{2}"}],
@@ -52,7 +52,7 @@ from app.numeric.singular_sets import SingularSet, SingularSets
 
 if TYPE_CHECKING:
     from app.model.robot import Robot
-    from app.numeric.model import NumericRobot
+    from app.numeric.numeric_robot import NumericRobot
 
 NEAR = 1e-4  # rad (d/L for a prismatic joint): a solution this close to a set (first-order distance) lies on it; the
 #              closed form calls a root double within 1 − |C/ρ| < 1e-10, about 1.4e-5 rad from the set

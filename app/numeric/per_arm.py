@@ -1,6 +1,6 @@
 """What is computed once per compiled arm and shared by every page session, room stage and request showing it.
 
-``compiled_robot`` caches one :class:`~app.numeric.model.NumericRobot` per robot, so keying on it (weakly: an arm
+``compiled_robot`` caches one :class:`~app.numeric.numeric_robot.NumericRobot` per robot, so keying on it (weakly: an arm
 nobody shows any more takes its entries with it) lets a room's followers and the REST routes share the work.
 """
 

@@ -10,7 +10,7 @@ below which ``/api/evaluate`` prints a singular value as 0; its σ_k is then
 reported as 0, not as the digits (1e-17 … 1e-15) of whichever SVD ran.
 
 >>> from app.model import load_robot
->>> from app.numeric.model import NumericRobot
+>>> from app.numeric.numeric_robot import NumericRobot
 >>> arm = NumericRobot.from_robot(load_robot("planar-2r"))
 >>> sweep = joint_sweep(arm, [0.0, 0.0], joint=2, steps=5)   # q2 over its limits ±3.14159
 >>> sweep.values.round(3).tolist(), sweep.manipulability.round(4).tolist()   # l1 l2 |sin q2|
@@ -26,7 +26,7 @@ import numpy as np
 
 from app.numeric.kinematics import check_vector
 from app.numeric.metrics import CONDITION_CAP, ROUND_OFF
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 MAX_SWEEP_STEPS = 2000
 MAX_WORKSPACE_SAMPLES = 20000

@@ -41,7 +41,7 @@ the generated code of :mod:`app.symbolic.answer_functions` (about 10× faster;
 the API uses it once compiled).  V always comes from the direct algorithms.
 
 >>> from app.model import load_robot
->>> from app.numeric.model import NumericRobot
+>>> from app.numeric.numeric_robot import NumericRobot
 >>> arm = NumericRobot.from_robot(load_robot("planar-2r"))
 >>> run = simulate_motion(arm, [0.3, 0.2], mode="computed_torque", target=[0.5, -0.2], duration=2.0, dt=0.005, sample_rate=20)
 >>> run.t.shape, run.q.shape, float(abs(run.q[-1] - [0.5, -0.2]).max()) < 1e-3
@@ -60,7 +60,7 @@ from scipy.linalg.lapack import dgesv
 
 from app.numeric import dynamics as dyn
 from app.numeric.kinematics import check_vector
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 
 def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -316,7 +316,7 @@ def random_configurations(chain: UrdfChain, count: int, seed: int = 15) -> list[
 
 def deviation(chain: UrdfChain, robot, base: np.ndarray, tool: np.ndarray, points: int = CHECK_POINTS) -> float:
     """max |T_URDF(q) − base · T0^n(q) · tool| over random configurations within the limits."""
-    from app.numeric.model import NumericRobot
+    from app.numeric.numeric_robot import NumericRobot
 
     numeric = NumericRobot.from_robot(robot)
     return max(float(np.abs(urdf_pose(chain, q) - base @ numeric.end_pose(q) @ tool).max())

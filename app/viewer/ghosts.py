@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.numeric.skeleton import Skeleton
 from app.viewer.scene import quaternion_wxyz
 

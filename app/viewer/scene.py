@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from app.numeric.kinematics import ChainKinematics, chain_kinematics, frames_to_array, jacobian_from
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.numeric.skeleton import Skeleton
 
 ARM = "/arm"  # the robot's nodes hang under this frame: base coordinates, turned by ArmScene.display

@@ -31,7 +31,7 @@ from app.model import load_robot
 from app.model.spec import builtin_robot_ids, builtin_spec
 from app.numeric.evaluate import evaluate
 from app.numeric.metrics import choose_task_rows
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 from .support import (
     assert_same_answer,

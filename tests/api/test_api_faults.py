@@ -17,7 +17,7 @@ import time
 import pytest
 
 from app.model import load_robot
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 from .support import (
     assert_problem,

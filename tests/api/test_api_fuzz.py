@@ -26,7 +26,7 @@ from schemathesis.checks import not_a_server_error, positive_data_acceptance
 
 from app.model import robot_from_spec
 from app.numeric.evaluate import evaluate
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 from .schemathesis_hooks import schema_valid_request_accepted
 from .support import close, make_app, matrix_function, random_configuration

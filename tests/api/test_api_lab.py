@@ -13,7 +13,7 @@ import pytest
 from app.api.cache import cache_key
 from app.model import load_robot
 from app.model.spec import spec_key
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.numeric.plots import joint_sweep, workspace_sample
 from app.numeric.simulation import simulate_motion
 from tests.polling import wait_for

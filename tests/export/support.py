@@ -1,7 +1,7 @@
 """Helpers for the export tests: random robot specs, importing generated Python, compiling generated C.
 
 The numbers the generated code gives are compared with ``app.numeric``
-(:class:`~app.numeric.model.NumericRobot`), an implementation that does not
+(:class:`~app.numeric.numeric_robot.NumericRobot`), an implementation that does not
 use the symbolic results at all.
 """
 

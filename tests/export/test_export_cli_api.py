@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from app.model import load_robot
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from tests.api.support import assert_problem, open_client
 
 from .support import assert_close, import_module

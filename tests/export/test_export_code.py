@@ -13,7 +13,7 @@ import pytest
 
 from app import __version__
 from app.export import export_derivation
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 from .support import CLibrary, assert_close, have_gcc, import_module, random_spec, random_states
 

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from app.model import load_robot
 from app.model.spec import builtin_robot_ids
 from app.numeric.metrics import CONDITION_CAP
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.numeric.plots import MAX_WORKSPACE_SAMPLES, joint_sweep, workspace_sample
 from tests.oracles import NumericDHRobot, first_principles_jacobian
 

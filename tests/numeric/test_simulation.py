@@ -23,7 +23,7 @@ from app.model.spec import robot_from_spec
 from app.numeric import simulation
 from app.numeric.dynamics import SimulationTimeLimit, inertia_matrix
 from app.numeric.metrics import home_configuration
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.numeric.simulation import (
     computed_torque_gains,
     critically_damped_error,

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from app.model import load_robot
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 from .support import SCREENSHOTS, scene_of, wait_until
 from .test_page import open_page, sid_of, wait_for_robot, wait_for_scene

@@ -15,7 +15,7 @@ import pytest
 
 from app.model import load_robot
 from app.model.spec import builtin_robot_ids
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 from .support import SCREENSHOTS, project, rotation_of, scene_of, wait_until
 

@@ -19,7 +19,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from app.model import load_robot
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from tests.oracles import NumericDHRobot, first_principles_jacobian
 
 from .support import SCREENSHOTS, get_json, scene_of, wait_until

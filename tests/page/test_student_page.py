@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 from app.model import load_robot
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 
 from .support import SCREENSHOTS
 from .test_page import READY_TIMEOUT, open_page, slider_values, wait_for_robot, wait_for_scene

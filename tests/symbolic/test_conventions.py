@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from app.model import load_robot, robot_from_spec
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.symbolic.conventions import convert_convention
 from tests.oracles import dh_matrix
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from app.model import load_robot
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.symbolic.fast_functions import dynamics_function, kinematics_function
 
 KINEMATICS_ROBOTS = [

@@ -24,7 +24,7 @@ import pytest
 import sympy
 
 from app.model import load_robot
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.symbolic import dynamics as dyn
 from app.symbolic.kinematics import chain_kinematics, geometric_jacobian
 from tests.oracles import NumericDHRobot, pin_crba, pin_fk, pin_gravity, pin_jacobian, pin_rnea, rtb_fk, rtb_inertia, rtb_jacob0, rtb_rne

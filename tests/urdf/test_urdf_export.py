@@ -13,7 +13,7 @@ import pytest
 
 from app.export.urdf import urdf_document
 from app.model import SpecError, load_robot, parse_expression, robot_from_spec, symbol
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.symbolic.conventions import convert_convention
 from app.symbolic.frames import import_urdf
 

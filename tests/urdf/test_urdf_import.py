@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from app.model import robot_from_spec
-from app.numeric.model import NumericRobot
+from app.numeric.numeric_robot import NumericRobot
 from app.symbolic.frames import import_urdf
 
 from .support import ARMS_KINEMATIC, ARMS_WITH_INERTIALS, load_yourdfpy, pinocchio_dynamics, random_q, shipped_urdf, urdf_fk
