@@ -1083,12 +1083,25 @@ def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> n
 _ALL_ROWS = (0, 1, 2, 3, 4, 5)
 
 
+def joint_differences(d: np.ndarray, shiftable: Any) -> np.ndarray:
+    """Differences of joint values, those of the joints that may turn by 2π (``shiftable``; None: all) modulo 2π in
+    [−π, π): how far apart two solutions are.
+
+    >>> joint_differences(np.array([6.0, 6.0]), [True, False]).round(4).tolist()
+    [-0.2832, 6.0]
+    """
+    wrapped = np.remainder(d + math.pi, TWO_PI) - math.pi
+    return wrapped if shiftable is None else np.where(shiftable, wrapped, d)
+
+
+def joint_distances(Q: np.ndarray, shiftable: Any) -> np.ndarray:
+    """(N, N): max_k |Q_ik − Q_jk| for every pair of rows (:func:`joint_differences`)."""
+    return np.abs(joint_differences(Q[:, None, :] - Q[None, :, :], shiftable)).max(axis=2)
+
+
 def _duplicates(Q: np.ndarray, shiftable: np.ndarray | None) -> list[list[bool]]:
     """close[i][j]: rows i and j are one solution (every joint within SAME, angles of shiftable joints modulo 2π; None: all)."""
-    d = Q[:, None, :] - Q[None, :, :]
-    wrapped = np.remainder(d + math.pi, TWO_PI) - math.pi
-    d = wrapped if shiftable is None else np.where(shiftable, wrapped, d)
-    return (np.abs(d).max(axis=2) < SAME).tolist()
+    return (joint_distances(Q, shiftable) < SAME).tolist()
 
 
 _SOLVERS: dict[type, tuple[Any, Any]] = {
@@ -1256,8 +1269,7 @@ def _already(q: np.ndarray, solutions: list[IKSolution], shiftable: tuple[bool, 
     """Is q one of ``solutions`` (every joint within SAME, angles of shiftable joints modulo 2π)?"""
     if not solutions:
         return False
-    d = np.array([s.q for s in solutions]) - q
-    d = np.where(shiftable, np.remainder(d + math.pi, TWO_PI) - math.pi, d)
+    d = joint_differences(np.array([s.q for s in solutions]) - q, shiftable)
     return bool(np.min(np.max(np.abs(d), axis=1)) < SAME)
 
 
@@ -1327,9 +1339,7 @@ def nearest_solutions(Q: Any, revolute: Any) -> list[tuple[int, float] | None]:
     """
     if len(Q) < 2:
         return [None] * len(Q)
-    Q = np.asarray(Q, dtype=float)
-    d = Q[:, None, :] - Q[None, :, :]
-    d = np.abs(np.where(np.asarray(revolute, dtype=bool), np.remainder(d + math.pi, TWO_PI) - math.pi, d)).max(axis=2)
+    d = joint_distances(np.asarray(Q, dtype=float), np.asarray(revolute, dtype=bool))
     np.fill_diagonal(d, np.inf)
     nearest = d.argmin(axis=1)
     return [(int(j), float(d[i, j])) for i, j in enumerate(nearest)]
