@@ -6,8 +6,7 @@
 The server runs in a subprocess (benchmarks/bench_api.py's ``Server``: ``python
 -m app.cli serve`` on 127.0.0.1, fresh cache, no warming at start-up); before the
 first lecture the benchmark does what a lecture's server has done by then: the
-PUMA's derivations and its compiled kernel (:func:`warm`), then waits for an idle
-server.  Without that, the first minute's derivation work in the workers shares
+PUMA's derivations and its compiled kernel (:func:`warm`).  Without that, the first minute's derivation work in the workers shares
 the two cores with the lecture (10-s lectures right after a cold start: 13.6
 updates/s, 12,000 gaps at N = 200; the same lecture after 30 s of baseline: 30/s).  The instructor (a
 websockets client) drives the PUMA 560 at 30 Hz — q, the derivation step, the
@@ -38,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.parse
 import urllib.request
 from pathlib import Path
 
@@ -47,7 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_api import HOST, Server, free_port, percentile  # noqa: E402
+from bench_api import HOST, Server, free_port, percentile, wait_for_kernel  # noqa: E402
 from bench_rooms import cpu_seconds  # noqa: E402
 
 from tests.classroom import load, pages  # noqa: E402
@@ -58,7 +58,6 @@ TARGET_RATE = 25.0
 TARGET_P95_MS = 100.0
 TARGET_CPU = 1.0
 SETTLE_S = 4.0  # after the last join: the views move to the room's shared scene
-IDLE_CPU = 0.05  # cores: the server's processes count as idle below this
 
 
 def post(url: str, path: str, body: dict, timeout: float) -> None:
@@ -67,47 +66,17 @@ def post(url: str, path: str, body: dict, timeout: float) -> None:
         response.read()
 
 
-def tree_cpu_seconds(pid: int) -> float:
-    """CPU seconds of ``pid`` and its live descendants (the derivation workers)."""
-    parents: dict[int, int] = {}
-    for entry in os.listdir("/proc"):
-        if entry.isdigit():
-            try:
-                with open(f"/proc/{entry}/stat") as handle:
-                    parents[int(entry)] = int(handle.read().rsplit(")", 1)[1].split()[1])
-            except (OSError, ValueError, IndexError):
-                continue
-    tree, frontier = {pid}, [pid]
-    while frontier:
-        parent = frontier.pop()
-        children = [child for child, ppid in parents.items() if ppid == parent and child not in tree]
-        tree.update(children)
-        frontier.extend(children)
-    total = 0.0
-    for member in tree:
-        try:
-            total += cpu_seconds(member)
-        except (OSError, ValueError, IndexError):
-            continue
-    return total
-
-
-def warm(url: str, pid: int | None, timeout: float = 600.0) -> float:
+def warm(url: str, timeout: float = 600.0) -> tuple[float, bool]:
     """What a lecture's server has done before the lecture starts: the robot's kinematics and dynamics derived (the
     instructor's page shows them; ``dhlab serve`` warms the built-ins unless DHLAB_WARM=0, as here) and its compiled
-    kernel, which a worker builds after the first evaluate.  Then, for a server of our own, wait until its processes
-    are idle.  Seconds taken."""
+    kernel, which a worker builds after the first evaluate (bench_api's ``wait_for_kernel``: until /api/evaluate says
+    it answered compiled).  Seconds taken, and whether the kernel was ready within ``timeout``."""
     start = time.perf_counter()
     for kind in ("kinematics", "dynamics"):
         post(url, f"/api/{kind}", {"robot": pages.ROBOT}, timeout)
-    post(url, "/api/evaluate", {"robot": pages.ROBOT, "q": [0.0] * 6}, timeout)
-    if pid is not None:
-        while time.perf_counter() - start < timeout:
-            before = tree_cpu_seconds(pid)
-            time.sleep(2.0)
-            if (tree_cpu_seconds(pid) - before) / 2.0 < IDLE_CPU:
-                break
-    return time.perf_counter() - start
+    evaluate = json.dumps({"robot": pages.ROBOT, "q": [0.0] * 6}).encode()
+    compiled = wait_for_kernel(urllib.parse.urlsplit(url).port, lambda rng: ("POST", "/api/evaluate", evaluate), timeout) is not None
+    return time.perf_counter() - start, compiled
 
 
 def state_message(k: int, count: int) -> dict:
@@ -191,8 +160,8 @@ def summarize(logs: list[dict], sent: dict) -> dict:
     rates = []
     start_ms, seconds = sent["started_ms"], sent["seconds"]
     for log in logs:
-        arrivals = [arrived for sent_at, arrived in log["numbers_sent_arrived"] if sent_at >= start_ms]
-        span = max(seconds, (arrivals[-1] - start_ms) / 1000.0) if arrivals else seconds
+        arrivals = [sent_at + lag for sent_at, lag in log["numbers_lag_ms"] if sent_at >= start_ms]
+        span = max(seconds, (max(arrivals) - start_ms) / 1000.0) if arrivals else seconds
         rates.append(len(arrivals) / span)
     driven = [(sent_at, lag) for log in logs for sent_at, lag in log["lag_ms"] if sent_at >= start_ms]
     lags = [lag for _, lag in driven]
@@ -278,8 +247,9 @@ def main(argv: list[str] | None = None) -> int:
             server.wait_healthy()
             url, pid = f"http://{HOST}:{port}", server.process.pid
         try:
-            warmed = warm(url, None if args.url else pid)
-            print(f"warmed in {warmed:.1f} s (the robot's derivations and compiled kernel, then an idle server)", flush=True)
+            warmed, compiled = warm(url)
+            print(f"warmed in {warmed:.1f} s: the robot's derivations, "
+                  f"{'and its compiled kernel' if compiled else 'but NOT its compiled kernel (the direct path answers)'}", flush=True)
             base = asyncio.run(lecture(url, pid, 1, 1, args.seconds, workdir, extras=False))
             results = []
             for n in args.students:

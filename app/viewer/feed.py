@@ -76,8 +76,8 @@ class Follower:
         self.ready.set()
 
     async def next(self) -> bytes | None:
-        """The next frame to send, or None once the feed let this tab go; the sender clears ``sending`` once it
-        has written it (until then the feed queues behind it)."""
+        """The next frame to send, or None once the feed let this tab go.  ``sending`` is true from here until the
+        sender asks for the frame after (it has written this one): until then the feed queues behind it."""
         self.sending = False
         while not self.frames:
             if self.closed:

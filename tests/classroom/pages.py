@@ -144,8 +144,7 @@ class FollowerLog:
         gaps = sum(b - a - 1 for a, b in zip(self.seqs, self.seqs[1:]) if b > a + 1)
         return {"name": self.name, "seqs": self.seqs, "gaps": gaps, "final": self.final, "final_q": self.final_q,
                 "numbers": len(self.numbers_ms), "scenes": len(self.scene_ms), "plain": self.plain,
-                "lag_ms": lags, "numbers_lag_ms": numbers_lag,  # [sent_at, lag] pairs
-                "numbers_sent_arrived": sorted((self.sent_at[seq], t) for seq, t in self.numbers_ms.items()),
+                "lag_ms": lags, "numbers_lag_ms": numbers_lag,  # [sent_at, lag] pairs (arrival = sent_at + lag)
                 "viewer_connects": self.viewer_connects, "error": self.error}
 
 
