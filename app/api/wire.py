@@ -44,6 +44,24 @@ class WireMiddleware:
         await self.app(scope, receive, send)
 
 
+def text_frame(text: str) -> bytes:
+    """``text`` as one unmasked websocket text frame, as a server sends it.
+
+    >>> text_frame("hi")
+    b'\\x81\\x02hi'
+    """
+    return Frame(OP_TEXT, text.encode()).serialize(mask=False)
+
+
+def binary_frame(data: bytes) -> bytes:
+    """``data`` as one unmasked websocket binary frame.
+
+    >>> binary_frame(bytes(200))[:4]
+    b'\\x82~\\x00\\xc8'
+    """
+    return Frame(OP_BINARY, data).serialize(mask=False)
+
+
 class Wire:
     """A websocket's raw output (uvicorn's protocol object; see the module docstring)."""
 
@@ -64,13 +82,8 @@ class Wire:
     def write(self, frame: bytes) -> None:
         self._transport.write(frame)
 
-    @staticmethod
-    def text_frame(text: str) -> bytes:
-        return text_frame(text)
-
-    @staticmethod
-    def binary_frame(data: bytes) -> bytes:
-        return binary_frame(data)
+    text_frame = staticmethod(text_frame)  # for app.classroom and app.viewer, which do not import app.api
+    binary_frame = staticmethod(binary_frame)
 
 
 def wire_of(websocket: Any) -> Wire | None:
@@ -82,21 +95,3 @@ def wire_of(websocket: Any) -> Wire | None:
     if not isinstance(connection, ServerProtocol) or not all(hasattr(protocol, name) for name in needed) or connection.extensions:
         return None  # another server (uvicorn's wsproto or legacy protocol, hypercorn, the test client) or an extension
     return Wire(protocol)
-
-
-def text_frame(text: str) -> bytes:
-    """``text`` as one unmasked websocket text frame, as a server sends it.
-
-    >>> text_frame("hi")
-    b'\\x81\\x02hi'
-    """
-    return Frame(OP_TEXT, text.encode()).serialize(mask=False)
-
-
-def binary_frame(data: bytes) -> bytes:
-    """``data`` as one unmasked websocket binary frame.
-
-    >>> binary_frame(bytes(200))[:4]
-    b'\\x82~\\x00\\xc8'
-    """
-    return Frame(OP_BINARY, data).serialize(mask=False)
