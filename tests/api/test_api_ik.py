@@ -135,7 +135,7 @@ def test_solutions_say_they_merge_as_the_target_nears_the_elbow_singular_set(cli
     answers = [client.post("/api/ik", json=far).json()]
     for gap in (0.05, 0.01):
         answers.append(client.post("/api/ik", json={"robot": "puma560", "q": [0.3, -0.4, stretched + gap, 0.6, 0.7, 0.8]}).json())
-    nearest_of_q = []
+    closest = []  # each answer's smallest distance between two of its solutions
     for answer in answers:
         solutions = answer["solutions"]
         for i, solution in enumerate(solutions):
@@ -143,7 +143,7 @@ def test_solutions_say_they_merge_as_the_target_nears_the_elbow_singular_set(cli
             distance, j = min(others)
             assert solution["nearest"]["solution"] == j and abs(solution["nearest"]["distance"] - distance) < 1e-12
             assert solution["nearest"]["merging"] == (distance < 0.2)
-        nearest_of_q.append(min(d for s in solutions for d in [s["nearest"]["distance"]]))
+        closest.append(min(s["nearest"]["distance"] for s in solutions))
     assert not any(s["nearest"]["merging"] for s in answers[0]["solutions"])  # general position: eight distinct arms
     near = answers[2]["solutions"]
     merging = [s for s in near if s["nearest"]["merging"]]
@@ -152,4 +152,4 @@ def test_solutions_say_they_merge_as_the_target_nears_the_elbow_singular_set(cli
         partner = near[s["nearest"]["solution"]]
         assert {s["branch"]["elbow"], partner["branch"]["elbow"]} == {"up", "down"}
         assert s["branch"]["shoulder"] == partner["branch"]["shoulder"]
-    assert nearest_of_q[0] > nearest_of_q[1] > nearest_of_q[2]  # closer to the set, closer together
+    assert closest[0] > closest[1] > closest[2]  # closer to the set, closer together
