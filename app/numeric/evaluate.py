@@ -100,6 +100,25 @@ def _clean(array: np.ndarray, what: str, per_matrix: bool = False) -> list:
     return a.tolist()
 
 
+def _rows(flat: list[float], start: int, count: int, width: int) -> list[list[float]]:
+    """``count`` rows of ``width`` entries of a row-major block of ``flat`` that begins at ``start``.
+
+    >>> _rows([9.0, 1.0, 2.0, 3.0, 4.0], 1, 2, 2)
+    [[1.0, 2.0], [3.0, 4.0]]
+    """
+    return [flat[start + r * width:start + (r + 1) * width] for r in range(count)]
+
+
+def _shown(singular_values: list[float]) -> list[float]:
+    """σ_i as the answer prints them: below 1e-12 of σ_1 (round-off) as 0, as :func:`_clean` does for a matrix.
+
+    >>> _shown([2.0, 1.0, 1e-13])
+    [2.0, 1.0, 0.0]
+    """
+    largest = singular_values[0] if singular_values else 0.0
+    return [s if s > ROUND_OFF * largest else 0.0 for s in singular_values]
+
+
 def _finite(value: float, what: str) -> float:
     value = float(value)
     if not math.isfinite(value):
@@ -165,7 +184,7 @@ def _direct_answer(model: Compiled, qv: list[float], qdv: list[float], qddv: lis
         "frames": _clean(F, "frames T0^i", per_matrix=True),
         "T": _clean(F[-1], "pose T0^n"),
         "jacobian": _clean(J, "Jacobian"),
-        "singular_values": _clean(metrics.singular_values, "singular values"),
+        "singular_values": _shown(metrics.singular_values.tolist()),
         "rank": int(metrics.rank),
         "manipulability": _finite(metrics.manipulability, "manipulability") if full else 0.0,
         "condition_number": _finite(metrics.condition_number, "condition number") if full else CONDITION_CAP,
@@ -195,18 +214,16 @@ def _christoffel_entries(model: Compiled, qv: list[float], scale: float) -> list
             for i in range(n) for j in range(n) for k in range(n)]
 
 
-_BOTTOM_ROW = np.array([0.0, 0.0, 0.0, 1.0])
-
-
 @lru_cache(maxsize=CACHE_SIZE)
-def _segments(n: int, has_dynamics: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Where each round-off block of a kernel's output starts, and the block of every entry.
+def _segments(n: int, has_dynamics: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where each round-off block of a kernel's output starts, the block of every entry, and each block's least scale.
 
-    Blocks: each frame (its scale includes the 1 of the homogeneous row), J, ∂J/∂q (not shown), then D, C, φ, τ.
+    Blocks: each frame (its scale is at least the 1 of the homogeneous row), J, ∂J/∂q (not shown), then D, C, φ, τ.
     """
     sizes = [12] * n + [6 * n, 6 * n * n] + ([n * n, n * n, n, n] if has_dynamics else [])
     starts = np.cumsum([0] + sizes[:-1])
-    return _read_only(starts), _read_only(np.repeat(np.arange(len(sizes)), sizes))
+    floor = np.array([1.0] * n + [0.0] * (len(sizes) - n))
+    return _read_only(starts), _read_only(np.repeat(np.arange(len(sizes)), sizes)), _read_only(floor)
 
 
 def _read_only(array: np.ndarray) -> np.ndarray:
@@ -228,26 +245,23 @@ def _compiled_answer(model: Compiled, kernel: Kernel, qv: list[float], qdv: list
     except KeyError:  # cannot happen for a checked kernel (its symbols are the robot's parameters); the direct path says
         return None
     out = kernel.run_inputs(inputs)
-    if not np.isfinite(out).all():
-        return None
-    starts, block = _segments(n, kernel.has_dynamics)
+    starts, block, floor = _segments(n, kernel.has_dynamics)
     magnitude = np.abs(out)
-    scale = np.maximum.reduceat(magnitude, starts)
-    scale[:n] = np.maximum(scale[:n], 1.0)
-    clean = np.where(magnitude <= ROUND_OFF * scale[block], 0.0, out) + 0.0
-    F = np.empty((n, 4, 4))
-    F[:, :3, :] = clean[kernel.frames].reshape(n, 3, 4)
-    F[:, 3, :] = _BOTTOM_ROW
+    scale = np.maximum(np.maximum.reduceat(magnitude, starts), floor)
+    if not math.isfinite(scale.sum()):  # the blocks' largest magnitudes: NaN and ∞ reach them
+        return None
+    # one pass over the flat output, then plain list slicing: a numpy call per block costs more than its arithmetic
+    flat = (np.where(magnitude <= ROUND_OFF * scale[block], 0.0, out) + 0.0).tolist()
+    frames = [[*_rows(flat, 12 * i, 3, 4), [0.0, 0.0, 0.0, 1.0]] for i in range(n)]
     J = out[kernel.jacobian].reshape(6, n)
     length = chain_length(model, model.values(*qv) if model.main_variable_translations else ())
     metrics = metrics_at(model, qv, length, J, out[kernel.jacobian_derivative].reshape(n, 6, n))
     full = metrics.rank >= metrics.full_rank
-    frames = F.tolist()
     answer: dict[str, Any] = {
         "frames": frames,
-        "T": F[-1].tolist(),
-        "jacobian": clean[kernel.jacobian].reshape(6, n).tolist(),
-        "singular_values": _clean(metrics.singular_values, "singular values"),
+        "T": [row[:] for row in frames[-1]],
+        "jacobian": _rows(flat, kernel.jacobian.start, 6, n),
+        "singular_values": _shown(metrics.singular_values.tolist()),
         "rank": int(metrics.rank),
         "manipulability": _finite(metrics.manipulability, "manipulability") if full else 0.0,
         "condition_number": _finite(metrics.condition_number, "condition number") if full else CONDITION_CAP,
@@ -255,11 +269,11 @@ def _compiled_answer(model: Compiled, kernel: Kernel, qv: list[float], qdv: list
         "warnings": list(metrics.warnings),
     }
     if kernel.has_dynamics:
-        D = clean[kernel.dynamics_block(0)]
-        answer["D"] = D.reshape(n, n).tolist()
-        answer["C"] = clean[kernel.dynamics_block(1)].reshape(n, n).tolist()
-        answer["gravity"] = clean[kernel.dynamics_block(2)].tolist()
-        answer["tau"] = clean[kernel.dynamics_block(3)].tolist()
+        D, C, gravity, tau = (kernel.dynamics_block(i).start for i in range(4))
+        answer["D"] = _rows(flat, D, n, n)
+        answer["C"] = _rows(flat, C, n, n)
+        answer["gravity"] = flat[gravity:gravity + n]
+        answer["tau"] = flat[tau:tau + n]
         if christoffel:
             answer["christoffel"] = _christoffel_entries(model, qv, float(scale[n + 2]))
     return answer

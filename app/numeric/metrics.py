@@ -45,9 +45,11 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from scipy.linalg.lapack import dgesdd
 
 from app.numeric.kinematics import (
     ChainKinematics,
@@ -67,6 +69,7 @@ ROUND_OFF = 1e-12  # a singular value below this fraction of σ_1 is round-off (
 ROW_NAMES = ("v_x", "v_y", "v_z", "ω_x", "ω_y", "ω_z")
 _ROW_IN_USE_TOLERANCE = 1e-9
 _SAMPLES = 8
+_EVERY_ROW = (0, 1, 2, 3, 4, 5)
 
 
 @dataclass(frozen=True)
@@ -108,13 +111,37 @@ def choose_task_rows(rows_in_use: Sequence[int], n: int) -> tuple[int, ...]:
 def scaled_jacobian(J_task: np.ndarray, task_rows: Sequence[int], prismatic: Sequence[bool], length: float) -> np.ndarray:
     """J_n = diag(1/L linear, 1 angular) J_t diag(L prismatic, 1 revolute): dimensionless.
 
+    Works on a stack too (the ∂J_t/∂q_j, shape (n, rows, n)).
+
     >>> scaled_jacobian(np.array([[2.0, 1.0], [1.0, 0.0]]), [0, 5], [False, True], 2.0)
     array([[1., 1.],
            [1., 0.]])
     """
-    rows = np.where(np.asarray(task_rows) < 3, 1.0 / length, 1.0)
-    cols = np.where(np.asarray(prismatic, dtype=bool), length, 1.0)
-    return J_task * (rows[:, None] * cols[None, :])
+    return J_task * _unit_scale(tuple(task_rows), tuple(bool(p) for p in prismatic), float(length))
+
+
+@lru_cache(maxsize=256)
+def _unit_scale(task_rows: tuple[int, ...], prismatic: tuple[bool, ...], length: float) -> np.ndarray:
+    """The entrywise factor of :func:`scaled_jacobian`, 1/L on linear rows times L on prismatic columns.
+
+    Cached: an arm without prismatic joints asks with the same L every time.
+    """
+    factor = np.multiply.outer([1.0 / length if r < 3 else 1.0 for r in task_rows], [length if p else 1.0 for p in prismatic])
+    factor.setflags(write=False)
+    return factor
+
+
+def _svd(a: np.ndarray, vectors: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """U, σ, Vᵀ of a by LAPACK's dgesdd through scipy's wrapper (numpy's svd costs twice as much for a 6 × 6).
+
+    Without ``vectors``, U and Vᵀ are placeholders.  A ValueError (as numpy's LinAlgError is) if it fails.
+    """
+    u, s, vt, info = dgesdd(a, compute_uv=int(vectors))
+    if info != 0:
+        finite = bool(np.isfinite(a).all())
+        raise ValueError("the Jacobian is not finite at this configuration" if not finite
+                         else "the singular value decomposition of the Jacobian did not converge")
+    return u, s, vt
 
 
 def singularity_distance(sigma: float, u: np.ndarray, v: np.ndarray, dJ: np.ndarray) -> float:
@@ -129,7 +156,7 @@ def singularity_distance(sigma: float, u: np.ndarray, v: np.ndarray, dJ: np.ndar
     """
     if sigma <= 0.0:
         return 0.0
-    gradient = float(np.linalg.norm((dJ @ v) @ u))
+    gradient = math.sqrt(sum(g * g for g in ((dJ @ v) @ u).tolist()))
     return sigma / gradient if gradient > 0.0 else math.inf
 
 
@@ -150,30 +177,33 @@ def measures_of_jacobian(
     >>> m.rank, m.near_singular, m.condition_number, round(m.manipulability, 12), m.singularity_distance
     (1, True, 1000000000000.0, 0.0, 0.0)
     """
-    rows = list(task_rows)
-    Jt = J[rows]
-    if Jt.size == 0:
+    rows = tuple(task_rows)
+    sliding = tuple(bool(p) for p in prismatic)
+    every_row = rows == _EVERY_ROW and J.shape[0] == 6
+    if not rows or not sliding:
         sv = svn = np.zeros(0)
-        U = Vt = np.zeros((0, 0))
+        sigma: list[float] = []
     else:
-        # one LAPACK call for both (J_t and J_n): the call, not the 6 × 6 arithmetic, is what costs here
-        U, s, Vt = np.linalg.svd(np.stack((Jt, scaled_jacobian(Jt, rows, prismatic, length))))
-        sv, svn, U, Vt = s[0], s[1], U[1], Vt[1]
-    k = len(sv)
-    rank = int(np.sum(svn > RANK_TOLERANCE))
-    manipulability = float(np.prod(sv)) if k else 0.0
-    if k == 0 or sv[-1] <= 0.0 or sv[0] >= CONDITION_CAP * sv[-1]:
+        Jt = J if every_row else J[list(rows)]
+        scale = _unit_scale(rows, sliding, float(length))
+        sv = _svd(Jt, vectors=False)[1]
+        U, svn, Vt = _svd(Jt * scale, vectors=True)
+        sigma = sv.tolist()  # the scalar work below is cheaper on Python floats than on numpy scalars
+    k = len(sigma)
+    rank = sum(1 for s in svn.tolist() if s > RANK_TOLERANCE)
+    manipulability = math.prod(sigma) if k else 0.0
+    if k == 0 or sigma[-1] <= 0.0 or sigma[0] >= CONDITION_CAP * sigma[-1]:
         condition = CONDITION_CAP
     else:
-        condition = float(sv[0] / sv[-1])
+        condition = sigma[0] / sigma[-1]
     if rank < k or k == 0:
         distance = 0.0
     else:
-        dJn = scaled_jacobian(dJ[:, rows, :], rows, prismatic, length)
+        dJn = (dJ if every_row else dJ[:, list(rows), :]) * scale
         distance = singularity_distance(float(svn[k - 1]), U[:, k - 1], Vt[k - 1], dJn)
-    near = bool(rank < k or k == 0 or distance < NEAR_SINGULAR_DISTANCE)
+    near = rank < k or k == 0 or distance < NEAR_SINGULAR_DISTANCE
     # round-off (below 1e-12 of σ_1, as the answer prints it) reads 0, not the digits of whichever algorithm ran
-    smallest = float(sv[-1]) if k and sv[-1] > ROUND_OFF * sv[0] else 0.0
+    smallest = sigma[-1] if k and sigma[-1] > ROUND_OFF * sigma[0] else 0.0
     warnings = []
     if rank < k:
         warnings.append(
@@ -181,7 +211,7 @@ def measures_of_jacobian(
             f"(smallest singular value {smallest:.3g})"
         )
     elif near:
-        revolute_only = not any(prismatic)
+        revolute_only = not any(sliding)
         how_far = f"{math.degrees(distance):.2g}°" if revolute_only else f"{distance:.2g} (radians; prismatic joints in units of {length:.3g} m)"
         warnings.append(
             f"near a singularity: about {how_far} from a singular configuration "
