@@ -15,6 +15,7 @@ import {createPicker} from "./picker.js";
 import {createProjector} from "./projector.js";
 import {newRobotSpec, readSaved, saveRobot} from "./saved.js";
 import {createRoom} from "./room.js";
+import {createProtocol} from "./protocol.js";
 import {createPhoneSections} from "./sections.js";
 import {createSession} from "./session.js";
 import {createSimulationPanel} from "./simulation.js";
@@ -27,7 +28,6 @@ import {
 import {createViewer} from "./viewer.js";
 
 const ROBOT_DEBOUNCE_MS = 150;
-const STATE_INTERVAL_MS = 16;  // about one state message per display frame; the server coalesces too
 const NOTICE_MS = 6000;
 const $ = (selector) => document.querySelector(selector);
 
@@ -36,17 +36,8 @@ const pristine = new Map();  // built-in id → its spec as served, to tell an e
 let initial = null;          // the state to load at start (URL, localStorage or the default robot)
 let adopting = null;         // the load in progress, if any
 let loaded = false;          // the initial robot is in state (hello may arrive before)
-let sid = null;              // the session that said hello on the open socket (null while disconnected)
-let counter = 0;             // numbers robot requests and state seqs alike: a problem's "request" echoes either
-let sentRobot = null;        // {request, payload} of the latest robot message
-const unansweredRobots = new Set();  // request numbers of robot messages awaiting a reply
-let accepted = null;         // the server's description of the robot this session accepted last
-let acceptedPayload = null;  // what the page sent for it (state.q belongs to it, the draft may be ahead)
-let firstCurrentSeq = 0;     // numbers for states sent before the current robot are stale
 let lastNumbers = null;      // the latest numbers (or ik) message
 let pendingDraft = null;     // a stored draft the server refused, put back over the last good robot once it is accepted
-let stateTimer = null;
-let lastStateSent = -Infinity;
 
 const persister = createPersister(state);
 const history = createHistory((size) => { $("#undo").disabled = size === 0; });
@@ -57,7 +48,7 @@ const editor = createEditor($("#dh-editor"), {getSpec: () => state.spec, edit: e
 const sliders = createSliders($("#sliders"), {onChange: setJointValue, onCommit: () => persister.flush()});
 const derivation = createDerivationPanel($("#derivation"), $("#derive-progress"));
 const numbers = createNumbersPanel($("#numbers"));
-createExports($("#export-bar"), {getRobot: () => (state.spec || state.base ? robotPayload(state) : null), hasDynamics: () => accepted?.has_dynamics ?? true});
+createExports($("#export-bar"), {getRobot: () => (state.spec || state.base ? robotPayload(state) : null), hasDynamics: () => protocol.robot()?.has_dynamics ?? true});
 const banner = createBanner($("#banner"));
 const ikInfo = createIkInfo($("#ik-info"));
 const projector = createProjector($("#projector"), derivation, {onEnter: () => tabs.show("derivation")});
@@ -65,6 +56,9 @@ const viewer = createViewer(
   {iframe: $("#viewer"), placeholder: $("#viewer-placeholder"), frames: $("#show-frames"), ellipsoid: $("#show-ellipsoid")},
   {state, send: (message) => session.send(message), onToggle: () => persister.schedule(), onKey},
 );
+// the session, the accepted robot, which replies are current; before the session, whose status it hears at once
+const protocol = createProtocol((message) => session.send(message));
+protocol.statesFrom(() => ({q: state.q, qd: state.qd, qdd: state.qdd}));
 const session = createSession({onMessage: handleMessage, onStatus: showConnection});
 const tabs = createTabs($(".tabs"), {onShow: (name) => emit("tab", name)});
 const listeners = new Map();  // event → callbacks: "accepted", "numbers", "tab", "message:<type>"
@@ -87,15 +81,16 @@ const page = {
   state,
   derivation,
   tabs,
-  robot: () => accepted,
+  robot: () => protocol.robot(),
   /** The robot the server accepted, as the page sent it (a built-in id or a spec); null while none is. */
-  robotPayload: () => (accepted ? acceptedPayload : null),
+  robotPayload: () => protocol.robotPayload(),
   /** accepted(robot, payload) after the server accepts a robot; numbers(message); ik(message) after a 3D drag; tab(name); message:<type>(message). */
   on,
   /** Show a robot as if loaded from a link: {base} for a built-in, {spec} for a draft, with optional q, qd, qdd. */
   load: (source) => load(source),
   /** Move the joints as the sliders would (values are clipped to the limits): the 3D view and the numbers follow. */
   setJointValues(values) {
+    const accepted = protocol.robot();
     if (!accepted) return false;
     for (const kind of ["q", "qd", "qdd"]) {
       if (!values[kind]) continue;
@@ -106,7 +101,7 @@ const page = {
     }
     sliders.setValues(state);
     persister.schedule();
-    scheduleState();
+    protocol.scheduleState();
     return true;
   },
   /**
@@ -114,8 +109,9 @@ const page = {
    * this page's own session would have sent): sliders, numbers and banner as a state of its own would.
    */
   showFollowed({q, evaluated}) {
+    const accepted = protocol.robot();
     if (!accepted) return false;
-    firstCurrentSeq = counter + 1;  // replies to this page's own earlier states are stale now
+    protocol.stale();  // replies to this page's own earlier states are stale now
     state.q = accepted.joints.map(({limits: [low, high]}, i) => Math.min(high, Math.max(low, q?.[i] ?? state.q[i] ?? 0)));
     sliders.setValues(state);
     persister.schedule();
@@ -123,7 +119,7 @@ const page = {
     return true;
   },
   /** The id of the page session (null while disconnected): a room's join names it, see room.js. */
-  sid: () => sid,
+  sid: () => protocol.sid(),
   /** Set the 3D view options ({frames, ellipsoid}) as the toggles would. */
   setView(view) {
     state.view = {...state.view, ...view};
@@ -187,7 +183,7 @@ async function loadRobotList() {
 
 /** Take over a state from the URL or localStorage; an unknown built-in falls back to the default robot. */
 async function adopt(source) {
-  accepted = null;  // the draft and q are being replaced: no states, and nothing for the views, until accepted
+  protocol.forgetRobot();  // the draft and q are being replaced: no states, and nothing for the views, until accepted
   state.base = source.base ?? null;
   state.spec = source.spec ?? null;
   state.q = source.q ?? [];
@@ -236,7 +232,7 @@ function editSpec(field, apply) {
 async function pickRobot(id) {
   keepDraft();
   // at once, before the spec arrives: no states for the old robot meanwhile; the new one starts at its home
-  accepted = null;
+  protocol.forgetRobot();
   sliders.clear("Loading the robot…");
   try {
     const spec = await builtinSpec(id);
@@ -264,7 +260,7 @@ function pickSaved(entry) {
 
 function replaceDraft(base, spec) {
   keepDraft();
-  accepted = null;
+  protocol.forgetRobot();
   sliders.clear("Loading the robot…");
   history.record(state);
   Object.assign(state, {base, spec: structuredClone(spec), q: [], qd: [], qdd: []});
@@ -315,9 +311,7 @@ function handleMessage(message) {
 
 /** A new session (first connect or reconnect): it knows nothing yet, so send robot, view and (on reply) state. */
 function onHello(message) {
-  sid = message.sid;
-  accepted = null;  // the new session has no robot until it accepts ours again
-  unansweredRobots.clear();
+  protocol.hello(message);  // the new session has no robot until it accepts ours again
   viewer.connect(message);
   viewer.sendView();
   if (loaded) sendRobot();
@@ -327,27 +321,21 @@ function onHello(message) {
 
 function sendRobot() {
   sendRobotSoon.cancel();
-  if (!loaded || sid === null) return;  // sent again after the next hello
-  counter += 1;
-  sentRobot = {request: counter, payload: structuredClone(robotPayload(state)),
-    draft: structuredClone({base: state.base, spec: state.spec, modified: state.modified})};
-  unansweredRobots.add(counter);
-  session.send({type: "robot", request: counter, robot: sentRobot.payload});
+  if (!loaded) return;  // the protocol sends nothing before a hello either: both send again after the next one
+  protocol.sendRobot(robotPayload(state), {base: state.base, spec: state.spec, modified: state.modified});
 }
 
 function onRobot(message) {
-  unansweredRobots.delete(message.request);
-  if (message.request !== sentRobot?.request) return;  // a reply to an edit since superseded
+  const accepted = protocol.robotAccepted(message);
+  if (!accepted) return;  // a reply to an edit since superseded
+  const {robot, payload, draft} = accepted;
   editor.showErrors([]);
-  accepted = message.robot;
-  acceptedPayload = sentRobot.payload;
-  fitJointValues(accepted);
-  sliders.setJoints(accepted.joints, accepted.has_dynamics, state);
-  firstCurrentSeq = counter + 1;
-  sendState();
-  derivation.request(sentRobot.payload, accepted.has_dynamics);
-  emit("accepted", accepted, sentRobot.payload);
-  state.lastGood = sentRobot.draft;
+  fitJointValues(robot);
+  sliders.setJoints(robot.joints, robot.has_dynamics, state);
+  protocol.sendState();
+  derivation.request(payload, robot.has_dynamics);
+  emit("accepted", robot, payload);
+  state.lastGood = draft;
   persister.schedule();
   if (pendingDraft) restorePendingDraft();
 }
@@ -362,14 +350,12 @@ function restorePendingDraft() {
 }
 
 function onProblem({request, problem}) {
-  if (unansweredRobots.delete(request)) {
-    if (request === sentRobot.request) {
-      editor.showErrors(problem.errors?.length ? problem.errors : [{loc: [], msg: problem.detail ?? problem.title}]);
-    }
-    return;  // else a reply to an edit since superseded
+  const about = protocol.problemAbout(request);
+  if (about === "robot") {
+    editor.showErrors(problem.errors?.length ? problem.errors : [{loc: [], msg: problem.detail ?? problem.title}]);
+  } else if (about === "current") {
+    showNotice(problemText(problem));  // a bad state or view message
   }
-  // a bad state or view message; one about a state of an earlier robot no longer matters
-  if (request === null || request === undefined || request >= firstCurrentSeq) showNotice(problemText(problem));
 }
 
 /**
@@ -377,12 +363,12 @@ function onProblem({request, problem}) {
  * singular sets) carries the seq of the last state the server evaluated, so it is judged the same way.
  */
 function onNumbers(message) {
-  if (message.seq === null || message.seq === undefined) sendState();  // no state of ours evaluated yet
-  else if (message.seq >= firstCurrentSeq) showNumbers(message);
+  if (message.seq === null || message.seq === undefined) protocol.sendState();  // no state of ours evaluated yet
+  else if (protocol.isCurrent(message.seq)) showNumbers(message);
 }
 
 function onIk(message) {
-  firstCurrentSeq = counter + 1;  // replies to states sent before the drag are stale now
+  protocol.stale();  // replies to states sent before the drag are stale now
   state.q = message.q.slice();
   sliders.setValues(state);
   showNumbers(message);
@@ -393,12 +379,12 @@ function onIk(message) {
 
 function showNumbers(message) {
   // the q these numbers are for: an ik message carries it, a numbers message answers the state with its seq
-  message.q ??= sentStates.get(message.seq);
+  message.q ??= protocol.sentQ(message.seq);
   lastNumbers = message;
   emit("numbers", message);
   numbers.render(message.numbers);
   banner.render(message.singularity, message.severity);
-  if (!accepted) return;
+  if (!protocol.robot()) return;
   document.body.dataset.ready = "1";
   viewer.release();
 }
@@ -422,30 +408,7 @@ function homeValue(low, high) {
 function setJointValue(kind, index, value) {
   state[kind][index] = value;
   persister.schedule();
-  scheduleState();
-}
-
-/**
- * The first move is sent at once, later ones at most every STATE_INTERVAL_MS with the last value.
- * A timer, not requestAnimationFrame: frames slow down while the 3D view renders in software.
- */
-function scheduleState() {
-  if (stateTimer !== null) return;
-  const wait = lastStateSent + STATE_INTERVAL_MS - performance.now();
-  if (wait <= 0) sendState();
-  else stateTimer = setTimeout(() => { stateTimer = null; sendState(); }, wait);
-}
-
-const sentStates = new Map();  // seq → the q sent with it (the latest few), for the numbers that answer it
-const SENT_STATES_KEPT = 64;
-
-function sendState() {
-  if (!accepted) return;
-  lastStateSent = performance.now();
-  counter += 1;
-  sentStates.set(counter, state.q.slice());
-  if (sentStates.size > SENT_STATES_KEPT) sentStates.delete(sentStates.keys().next().value);
-  session.send({type: "state", seq: counter, q: state.q, qd: state.qd, qdd: state.qdd});
+  protocol.scheduleState();
 }
 
 // ---- notices ----
@@ -455,7 +418,7 @@ function showConnection(status) {
   element.dataset.status = status;
   element.textContent = {open: "live", connecting: "connecting…", reconnecting: "reconnecting…"}[status];
   if (status === "open") return;
-  sid = null;
+  protocol.disconnected();
   viewer.disconnected();
 }
 
@@ -510,10 +473,10 @@ window.addEventListener("hashchange", () => {
 
 // for tests and the curious: the live session, the state and the latest numbers
 window.dhlab = {
-  get sid() { return sid; },
+  get sid() { return protocol.sid(); },
   state,
   get lastNumbers() { return lastNumbers; },
-  get robot() { return accepted; },  // the server's description of the robot it accepted last
+  get robot() { return protocol.robot(); },  // the server's description of the robot it accepted last
   send: (message) => session.send(message),
   page,
 };
