@@ -252,7 +252,8 @@ def _compiled_answer(model: Compiled, kernel: Kernel, qv: list[float], qdv: list
         return None
     # one pass over the flat output, then plain list slicing: a numpy call per block costs more than its arithmetic
     flat = (np.where(magnitude <= ROUND_OFF * scale[block], 0.0, out) + 0.0).tolist()
-    frames = [[*_rows(flat, 12 * i, 3, 4), [0.0, 0.0, 0.0, 1.0]] for i in range(n)]
+    top = _rows(flat, 0, 3 * n, 4)  # the top three rows of each T0^i
+    frames = [[top[3 * i], top[3 * i + 1], top[3 * i + 2], [0.0, 0.0, 0.0, 1.0]] for i in range(n)]
     J = out[kernel.jacobian].reshape(6, n)
     length = chain_length(model, model.values(*qv) if model.main_variable_translations else ())
     metrics = metrics_at(model, qv, length, J, out[kernel.jacobian_derivative].reshape(n, 6, n))
@@ -269,7 +270,7 @@ def _compiled_answer(model: Compiled, kernel: Kernel, qv: list[float], qdv: list
         "warnings": list(metrics.warnings),
     }
     if kernel.has_dynamics:
-        D, C, gravity, tau = (kernel.dynamics_block(i).start for i in range(4))
+        D, C, gravity, tau = kernel.dynamics_starts
         answer["D"] = _rows(flat, D, n, n)
         answer["C"] = _rows(flat, C, n, n)
         answer["gravity"] = flat[gravity:gravity + n]

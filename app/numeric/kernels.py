@@ -89,6 +89,11 @@ class Kernel:
         return self._dynamics_blocks[index]
 
     @cached_property
+    def dynamics_starts(self) -> tuple[int, ...]:
+        """Where D, C, φ and τ begin in the flat output."""
+        return tuple(block.start for block in self._dynamics_blocks)
+
+    @cached_property
     def _dynamics_blocks(self) -> tuple[slice, ...]:
         n = self.n
         start, blocks = 18 * n + 6 * n * n, []

@@ -156,7 +156,7 @@ def singularity_distance(sigma: float, u: np.ndarray, v: np.ndarray, dJ: np.ndar
     """
     if sigma <= 0.0:
         return 0.0
-    gradient = math.sqrt(sum(g * g for g in ((dJ @ v) @ u).tolist()))
+    gradient = math.hypot(*((dJ @ v) @ u).tolist())
     return sigma / gradient if gradient > 0.0 else math.inf
 
 
@@ -178,7 +178,7 @@ def measures_of_jacobian(
     (1, True, 1000000000000.0, 0.0, 0.0)
     """
     rows = tuple(task_rows)
-    sliding = tuple(bool(p) for p in prismatic)
+    sliding = prismatic if type(prismatic) is tuple else tuple(bool(p) for p in prismatic)
     every_row = rows == _EVERY_ROW and J.shape[0] == 6
     if not rows or not sliding:
         sv = svn = np.zeros(0)
@@ -311,7 +311,7 @@ def metrics_at(model: Compiled, q: Sequence[float], length: float, J: np.ndarray
     ``dJ`` stacks ∂J/∂q_j (n × 6 × n); prismatic columns are taken per unit ``length`` L(q).
     The direct path (:func:`metrics_from`) and the compiled kernels (:mod:`app.numeric.kernels`) share it.
     """
-    prismatic = [t == "P" for t in model.joint_types]
+    prismatic = _prismatic(model.joint_types)
     if any(prismatic):
         dJ = dJ * np.array([length if p else 1.0 for p in prismatic])[:, None, None]  # per unit q_j / L
     result = measures_of_jacobian(J, dJ, model.task_rows, prismatic, length)
@@ -319,6 +319,11 @@ def metrics_at(model: Compiled, q: Sequence[float], length: float, J: np.ndarray
         if value < lo - 1e-12 or value > hi + 1e-12:
             result.warnings.append(f"{name} = {value:.4g} is outside its limits [{lo:.4g}, {hi:.4g}]")
     return result
+
+
+@lru_cache(maxsize=256)
+def _prismatic(joint_types: tuple[str, ...]) -> tuple[bool, ...]:
+    return tuple(t == "P" for t in joint_types)
 
 
 def jacobian_metrics(model: Compiled, q: Any) -> JacobianMetrics:
