@@ -164,3 +164,17 @@ def test_joint_limit_warning():
     robot = ROBOTS["scara"]
     warnings = robot.warnings([0.0, 1.0, 0.5, 0.0])
     assert any("q3 = 0.5 is outside its limits [0, 0.2]" in w for w in warnings)
+
+
+def test_singular_values_match_numpy_and_a_jacobian_not_finite_is_a_value_error():
+    """The metrics' SVD (LAPACK dgesdd through scipy) gives numpy's σ_i; a NaN in J is a ValueError, as numpy's is."""
+    from app.numeric.metrics import measures_of_jacobian
+
+    rng = np.random.default_rng(5)
+    J, dJ = rng.normal(size=(6, 6)), rng.normal(size=(6, 6, 6))
+    m = measures_of_jacobian(J, dJ, range(6), [False] * 6, 1.0)
+    assert np.allclose(m.singular_values, np.linalg.svd(J, compute_uv=False), rtol=1e-13, atol=0)
+    assert m.manipulability == pytest.approx(abs(np.linalg.det(J)), rel=1e-12)
+    J[2, 3] = np.nan
+    with pytest.raises(ValueError, match="not finite"):
+        measures_of_jacobian(J, dJ, range(6), [False] * 6, 1.0)
