@@ -26,6 +26,8 @@ import functools
 import json
 import math
 import os
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -116,21 +118,54 @@ def _builtin_robot(robot_id: str) -> Robot:
     return robot_from_spec(_read_builtin(robot_id))
 
 
-@functools.lru_cache(maxsize=512)
-def _robot_from_json(text: str) -> Robot:
-    return robot_from_spec(json.loads(text))
+SPEC_CACHE_SIZE = 512
+_robots_by_spec: OrderedDict[str, Robot] = OrderedDict()  # sorted JSON of a spec → its robot, least recent first
+_robots_lock = threading.Lock()  # the API parses specs in its thread pool
+
+
+def _spec_text(spec: Any) -> str | None:
+    try:
+        return json.dumps(spec, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    except (TypeError, ValueError):
+        return None
+
+
+def _remembered(text: str) -> Robot | None:
+    with _robots_lock:
+        robot = _robots_by_spec.get(text)
+        if robot is not None:
+            _robots_by_spec.move_to_end(text)
+    return robot
 
 
 def cached_robot_from_spec(spec: Any) -> Robot:
     """robot_from_spec, remembered by the spec's sorted JSON (a classroom sends the same specs again and again).
 
-    Robots are immutable, so sharing them is safe; SpecError is not cached.
+    Robots are immutable, so sharing them is safe; SpecError is not cached.  The last 512 specs are kept.
     """
-    try:
-        text = json.dumps(spec, sort_keys=True, separators=(",", ":"), allow_nan=False)
-    except (TypeError, ValueError):
+    text = _spec_text(spec)
+    if text is None:
         return robot_from_spec(spec)
-    return _robot_from_json(text)
+    robot = _remembered(text)
+    if robot is None:
+        robot = robot_from_spec(json.loads(text))
+        with _robots_lock:
+            _robots_by_spec[text] = robot
+            while len(_robots_by_spec) > SPEC_CACHE_SIZE:
+                _robots_by_spec.popitem(last=False)
+    return robot
+
+
+def remembered_robot_from_spec(spec: Any) -> Robot | None:
+    """The robot of a spec :func:`cached_robot_from_spec` has read before, or None: a lookup (tens of µs), never a
+    parse, so an API route may call it on the event loop and send only a new spec to its thread pool.
+
+    >>> spec = builtin_spec("planar-2r")
+    >>> cached_robot_from_spec(spec) is remembered_robot_from_spec(spec)
+    True
+    """
+    text = _spec_text(spec)
+    return None if text is None else _remembered(text)
 
 
 def read_spec_file(path: Path) -> dict[str, Any]:

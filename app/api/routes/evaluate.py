@@ -10,7 +10,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
 
 from app.api.problems import ProblemError
-from app.api.robot_input import robot_from_request
+from app.api.robot_input import remembered_robot, robot_from_request
 from app.api.schemas import EvaluateRequest, EvaluateResponse, problem_responses
 from app.numeric.evaluate import evaluate as evaluate_numbers
 from app.numeric.kernels import kernel_for, robot_key
@@ -22,8 +22,10 @@ router = APIRouter(prefix="/api", tags=["evaluate"])
 async def evaluate(body: EvaluateRequest) -> Response:
     """Frames T0^i, T, J, singular values, rank, manipulability, condition number, the near-singular flag and
     warnings; and D, C, gravity, τ when the robot has links.  Never waits for a symbolic derivation."""
-    # a built-in id is a cached lookup; a spec may need parsing (sympy): off the event loop
-    robot = robot_from_request(body.robot) if isinstance(body.robot, str) else await run_in_threadpool(robot_from_request, body.robot)
+    # a built-in id or a spec read before is a cached lookup; a new spec needs parsing (sympy): off the event loop
+    robot = remembered_robot(body.robot)
+    if robot is None:
+        robot = await run_in_threadpool(robot_from_request, body.robot)
     problems = value_problems(robot, body)
     if problems:
         detail = problems[0]["msg"] if len(problems) == 1 else f"{len(problems)} problems in the values"
