@@ -438,7 +438,7 @@ def run(args: argparse.Namespace) -> dict:
             path_note = "compiled kernel" if compiled else f"direct algorithms: no kernel within {args.kernel_wait:.0f} s"
             for conc in (1, args.concurrency):
                 base = results[f"healthz_c{conc}"]
-                report.add(f"GET /healthz p50, {conc} client(s)", base["p50_ms"], "ms", note="" if conc > 1 else "the baseline: HTTP + framework cost of an empty answer")
+                report.add(f"GET /healthz p50, {conc} client(s)", base["p50_ms"], "ms", note="" if conc > 1 else "the baseline: HTTP + framework cost of a small answer (a sync route: the thread pool, and the stores asked whether they answer)")
                 report.add(f"GET /healthz req/s, {conc} client(s)", base["rps"], "req/s")
                 for label in ("id", "spec"):
                     r = results[f"evaluate_{label}_c{conc}"]
