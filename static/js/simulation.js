@@ -1,13 +1,14 @@
 // The simulation and plots panel under the 3D view: forward dynamics from the current state (free fall τ = 0, PD
 // with gravity compensation, computed torque) played back in real time through the page's sliders, q(t), τ(t)
-// and energy plots with the playback time; a joint sweep of the manipulability and the smallest singular value;
-// and the reachable workspace drawn in the 3D view (a session `workspace` message). See
-// docs/simulation.md.
+// and energy plots with the playback time; then the joint sweep (sweep.js) and the reachable workspace
+// (workspace.js), each a section of its own. See docs/simulation.md.
 
 import {locatedErrors, postJSON, problemOf} from "./api.js";
-import {debounce, h, variableLabel} from "./dom.js";
+import {h, variableLabel} from "./dom.js";
 import {formatBrief, formatNumber, parseNumber} from "./format.js";
 import {JOINT_COLORS, createPlot} from "./plot.js";
+import {createSweepSection} from "./sweep.js";
+import {createWorkspaceSection} from "./workspace.js";
 
 const MODES = [
   ["free", "Free fall (τ = 0)"],
@@ -15,15 +16,10 @@ const MODES = [
   ["computed_torque", "Computed torque"],
 ];
 const SPEEDS = [["1", "real time"], ["0.5", "½ speed"], ["0.25", "¼ speed"]];
-const WORKSPACE_SAMPLES = [2000, 5000, 20000];
 const SAMPLE_RATE = 60;        // samples a second asked of /api/simulate (the display rate)
 const TICK_MS = 1000 / 60;     // a timer, not requestAnimationFrame: frames slow down while the 3D view renders in software
 const MAX_DURATION = 10;
-const SWEEP_STEPS = 200;
-const SWEEP_FOLLOW_MS = 400;   // the sweep is redone this long after the other joints stop moving
 const FULL_TURN = 2 * Math.PI;
-// viridis (as drawn by the server, app/viewer/scene.py) at 9 points, for the legend
-const VIRIDIS_CSS = ["#440154", "#472d7b", "#3b528b", "#2c728e", "#21918c", "#28ae80", "#5ec962", "#addc30", "#fde725"];
 
 export function createSimulationPanel(root, page) {
   const controls = {};
@@ -38,11 +34,6 @@ export function createSimulationPanel(root, page) {
   let timer = null;
   let lastSet = null;        // q as the page holds it after our last setJointValues (a hand move pauses)
   let controller = null;     // aborts a running request when the robot changes
-  let sweepJoint = 1;
-  let sweepQ = null;         // q the last sweep was made at
-  let sweepController = null;
-  let workspaceShown = false;
-  let workspacePending = false;
   let stale = false;         // the settings changed since the result: Play simulates anew
 
   // ---- the DOM ----
@@ -88,47 +79,21 @@ export function createSimulationPanel(root, page) {
     controls.warnings,
     simPlots);
 
-  controls.sweepJoint = h("select", {class: "sweep-joint", "aria-label": "Joint to sweep"});
-  controls.sweep = h("button", {type: "button", class: "button button-small sweep-run"}, "Sweep");
-  controls.sweepStatus = h("span", {class: "sweep-status", role: "status"});
-  const sweepPlotBox = h("div", {class: "plot plot-sweep"});
-  const sweepFigure = h("figure", {class: "plot-figure"}, sweepPlotBox);
-  // a sweep singular at every step has no curve to show, only round-off: it is said in words instead
-  controls.sweepSingular = h("p", {class: "sweep-singular", role: "note", hidden: true});
-  const sweepSection = h("section", {class: "sim-section sweep", "aria-label": "Joint sweep"},
-    h("div", {class: "sim-controls"},
-      h("h3", {class: "sim-heading"}, "Joint sweep"),
-      h("label", {class: "sim-field"}, "Sweep", controls.sweepJoint, "over its limits, the others at the sliders"),
-      controls.sweep, controls.sweepStatus),
-    controls.sweepSingular, sweepFigure);
-
-  controls.workspaceSamples = h("select", {class: "workspace-samples", "aria-label": "Workspace samples"},
-    WORKSPACE_SAMPLES.map((n) => h("option", {value: n, selected: n === 5000}, `${n.toLocaleString("en")} samples`)));
-  controls.workspace = h("button", {type: "button", class: "button button-small workspace-toggle", "aria-pressed": "false"}, "Show workspace");
-  controls.workspaceInfo = h("span", {class: "workspace-info", role: "status"});
-  controls.legend = h("span", {class: "workspace-legend", hidden: true},
-    h("span", {class: "legend-low"}, "μ = 0"),
-    h("span", {class: "legend-bar", style: `background: linear-gradient(to right, ${VIRIDIS_CSS.join(", ")})`}),
-    h("span", {class: "legend-high"}, ""));
-  const workspaceSection = h("section", {class: "sim-section workspace", "aria-label": "Reachable workspace"},
-    h("div", {class: "sim-controls"},
-      h("h3", {class: "sim-heading"}, "Reachable workspace"),
-      controls.workspaceSamples, controls.workspace, controls.legend, controls.workspaceInfo));
+  const sweep = createSweepSection(page, {isPlaying: () => status === "playing", problemText});
+  const workspace = createWorkspaceSection(page);
 
   const details = h("details", {class: "sim-details", open: true}, summary,
-    h("div", {class: "sim-body"}, controls.needsDynamics, simulationSection, sweepSection, workspaceSection));
+    h("div", {class: "sim-body"}, controls.needsDynamics, simulationSection, sweep.element, workspace.element));
   root.replaceChildren(details);
 
   const energyPlot = createPlot(energyPlotBox, {title: "Energy", xLabel: "t (s)", axes: [{label: "energy (J)"}], series: [
     {label: "kinetic K", stroke: "#d9480f"}, {label: "potential V", stroke: "#2f9e44"}, {label: "total K + V", stroke: "#1b2330", width: 2.5}]});
   const plots = {q: null, tau: null, energy: energyPlot};  // q and τ have one line per joint: built per robot
-  let sweepPlot = null;
 
   // ---- robot ----
   page.on("accepted", (accepted) => {
     stop();
     controller?.abort();
-    sweepController?.abort();
     robot = accepted;
     result = request = start = null;
     time = 0;
@@ -139,10 +104,8 @@ export function createSimulationPanel(root, page) {
     simulationSection.hidden = !accepted.has_dynamics;
     buildTarget(accepted);
     buildJointPlots(accepted);
-    buildSweep(accepted);
-    // a new robot (or a new session) has no workspace drawn: the server dropped it
-    setWorkspace(false);
-    controls.workspaceInfo.textContent = "";
+    sweep.build(accepted);
+    workspace.robotChanged(accepted);
   });
 
   function buildTarget(accepted) {
@@ -172,19 +135,6 @@ export function createSimulationPanel(root, page) {
     plots.q = createPlot(qPlotBox, {title: "Joint values q(t)", xLabel: "t (s)", series: joints, axes: [{label: unitsLabel(accepted, "q")}]});
     plots.tau = createPlot(tauPlotBox, {title: "Joint torques τ(t)", xLabel: "t (s)", series: joints.map((s) => ({...s, label: `τ${s.label.replace(/^\D+/, "")}`})),
       axes: [{label: unitsLabel(accepted, "tau")}]});
-  }
-
-  function buildSweep(accepted) {
-    sweepJoint = Math.min(sweepJoint, accepted.joints.length - 1);  // q2 at first: the elbow of most textbook arms
-    controls.sweepJoint.replaceChildren(...accepted.joints.map((joint, i) => h("option", {value: i, selected: i === sweepJoint}, joint.name)));
-    sweepPlot?.destroy();
-    sweepPlot = createPlot(sweepPlotBox, {
-      title: "Singularity measures along the sweep", xLabel: accepted.joints[sweepJoint].name,
-      series: [{label: "manipulability μ", stroke: "#1d5fc4", width: 2, scale: "mu"}, {label: "smallest σ", stroke: "#d9480f", width: 2, scale: "sigma"}],
-      axes: [{label: "μ", scale: "mu"}, {label: "σ_min", scale: "sigma", side: 1}],
-    });
-    sweepQ = null;
-    runSweep();
   }
 
   // ---- simulation ----
@@ -410,89 +360,8 @@ export function createSimulationPanel(root, page) {
     labelPlay();
   }
 
-  // ---- joint sweep ----
-  async function runSweep() {
-    if (!robot || !page.robot()) return;  // no robot accepted (one is loading): q may not be its
-    const q = page.state.q.slice();
-    sweepController?.abort();
-    const job = sweepController = new AbortController();
-    controls.sweepStatus.textContent = "sweeping…";
-    try {
-      const answer = await postJSON("/api/sweep", {robot: page.robotPayload(), q, joint: sweepJoint + 1, steps: SWEEP_STEPS}, {signal: job.signal});
-      if (job !== sweepController) return;
-      sweepQ = q;
-      // μ at a singular step is a product of round-off (1e-17…): plotted as the 0 it is, as σ_min already comes
-      const mu = answer.manipulability.map((value, i) => (answer.singular[i] ? 0 : value));
-      sweepPlot.setData([answer.values, mu, answer.smallest_singular_value]);
-      sweepPlot.setMarker(page.state.q[sweepJoint]);
-      controls.sweepSingular.hidden = !answer.singular_throughout;
-      controls.sweepSingular.textContent = answer.singular_throughout ? singularThroughoutText(answer) : "";
-      sweepFigure.hidden = answer.singular_throughout;
-      controls.sweepStatus.textContent = sweepSummary(answer);
-      controls.sweepStatus.classList.remove("sim-error");
-    } catch (error) {
-      if (error.name === "AbortError" || job !== sweepController) return;
-      controls.sweepStatus.textContent = problemText(error);
-      controls.sweepStatus.classList.add("sim-error");
-    }
-  }
-
-  const followSweep = debounce(() => {
-    if (status !== "playing") runSweep();
-  }, SWEEP_FOLLOW_MS);
-
   page.on("numbers", () => {
     if (status === "paused" || status === "reset") labelPlay();  // a hand move turns Resume back into Play
-    if (!robot || !sweepPlot) return;
-    sweepPlot.setMarker(page.state.q[sweepJoint]);
-    // the curve depends on the other joints: redo it once they settle (not during a playback)
-    if (sweepQ && status !== "playing" && page.state.q.some((value, i) => i !== sweepJoint && Math.abs(value - sweepQ[i]) > 1e-9)) followSweep();
-  });
-
-  controls.sweepJoint.addEventListener("change", () => {
-    sweepJoint = Number(controls.sweepJoint.value);
-    buildSweep(robot);
-  });
-  controls.sweep.addEventListener("click", runSweep);
-
-  // ---- workspace ----
-  function setWorkspace(shown) {
-    workspaceShown = shown;
-    workspacePending = false;
-    controls.workspace.disabled = false;
-    controls.workspace.textContent = shown ? "Hide workspace" : "Show workspace";
-    controls.workspace.setAttribute("aria-pressed", String(shown));
-    controls.legend.hidden = !shown;
-  }
-
-  controls.workspace.addEventListener("click", () => {
-    if (!robot || workspacePending) return;
-    workspacePending = true;
-    controls.workspace.disabled = true;
-    if (workspaceShown) {
-      page.send({type: "workspace", clear: true});
-    } else {
-      controls.workspaceInfo.textContent = "sampling…";
-      page.send({type: "workspace", samples: Number(controls.workspaceSamples.value), seed: 0});
-    }
-    setTimeout(() => {  // a problem answer goes to the page's notice; let the button work again
-      if (workspacePending) {
-        setWorkspace(workspaceShown);
-        controls.workspaceInfo.textContent = "";
-      }
-    }, 15000);
-  });
-
-  page.on("message:workspace", (message) => {
-    setWorkspace(Boolean(message.shown));
-    if (!message.shown) {
-      controls.workspaceInfo.textContent = "";
-      return;
-    }
-    controls.legend.querySelector(".legend-high").textContent = `μ ≥ ${formatNumber(message.color_range[1])}`;
-    controls.legend.title = `yellow from the 95th percentile of the samples' manipulability up; the largest is ${formatNumber(message.manipulability.max)}`;
-    controls.workspaceInfo.textContent = `${message.points.toLocaleString("en")} tool positions of random joint values within the limits, `
-      + "coloured by manipulability (dark: near a singularity)";
   });
 
   // ---- for tests and the curious ----
@@ -502,8 +371,8 @@ export function createSimulationPanel(root, page) {
     get result() { return result; },
     get start() { return start; },
     get request() { return request; },
-    plotData: () => ({q: plots.q?.data, tau: plots.tau?.data, energy: plots.energy.data, sweep: sweepPlot?.data ?? null}),
-    plotWidths: () => ({q: plots.q?.width, tau: plots.tau?.width, energy: plots.energy.width, sweep: sweepPlot?.width ?? 0}),
+    plotData: () => ({q: plots.q?.data, tau: plots.tau?.data, energy: plots.energy.data, sweep: sweep.data}),
+    plotWidths: () => ({q: plots.q?.width, tau: plots.tau?.width, energy: plots.energy.width, sweep: sweep.width}),
     play,
     pause: () => pause(),
     reset,
@@ -532,27 +401,6 @@ function unitsLabel(accepted, kind) {
   const types = new Set(accepted.joints.map((joint) => joint.type));
   if (kind === "q") return types.size > 1 ? "q (rad, m)" : types.has("P") ? "q (m)" : "q (rad)";
   return types.size > 1 ? "τ (N·m, N)" : types.has("P") ? "f (N)" : "τ (N·m)";
-}
-
-/** Where the sweep comes near a singularity: the local minima of σ_min below 5 % of its largest value.  The server
- * reports σ_min as 0 at a singular step (round-off: at most 1e-12 σ_1), so a sweep singular throughout has no dips. */
-function sweepSummary(answer) {
-  const sigma = answer.smallest_singular_value;
-  const top = Math.max(...sigma);
-  const dips = answer.values.filter((_, i) => sigma[i] <= (sigma[i - 1] ?? Infinity) && sigma[i] <= (sigma[i + 1] ?? Infinity)
-    && sigma[i] < 0.05 * top);
-  if (answer.singular_throughout || !(top > 0)) return `singular all along ${answer.variable}'s range`;
-  if (!dips.length) return `σ_min stays above ${formatBrief(0.05 * top)} (5 % of its largest value): no singularity along ${answer.variable}`;
-  return `near singular (σ_min dips toward 0) at ${answer.variable} ≈ ${dips.map((v) => formatBrief(v)).join(", ")}`;
-}
-
-/** The words shown instead of the plot when every step of the sweep is singular. */
-function singularThroughoutText(answer) {
-  const [low, high] = answer.limits.map((value) => formatBrief(value));
-  return `Singular along the whole sweep: with the other joints where the sliders put them, the Jacobian loses rank at `
-    + `every value of ${answer.variable} from ${low} to ${high} (σ_min is round-off, at most 10⁻¹² σ_1, at all `
-    + `${answer.values.length} steps), so no value of ${answer.variable} leaves this singularity. Move another joint `
-    + `out of it to see the curves.`;
 }
 
 function roundTo(value, decimals) {
