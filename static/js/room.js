@@ -8,13 +8,13 @@
 import {ProblemError, getJSON, postJSON} from "./api.js";
 import {reconnectDelay} from "./backoff.js";
 import {h} from "./dom.js";
+import {createJoinCard, renderEndedBar, renderRoomBar} from "./room-bar.js";
 import {PHONE} from "./sections.js";
 import {wsScheme} from "./session.js";
 import {canonicalJSON} from "./state.js";
 
 const STORAGE_KEY = "dhlab.room.v1";  // sessionStorage: {code, token} of the room this tab instructs
 const NAME_KEY = "dhlab.name";        // localStorage: the name a student joins rooms with
-const UI_KEY = "dhlab.room.ui.v1";    // sessionStorage: whether this tab's students list is open (kept over a reload)
 const TITLE_MAX = 100;                // the REST API's limit on a room's title
 // a follower's own controls: inert while the room drives them (a move there would go nowhere)
 const LOCKED = [".panel-robot", ".panel-joints .sliders", ".panel-dh .dh-editor", "#undo", ".view-toggles", ".panel-simulation"];
@@ -395,11 +395,7 @@ export function createRoom({controls, bar}, page) {
     startButton.disabled = false;
     showCard(false);
     lockControls();
-    bar.hidden = false;
-    bar.dataset.mode = "ended";
-    bar.replaceChildren(h("span", {class: "room-ended"}, code ? `Room ${code}: ${text}` : text),
-      h("span", {class: "room-hint"}, " You can go on exploring on your own."),
-      h("button", {type: "button", class: "button button-small", onclick: () => { bar.hidden = true; }}, "Dismiss"));
+    renderEndedBar(bar, code, text);
   }
 
   function render(status = null) {
@@ -408,85 +404,16 @@ export function createRoom({controls, bar}, page) {
       if (!ended) bar.hidden = true;
       return;
     }
-    bar.hidden = false;
-    const code = h("strong", {class: "room-code"}, room.code);
-    const parts = [h("span", {class: "room-label"}, "Room "), code];
-    if (room.title) parts.push(h("span", {class: "room-title"}, ` · ${room.title}`));
-    if (status) parts.push(h("span", {class: "room-status"}, ` · ${status}`));
-    if (room.role === "instructor") renderInstructor(parts);
-    else renderStudent(parts);
+    renderRoomBar(bar, {room, status, members, delegate, me, myName, following, confirmingEnd}, barActions);
   }
 
-  function renderInstructor(parts) {
-    bar.dataset.mode = "instructor";
-    const students = members?.students ?? 0;
-    const followingCount = members?.following ?? 0;
-    parts.push(h("span", {class: "room-members-count"}, ` · ${students} student${students === 1 ? "" : "s"}, ${followingCount} following`));
-    if (delegate) {
-      parts.push(h("span", {class: "room-delegate"}, ` · ${delegate.name} has control`),
-        h("button", {type: "button", class: "button button-small", id: "room-take-back", onclick: () => send({type: "take_back"})}, "Take back control"));
-    } else {
-      parts.push(h("span", {class: "room-delegate"}, " · you drive"));
-    }
-    const list = h("ul", {class: "room-member-list"}, ...(members?.members ?? []).filter((m) => m.role === "student").map((member) => h("li", {dataset: {member: member.id}},
-      h("span", {class: "room-member-name"}, member.name),
-      h("span", {class: `room-member-follow ${member.follow ? "on" : "off"}`}, member.follow ? "following" : "exploring"),
-      member.id === delegate?.id
-        ? h("span", {class: "room-member-control"}, "has control")
-        : h("button", {type: "button", class: "link-button room-hand", onclick: () => send({type: "hand", to: member.id})}, "hand control"))));
-    const studentsList = h("details", {class: "room-members", open: membersOpen()}, h("summary", {}, "Students"),
-      list.children.length ? list : h("p", {class: "placeholder"}, "Nobody has joined yet."));
-    studentsList.addEventListener("toggle", () => sessionStorage.setItem(UI_KEY, JSON.stringify({members: studentsList.open})));
-    parts.push(studentsList,
-      h("button", {type: "button", class: "button button-small", id: "room-show-code", onclick: () => showCard(!card.isConnected)}, "Show join code"));
-    if (confirmingEnd) {
-      parts.push(h("span", {class: "room-end room-end-confirm", role: "alert"}, "End the room for every student? ",
-        h("button", {type: "button", class: "button button-small button-danger", id: "room-end-confirm", onclick: () => send({type: "end"})}, "End it"),
-        h("button", {type: "button", class: "button button-small", id: "room-end-cancel", onclick: () => askToEnd(false)}, "Cancel")));
-    } else {
-      parts.push(h("button", {type: "button", class: "button button-small room-end", id: "room-end", onclick: () => askToEnd(true)}, "End room"));
-    }
-    bar.replaceChildren(...parts);
-  }
-
-  function membersOpen() {
-    // the list shown now: a click flips its open at once, its toggle event (which saves it) comes a task later,
-    // and a members update that re-renders in between must not close what the instructor just opened
-    const shown = document.querySelector("details.room-members");
-    return shown ? shown.open : JSON.parse(sessionStorage.getItem(UI_KEY) ?? "{}").members === true;
-  }
-
-  function renderStudent(parts) {
-    const inControl = delegate?.id === me;
-    bar.dataset.mode = following ? (inControl ? "driving" : "following") : "exploring";
-    const text = following
-      ? (inControl ? "You have control: the room follows your moves." : `Following the instructor${delegate ? ` (${delegate.name} has control)` : ""}.`)
-      : "Exploring on your own: the room goes on without you.";
-    parts.push(h("span", {class: "room-follow-text"}, ` · ${text}`),
-      following
-        ? h("button", {type: "button", class: "button button-small", id: "room-step-out", onclick: () => setFollowing(false)}, "Step out")
-        : h("button", {type: "button", class: "button button-small", id: "room-step-in", onclick: () => setFollowing(true)}, "Step back in"),
-      h("label", {class: "room-name"}, "Your name ",
-        h("input", {type: "text", id: "room-name", maxlength: 40, value: myName ?? "", placeholder: "Student", onchange: (event) => rename(event.target.value)})),
-      h("button", {type: "button", class: "link-button room-leave", onclick: leave}, "Leave room"));
-    bar.replaceChildren(...parts);
-  }
+  const barActions = {send, askToEnd, setFollowing, rename, leave, toggleCard: () => showCard(!card.shown())};
 
   // the join card: what the projector shows so students can join
-  const card = h("div", {class: "room-card", id: "room-card", role: "dialog", "aria-label": "Join this room"});
+  const card = createJoinCard();
   function showCard(on) {
-    if (!on || !room) {
-      card.remove();
-      return;
-    }
-    const url = new URL(room.join_url, location.origin).href;
-    card.replaceChildren(
-      h("p", {class: "room-card-lead"}, "Join the room at"),
-      h("p", {class: "room-card-url"}, h("a", {href: url, target: "_blank", rel: "noopener"}, url)),
-      h("p", {class: "room-card-code", id: "room-card-code"}, room.code),
-      h("img", {class: "room-card-qr", alt: `QR code for ${url}`, src: `/api/rooms/${encodeURIComponent(room.code)}/qr.svg?base=${encodeURIComponent(location.origin)}`}),
-      h("button", {type: "button", class: "button", onclick: () => showCard(false)}, "Close"));
-    document.body.append(card);
+    if (on && room) card.show(room);
+    else card.hide();
   }
 
   // a reload keeps an instructor's room (the token is in this tab's sessionStorage); a ?room= link joins one
