@@ -3,13 +3,14 @@
 // (a JSON path into the spec) outlines the cell and shows the message beside it.
 
 import {askConventionSwitch, fixedTransformNote} from "./convention-switch.js";
+import {setLocalError, showServerErrors} from "./dh-editor-errors.js";
 import {h} from "./dom.js";
 import {parseNumber} from "./format.js";
 import {canonicalJSON} from "./state.js";
 
 const CELLS = ["q", "a", "alpha", "d", "theta"];
+const COLUMN_COUNT = 2 + CELLS.length;  // i, type, then the cells
 const INERTIAL_KEYS = ["links", "bodies", "gravity"];
-const COLUMN_COUNT = 7;
 const INLINE_JSON_WIDTH = 72;
 
 export function createEditor(root, {getSpec, edit}) {
@@ -38,7 +39,7 @@ export function createEditor(root, {getSpec, edit}) {
       parameterSection(spec),
       inertialSection(spec, inertialsDraft),
     );
-    applyServerErrors();
+    showServerErrors(root, serverErrors, INERTIAL_KEYS);
     if (focusedId) document.getElementById(focusedId)?.focus();
   }
 
@@ -279,85 +280,12 @@ export function createEditor(root, {getSpec, edit}) {
     });
   }
 
-  // ---- errors ----
-
-  /** A problem found here, before sending (unreadable JSON, a clashing name); it stays until fixed. */
-  function setLocalError(input, message) {
-    input.classList.toggle("local-invalid", message !== null);
-    input.setAttribute("aria-invalid", String(message !== null || input.classList.contains("invalid")));
-    input._localError?.remove();
-    input._localError = null;
-    if (message === null) return;
-    input._localError = h("span", {class: "cell-error local-error", role: "alert"}, message);
-    const group = input.closest("tbody.joint, .param");
-    if (group) errorSlot(group).append(input._localError);
-    else input.after(input._localError);
-  }
-
-  function clearServerErrors() {
-    root.querySelectorAll(".cell-error:not(.local-error)").forEach((node) => node.remove());
-    root.querySelectorAll(".error-slot:empty").forEach((slot) => (slot.closest(".error-row") ?? slot).remove());
-    root.querySelectorAll(".invalid").forEach((node) => {
-      node.classList.remove("invalid");
-      node.removeAttribute("aria-describedby");
-    });
-    root.querySelectorAll("[aria-invalid]:not(.local-invalid)").forEach((node) => node.removeAttribute("aria-invalid"));
-  }
-
-  function applyServerErrors() {
-    clearServerErrors();
-    const general = root.querySelector(".general-errors");
-    serverErrors.forEach((error, index) => {
-      const {target, rest} = locate(error.loc ?? []);
-      const text = rest.length ? `${formatPath(rest)}: ${error.msg}` : error.msg;
-      if (!target) {
-        general.append(h("p", {class: "cell-error"}, error.loc?.length ? `${formatPath(error.loc)}: ${error.msg}` : error.msg));
-        return;
-      }
-      markInvalid(target, `cell-error-${index}`, text);
-    });
-  }
-
-  /** The element with the longest data-loc prefix of `loc` (links/bodies/gravity all live in the JSON box). */
-  function locate(loc) {
-    if (INERTIAL_KEYS.includes(loc[0])) return {target: root.querySelector("#inertials-json"), rest: loc};
-    for (let length = loc.length; length > 0; length -= 1) {
-      const key = JSON.stringify(loc.slice(0, length));
-      const target = root.querySelector(`[data-loc="${CSS.escape(key)}"]`);
-      if (target) return {target, rest: loc.slice(length)};
-    }
-    return {target: null, rest: loc};
-  }
-
-  function markInvalid(target, id, text) {
-    target.classList.add("invalid");
-    const inputs = target.matches("input, select, textarea") ? [target] : [...target.querySelectorAll("input, select")];
-    for (const input of inputs) {
-      input.setAttribute("aria-invalid", "true");
-      input.setAttribute("aria-describedby", id);
-    }
-    const label = target.dataset.label;
-    const group = target.closest("tbody.joint, .param");
-    const message = h("span", {class: "cell-error", id}, label && group ? `${label}: ${text}` : text);
-    if (group) errorSlot(group).append(message);
-    else target.after(message);
-  }
-
-  /** Messages for a joint go in a line under its two rows; for a parameter, under its inputs. */
-  function errorSlot(group) {
-    const existing = group.querySelector(".error-slot");
-    if (existing) return existing;
-    const slot = group.matches("tbody") ? h("td", {colspan: COLUMN_COUNT, class: "error-slot"}) : h("div", {class: "error-slot"});
-    group.append(group.matches("tbody") ? h("tr", {class: "error-row"}, slot) : slot);
-    return slot;
-  }
-
   return {
     render,
     /** Show the server's problems for the latest robot sent (an empty list clears them). */
     showErrors(errors) {
       serverErrors = errors;
-      applyServerErrors();
+      showServerErrors(root, serverErrors, INERTIAL_KEYS);
     },
   };
 }
@@ -409,11 +337,6 @@ function unusedName(spec, prefix, start) {
 
 function swap(list, i, j) {
   [list[i], list[j]] = [list[j], list[i]];
-}
-
-/** ["links", 0, "mass"] → links[0].mass, as the server prints locations. */
-function formatPath(loc) {
-  return loc.map((part, index) => (typeof part === "number" ? `[${part}]` : index === 0 ? part : `.${part}`)).join("");
 }
 
 /** JSON with short arrays and objects on one line (a 3×3 inertia reads as three rows). */
