@@ -29,7 +29,7 @@ from app.api.routes import simulate as simulation
 from app.api.settings import Settings
 from app.api.spec_schema import publish_spec_schema
 from app.api.wire import WireMiddleware
-from app.api.workers import DerivationService
+from app.api.workers import Workers
 from app.classroom.rooms import RoomRegistry
 from app.model.spec import builtin_robot_ids, load_robot
 from app.numeric import kernels
@@ -40,7 +40,7 @@ STATIC = Path(__file__).resolve().parents[1] / "static"
 WARM_TIMEOUT = 600.0
 
 
-async def warm_builtin_cache(service: DerivationService) -> None:
+async def warm_builtin_cache(service: Workers) -> None:
     """Derive every built-in robot once, one at a time, so the first students get cached answers; then ask for
     their compiled evaluate kernels.  The fewest joints first: the textbook arms are ready within seconds, the
     six- and seven-axis library arms (minutes of CPU on two cores) come last, in one worker, the other free."""
@@ -87,9 +87,9 @@ def create_app(settings: Settings | dict[str, Any] | None = None) -> FastAPIOffl
     @contextlib.asynccontextmanager
     async def lifespan(app):
         cache = derivation_cache(settings)
-        service = DerivationService(settings, cache)
+        service = Workers(settings, cache)
         service.start()
-        app.state.derivations = service
+        app.state.workers = service
         kernel_builder = KernelBuilder(service)
         kernel_builder.start()
         app.state.kernels = kernel_builder

@@ -23,7 +23,7 @@ less CPU from the server on a small machine).  Figures:
 * Single-flight: 30 identical cold derivations at once (a planar-3r variant
   never seen, every symbol renamed so that sympy's caches in the workers do not
   help either) against one cold derivation of sibling variants, one before and
-  one after.  The server's own count (``app.state.derivations.computed``) is
+  one after.  The server's own count (``app.state.workers.computed``) is
   not exposed over HTTP, so two outside measures stand in for it: wall time
   (30 at once ≈ one derivation plus 30 cached answers, not 30 / workers
   derivations) and the CPU time of the worker processes (from /proc on Linux:
@@ -592,7 +592,7 @@ def run(args: argparse.Namespace) -> dict:
                     "one derivation",
                     2 * cpu_one * 1e3,
                     note="utime+stime of the server's worker processes from /proc (10 ms ticks), standing in for "
-                    "app.state.derivations.computed: ratio ~1 means one derivation ran, ~30 means 30 ran",
+                    "app.state.workers.computed: ratio ~1 means one derivation ran, ~30 means 30 ran",
                 )
             info["elapsed_s"] = time.perf_counter() - begin
             with contextlib.suppress(OSError):

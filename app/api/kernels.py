@@ -22,7 +22,7 @@ import asyncio
 import logging
 
 from app.api.problems import ProblemError
-from app.api.workers import DerivationService
+from app.api.workers import Workers
 from app.model.robot import Robot
 from app.numeric import kernels
 
@@ -35,8 +35,8 @@ MAX_WAITING = 32  # robots waiting for a build; more (a class editing tables: ev
 class KernelBuilder:
     """Builds the kernels evaluate asks for, one at a time, with the derivation service's workers."""
 
-    def __init__(self, derivations: DerivationService):
-        self.derivations = derivations
+    def __init__(self, workers: Workers):
+        self.workers = workers
         self._loop: asyncio.AbstractEventLoop | None = None
         self._queue: asyncio.Queue[tuple[Robot, str]] | None = None
         self._task: asyncio.Task | None = None
@@ -86,8 +86,8 @@ class KernelBuilder:
         from app.numeric.kernels import build_kernel
 
         try:
-            kinematics = await self.derivations.lookup("kinematics", robot)
-            dynamics = await self.derivations.lookup("dynamics", robot) if robot.has_dynamics else None
+            kinematics = await self.workers.lookup("kinematics", robot)
+            dynamics = await self.workers.lookup("dynamics", robot) if robot.has_dynamics else None
             if kinematics is None or (robot.has_dynamics and dynamics is None):
                 # not derived yet (a page, a lesson or warming derives them): never derive just for a kernel,
                 # but let an evaluate of this robot ask again in a while
@@ -99,7 +99,7 @@ class KernelBuilder:
                 self.built[key] = "the dynamics derivation did not finish: " + "; ".join(
                     note for part in dynamics.get("parts", []) for note in part["unfinished"])
                 return
-            kernel = await self.derivations.run_background("kernel", build_kernel, (robot, kinematics, dynamics), BUILD_TIMEOUT,
+            kernel = await self.workers.run_background("kernel", build_kernel, (robot, kinematics, dynamics), BUILD_TIMEOUT,
                                                            label="compiling the kernel")
         except ProblemError as error:
             if error.status == 503:  # stopping or the pool broke: a later evaluate asks again

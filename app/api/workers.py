@@ -1,4 +1,4 @@
-"""Symbolic derivations in guarded worker processes, cached and deduplicated.
+"""The worker processes: symbolic derivations (cached, deduplicated) and the other heavy tasks, guarded.
 
 * never on the event loop: a ``pebble`` process pool, each worker with an
   address-space limit (``RLIMIT_AS``), each task with a time limit; a task over
@@ -16,10 +16,10 @@
 * answer checks take dhlab's value of the target from the cached derivation
   when there is one (read back by the whitelisting parser, not derived again);
   when there is none, the check derives the value itself and the derivation is
-  started in the background (:meth:`DerivationService.prepare`), so the next
+  started in the background (:meth:`Workers.prepare`), so the next
   check of that robot is fast;
 * other CPU-heavy tasks (simulations) run in the same pool with their own time
-  limit (:meth:`DerivationService.run_task`).
+  limit (:meth:`Workers.run_task`).
 """
 
 from __future__ import annotations
@@ -149,7 +149,7 @@ def run_check(robot: Robot, target: str, answer: str, expected: str | None = Non
         raise ValueError(f"the answer could not be checked: {type(error).__name__}: {error}") from None
 
 
-class DerivationService:
+class Workers:
     def __init__(self, settings: Settings, cache: DerivationCache):
         self.settings = settings
         self.cache = cache

@@ -116,6 +116,8 @@ def _shown(singular_values: list[float]) -> list[float]:
     [2.0, 1.0, 0.0]
     """
     largest = singular_values[0] if singular_values else 0.0
+    if not math.isfinite(largest):
+        raise ValueError("the singular values are not finite at this configuration")
     return [s if s > ROUND_OFF * largest else 0.0 for s in singular_values]
 
 
@@ -248,7 +250,7 @@ def _compiled_answer(model: Compiled, kernel: Kernel, qv: list[float], qdv: list
     starts, block, floor = _segments(n, kernel.has_dynamics)
     magnitude = np.abs(out)
     scale = np.maximum(np.maximum.reduceat(magnitude, starts), floor)
-    if not math.isfinite(scale.sum()):  # the blocks' largest magnitudes: NaN and ∞ reach them
+    if not math.isfinite(scale.max()):  # the blocks' largest magnitudes: NaN and ∞ reach them
         return None
     # one pass over the flat output, then plain list slicing: a numpy call per block costs more than its arithmetic
     flat = (np.where(magnitude <= ROUND_OFF * scale[block], 0.0, out) + 0.0).tolist()

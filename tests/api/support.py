@@ -305,7 +305,7 @@ def pool_workers(app=None) -> set[int]:
     alive = {pid for pid in _children_of(os.getpid()) if "spawn_main" in _command_line(pid)}
     if app is None:
         return alive
-    service = getattr(app.state, "derivations", None)
+    service = getattr(app.state, "workers", None)
     pool = getattr(service, "_pool", None)
     try:
         known = set(pool._pool_manager.worker_manager.workers)  # pebble 5 internals

@@ -183,11 +183,11 @@ def test_kinematics_of_the_spec_equals_that_of_the_id(service, robot_id):
     """{"robot": spec} (the GET /api/robots/{id} answer) and {"robot": id} are the same robot (and one cache entry)."""
     client, _, _ = service
     spec = client.get(f"/api/robots/{robot_id}").json()
-    computed = client.app.state.derivations.computed
+    computed = client.app.state.workers.computed
     response = client.post("/api/kinematics", json={"robot": spec})
     assert response.status_code == 200, response.text[:500]
     assert response.json() == answer(service, robot_id, "kinematics")
-    assert client.app.state.derivations.computed == computed  # answered from the cache
+    assert client.app.state.workers.computed == computed  # answered from the cache
 
 
 # ---------------------------------------------------------------------------

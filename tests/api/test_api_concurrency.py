@@ -144,7 +144,7 @@ def test_200_concurrent_mixed_requests_none_lost_none_wrong(tmp_path, expected):
         started = time.monotonic()
         responses = asyncio.run(asyncio.wait_for(_fire(server.url, requests), timeout=600))
         elapsed = time.monotonic() - started
-        computed = app.state.derivations.computed
+        computed = app.state.workers.computed
     errors = [r for r in responses if isinstance(r, BaseException)]
     assert not errors, errors[:3]
     assert len(responses) == TOTAL
@@ -193,7 +193,7 @@ def test_a_client_that_gives_up_does_not_cancel_the_derivation(tmp_path):
         with httpx.Client(base_url=server.url, timeout=HTTP_TIMEOUT) as client:
             response = client.post("/api/kinematics", json={"robot": "puma560"})
             assert response.status_code == 200
-        assert app.state.derivations.computed == 2  # planar-2r, and puma560 once
+        assert app.state.workers.computed == 2  # planar-2r, and puma560 once
 
 
 def test_keep_alive_and_problem_documents_over_http(tmp_path):

@@ -97,7 +97,7 @@ def test_dynamics_over_its_limit_is_504(tmp_path):
         response = client.post("/api/dynamics", json={"robot": _with_links(slow_spec(6))})
         assert "2 s" in assert_problem(response, 504)["detail"]
         assert client.post("/api/dynamics", json={"robot": "planar-2r"}).status_code == 200
-        assert client.app.state.derivations.computed == 1
+        assert client.app.state.workers.computed == 1
 
 
 # ---------------------------------------------------------------------------
@@ -128,7 +128,7 @@ def test_a_worker_killed_mid_task_is_replaced_and_the_task_retried(tmp_path):
         T = matrix_function(response.json()["T"], list(model.joint_names), model.parameters)
         q = [0.1, -0.4, 0.3, 0.9, -0.5, 0.2]
         assert close(T(*q), model.end_pose(q))
-        assert client.app.state.derivations.computed == 2  # planar-2r and puma560: the killed attempt is not counted
+        assert client.app.state.workers.computed == 2  # planar-2r and puma560: the killed attempt is not counted
         response = client.post("/api/dynamics", json={"robot": "planar-2r"})
         assert response.status_code == 200
 
@@ -173,7 +173,7 @@ def test_idle_workers_killed_are_replaced(tmp_path):
 
 def test_too_many_waiting_derivations_is_503_with_retry_after(tmp_path):
     with open_client(tmp_path / "cache", derive_timeout=3.0, workers=1, queue_size=1) as client:
-        service = client.app.state.derivations
+        service = client.app.state.workers
         slow = in_thread(client.post, "/api/kinematics", json={"robot": slow_spec(6)})
         wait_for(lambda: len(service._inflight) == 1, 30, what="the slow derivation to be in flight")
         response = client.post("/api/kinematics", json={"robot": "planar-2r"})
@@ -190,7 +190,7 @@ def test_too_many_waiting_derivations_is_503_with_retry_after(tmp_path):
 
 def test_identical_concurrent_cold_derivations_compute_once(tmp_path):
     with open_client(tmp_path / "cache", derive_timeout=120.0, workers=2) as client:
-        service = client.app.state.derivations
+        service = client.app.state.workers
         assert service.computed == 0
         barrier = threading.Barrier(12)
 
@@ -220,7 +220,7 @@ def test_the_cache_persists_across_restarts(tmp_path):
     cache = tmp_path / "cache"
     with open_client(cache, workers=1) as client:
         first = client.post("/api/kinematics", json={"robot": "planar-2r"})
-        assert first.status_code == 200 and client.app.state.derivations.computed == 1
+        assert first.status_code == 200 and client.app.state.workers.computed == 1
     assert (cache / CACHE_FILE).is_file()
     with sqlite3.connect(cache / CACHE_FILE) as db:
         values = [row[0] for row in db.execute("SELECT value FROM derivation")]
@@ -228,7 +228,7 @@ def test_the_cache_persists_across_restarts(tmp_path):
     with open_client(cache, workers=1) as client:
         second = client.post("/api/kinematics", json={"robot": "planar-2r"})
         assert second.json() == first.json()
-        assert client.app.state.derivations.computed == 0
+        assert client.app.state.workers.computed == 0
 
 
 @pytest.mark.parametrize("garbage", [b"this is not a database" * 100, b"SQLite format 3\x00" + b"\xff" * 4096, b""], ids=["text", "bad-header", "empty"])
@@ -242,7 +242,7 @@ def test_a_corrupt_cache_file_degrades_to_recomputing(tmp_path, garbage):
             assert response.status_code == 200, response.text[:300]
             planar_2r_T_is_right(response.json())
         assert client.post("/api/dynamics", json={"robot": "planar-2r"}).status_code == 200
-        assert client.app.state.derivations.computed == 2  # the second kinematics request came from memory
+        assert client.app.state.workers.computed == 2  # the second kinematics request came from memory
 
 
 @pytest.mark.parametrize("stored", ['{"joint_variables": ["q1", "q2"], "A": [', "not json at all", "null", "[]", '"a string"', "\x00\x01"], ids=["truncated", "text", "null", "list", "string", "binary"])
@@ -256,7 +256,7 @@ def test_a_corrupt_stored_value_is_recomputed(tmp_path, stored):
         response = client.post("/api/kinematics", json={"robot": "planar-2r"})
         assert response.status_code == 200, response.text[:300]
         assert response.json() == good
-        assert client.app.state.derivations.computed == 1
+        assert client.app.state.workers.computed == 1
     with sqlite3.connect(cache / CACHE_FILE) as db:
         (value,) = db.execute("SELECT value FROM derivation").fetchone()
     assert json.loads(value) == good  # the recomputed value replaced the corrupt one
@@ -286,12 +286,12 @@ def test_an_unusable_cache_directory_degrades_to_memory(tmp_path, layout):
         cache = tmp_path / "cache"
         (cache / CACHE_FILE).mkdir(parents=True)
     with open_client(cache, workers=1) as client:
-        assert not client.app.state.derivations.cache.persistent
+        assert not client.app.state.workers.cache.persistent
         for _ in range(2):
             response = client.post("/api/kinematics", json={"robot": "planar-2r"})
             assert response.status_code == 200, response.text[:300]
             planar_2r_T_is_right(response.json())
-        assert client.app.state.derivations.computed == 1  # kept in memory
+        assert client.app.state.workers.computed == 1  # kept in memory
         assert client.post("/api/evaluate", json={"robot": "planar-2r", "q": [0.0, 0.0]}).status_code == 200
 
 
@@ -299,4 +299,4 @@ def test_no_cache_directory_at_all(tmp_path):
     with open_client(None, workers=1) as client:
         assert client.post("/api/kinematics", json={"robot": "planar-2r"}).status_code == 200
         assert client.post("/api/kinematics", json={"robot": "planar-2r"}).status_code == 200
-        assert client.app.state.derivations.computed == 1
+        assert client.app.state.workers.computed == 1

@@ -46,9 +46,9 @@ def test_the_switch_to_the_compiled_kernel_is_invisible(tmp_path):
             assert client.app.state.kernels.built.get(key) in (None, "waiting for the derivations")
             for kind in ("kinematics", "dynamics"):
                 assert client.post(f"/api/{kind}", json={"robot": "planar-2r"}).status_code == 200
-            computed = client.app.state.derivations.computed
+            computed = client.app.state.workers.computed
             wait_for_kernel(client, key, body)
-            assert client.app.state.derivations.computed == computed  # the build is not a client's computation
+            assert client.app.state.workers.computed == computed  # the build is not a client's computation
             assert client.app.state.kernels.built[key] == "compiled"
             after = [state(ws, q, seq=10 + i, **extra) for i, (q, extra) in enumerate(states)]
         second = client.post("/api/evaluate", json=body)

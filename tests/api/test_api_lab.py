@@ -31,7 +31,7 @@ def client(tmp_path_factory):
 
 
 def service(client):
-    return client.app.state.derivations
+    return client.app.state.workers
 
 
 # --------------------------------------------------------------------------- /api/simulate

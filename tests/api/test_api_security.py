@@ -160,7 +160,7 @@ def test_warming_derives_the_builtin_robots_in_the_background(tmp_path, monkeypa
     with open_client(tmp_path / "cache", workers=1, warm_builtins=True) as client:
         assert time.monotonic() - started < 30  # the lifespan did not wait for the derivations
         assert client.get("/healthz").status_code == 200
-        service = client.app.state.derivations
+        service = client.app.state.workers
         wait_for(lambda: service.computed >= 4, 120, interval=0.1, what="warming of 2 robots x 2 derivations")
         for robot_id in ("planar-2r", "cartesian-3p"):
             for kind in ("kinematics", "dynamics"):
@@ -168,7 +168,7 @@ def test_warming_derives_the_builtin_robots_in_the_background(tmp_path, monkeypa
         assert service.computed == 4  # all four answers came from the warmed cache
     with open_client(tmp_path / "cache", workers=1, warm_builtins=True) as client:
         time.sleep(1.0)
-        assert client.app.state.derivations.computed == 0  # already cached on disk: warming computes nothing
+        assert client.app.state.workers.computed == 0  # already cached on disk: warming computes nothing
 
 
 def test_stopping_while_warming_is_prompt(tmp_path):

@@ -78,7 +78,7 @@ def test_a_derivation_goes_to_redis_and_a_restarted_app_is_served_from_it(prefix
         first = client.post("/api/kinematics", json={"robot": "planar-2r"})
         assert first.status_code == 200, first.text[:300]
         planar_2r_T_is_right(first.json())
-        assert client.app.state.derivations.computed == 1
+        assert client.app.state.workers.computed == 1
         health = client.get("/healthz").json()
     assert health["status"] == "ok"
     assert health["derivation_cache"]["kind"] == "redis" and health["derivation_cache"]["connected"], health
@@ -94,12 +94,12 @@ def test_a_derivation_goes_to_redis_and_a_restarted_app_is_served_from_it(prefix
         second = client.post("/api/kinematics", json={"robot": "planar-2r"})
         assert second.status_code == 200
         assert second.json() == first.json()
-        assert client.app.state.derivations.computed == 0
+        assert client.app.state.workers.computed == 0
         assert plain().ttl(name) > 2 * DAY - 60  # the read renewed the expiry
         plain().expire(name, 100)
         assert client.post("/api/kinematics", json={"robot": "planar-2r"}).json() == first.json()  # from memory
         assert plain().ttl(name) > 2 * DAY - 60  # a use from memory renews it too
-        assert client.app.state.derivations.computed == 0
+        assert client.app.state.workers.computed == 0
 
 
 def test_two_apps_sharing_one_redis_see_each_others_derivations(prefix, tmp_path):
@@ -111,7 +111,7 @@ def test_two_apps_sharing_one_redis_see_each_others_derivations(prefix, tmp_path
         written(prefix, 2)
         assert b.post("/api/kinematics", json={"robot": "planar-2r"}).json() == from_a.json()
         assert a.post("/api/kinematics", json={"robot": "planar-3r"}).json() == from_b.json()
-        assert a.app.state.derivations.computed == 1 and b.app.state.derivations.computed == 1
+        assert a.app.state.workers.computed == 1 and b.app.state.workers.computed == 1
     assert len(entries(prefix)) == 2
 
 
@@ -147,7 +147,7 @@ def test_corrupt_entries_in_redis_are_recomputed_and_replaced(prefix, tmp_path):
             response = reader.post("/api/kinematics", json={"robot": spec(i)})
             assert response.status_code == 200, (label, response.text[:300])
             assert response.json() == good[label], label
-        assert reader.app.state.derivations.computed == len(CORRUPT)  # every one recomputed
+        assert reader.app.state.workers.computed == len(CORRUPT)  # every one recomputed
     stored = entries(prefix)
     for label in CORRUPT:
         assert json.loads(stored[keys[label]]) == good[label], label  # and the good answer written back
@@ -165,7 +165,7 @@ def test_redis_on_a_closed_port_degrades_to_memory_quickly_and_says_so(tmp_path,
         assert client.post("/api/kinematics", json={"robot": "planar-2r"}).status_code == 200
         health = client.get("/healthz").json()
         assert time.monotonic() - started < 2.0
-        assert client.app.state.derivations.computed == 1  # kept in memory
+        assert client.app.state.workers.computed == 1  # kept in memory
     assert health["status"] == "degraded"
     assert health["derivation_cache"]["kind"] == "redis" and not health["derivation_cache"]["connected"], health
     assert "unreachable" in health["derivation_cache"]["detail"]
@@ -191,7 +191,7 @@ def test_a_redis_that_never_answers_costs_one_timeout_then_memory_only(tmp_path)
                 response = client.post("/api/kinematics", json={"robot": "planar-2r"})
                 assert response.status_code == 200, response.text[:300]
             assert client.get("/healthz").json()["derivation_cache"]["connected"] is False
-            assert client.app.state.derivations.computed == 1
+            assert client.app.state.workers.computed == 1
             assert time.monotonic() - started < 60.0
 
 
@@ -211,7 +211,7 @@ def test_a_redis_that_goes_away_and_comes_back_is_used_again(tmp_path):
             wait_for(lambda: client.get("/healthz").json()["derivation_cache"]["connected"], 40.0, "the cache's Redis back", interval=0.2)
             assert client.post("/api/kinematics", json={"robot": "scara"}).status_code == 200
             written("dhlab:", 1, server.url)  # written to Redis again
-            assert client.app.state.derivations.computed == 3
+            assert client.app.state.workers.computed == 3
     finally:
         server.stop()
 

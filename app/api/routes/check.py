@@ -19,4 +19,4 @@ async def check(body: CheckRequest, request: Request) -> dict:
     always numerically at random points; a wrong answer gets a counterexample and a hint.  dhlab's value comes from
     the cached /api/kinematics or /api/dynamics answer of the robot when there is one (fast)."""
     robot = await run_in_threadpool(robot_from_request, body.robot)
-    return await request.app.state.derivations.check(robot, body.target, body.answer)
+    return await request.app.state.workers.check(robot, body.target, body.answer)

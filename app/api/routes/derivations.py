@@ -19,7 +19,7 @@ async def kinematics(body: DerivationRequest, request: Request) -> dict:
     """A_i, T0^n, the geometric Jacobian, det J with its factors and singular conditions, and every step; the
     singularity analysis under its own budget, with its status."""
     robot = await run_in_threadpool(robot_from_request, body.robot)  # parsing is CPU work: off the event loop
-    return await request.app.state.derivations.derive("kinematics", robot, budget=body.budget)
+    return await request.app.state.workers.derive("kinematics", robot, budget=body.budget)
 
 
 @router.post("/dynamics", response_model=DynamicsResponse, responses=ERRORS)
@@ -31,4 +31,4 @@ async def dynamics(body: DerivationRequest, request: Request) -> dict:
         raise ProblemError(
             422, "this robot has no links (masses and inertias), so it has no dynamics", [{"loc": ["links"], "msg": "links are required for dynamics"}]
         )
-    return await request.app.state.derivations.derive("dynamics", robot, budget=body.budget)
+    return await request.app.state.workers.derive("dynamics", robot, budget=body.budget)

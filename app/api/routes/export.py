@@ -98,7 +98,7 @@ EXPORT_RESPONSES = {
 
 async def _in_worker(request: Request, kind: str, label: str, function, args) -> Any:
     """Run ``function(*args)`` in the derivation pool: its time limit (504), its queue limit (503), 422 on ValueError."""
-    service = request.app.state.derivations
+    service = request.app.state.workers
     return await service.run_task(kind, function, args, service.settings.derive_timeout, label=label)
 
 
@@ -109,7 +109,7 @@ async def _export(request: Request, robot_input: str | dict[str, Any], fmt: str,
         export = await run_in_threadpool(export_derivation, robot, fmt, None, None, robot_id)
         return Response(export.text(), media_type=export.media_type,
                         headers={"content-disposition": f'attachment; filename="{export.filename}"'})
-    service = request.app.state.derivations
+    service = request.app.state.workers
     kinematics = await service.derive("kinematics", robot)
     answers = await service.derive("dynamics", robot) if dynamics and robot.has_dynamics else None
     files = await _in_worker(request, "export", f"building the {fmt} export", export_task, (robot, fmt, kinematics, answers, robot_id))

@@ -114,7 +114,7 @@ async def inverse_kinematics(body: IKRequest, request: Request) -> JSONResponse:
     if degenerate:
         answer = await run_in_threadpool(_solve, robot, body, singularity, unavailable)  # again, tied to the singular sets
     if body.steps:
-        service = request.app.state.derivations
+        service = request.app.state.workers
         limit = service.settings.derive_timeout
         answer["steps"] = await service.run_task("ik-steps", inverse_kinematics_steps, (robot, singularity, unavailable), limit, "the inverse-kinematics steps")
     return JSONResponse(answer)
@@ -124,7 +124,7 @@ async def _singularity(request: Request, robot: Robot) -> tuple[dict[str, Any] |
     """The ``singularity`` part of the robot's kinematics derivation (from the cache or the job deriving it, at most
     :data:`SETS_WAIT` s), or None and why not."""
     try:
-        derivation = await asyncio.wait_for(request.app.state.derivations.derive("kinematics", robot), SETS_WAIT)
+        derivation = await asyncio.wait_for(request.app.state.workers.derive("kinematics", robot), SETS_WAIT)
     except TimeoutError:
         return None, (
             f"the kinematics derivation's singularity analysis did not arrive within {SETS_WAIT:g} s (it goes on in the background: ask again shortly)"

@@ -68,6 +68,6 @@ class ImportResponse(BaseModel):
 async def import_urdf(body: ImportRequest, request: Request) -> dict:
     """A URDF's serial chain as a DH table: Spong's frame assignment step by step, base and tool transforms."""
     await run_in_threadpool(read_urdf, body.urdf, body.tip)  # located 422s for what is not a serial chain
-    service = request.app.state.derivations
+    service = request.app.state.workers
     return await service.run_task("import", import_task, (body.urdf, body.tip, body.convention),
                                   service.settings.derive_timeout, label="the URDF import")

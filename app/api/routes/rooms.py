@@ -227,7 +227,7 @@ def stage_factory(app):
     """``RoomRegistry(stages=...)``: each room's stage in this process, over the app's viewer and derivations."""
 
     async def singular_sets(robot) -> dict[str, Any]:
-        return (await app.state.derivations.derive("kinematics", robot))["singularity"]
+        return (await app.state.workers.derive("kinematics", robot))["singularity"]
 
     def make(room: Room) -> RoomStage:
         return RoomStage(room.code, app.state.viewer, robot_from_request, singular_sets, room.refresh_staged)

@@ -325,7 +325,7 @@ def _set_state(session: PageSession, message: dict[str, Any]) -> dict[str, Any]:
 async def _name_singular_sets(websocket: WebSocket, session: PageSession, robot, push) -> None:
     """Fetch (usually from the cache) the robot's kinematics derivation and name its singular sets in the banner."""
     try:
-        answer = await websocket.app.state.derivations.derive("kinematics", robot)
+        answer = await websocket.app.state.workers.derive("kinematics", robot)
         numbers = await run_in_threadpool(session.set_singularity, robot, answer["singularity"])
     except asyncio.CancelledError:
         raise

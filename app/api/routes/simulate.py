@@ -1,7 +1,7 @@
 """POST /api/simulate, /api/sweep, /api/workspace: simulated motion and plot data (docs/simulation.md).
 
 * ``/api/simulate`` is CPU-heavy (seconds), so it runs in the guarded worker
-  pool (:meth:`app.api.workers.DerivationService.run_task`), never on the
+  pool (:meth:`app.api.workers.Workers.run_task`), never on the
   event loop: the shared queue limit (503), and a time limit (the derivation
   limit, ``DHLAB_DERIVE_TIMEOUT``, 20 s by default) checked inside the
   integration (504; the worker stays up) with the pool's hard limit 10 s above
@@ -229,7 +229,7 @@ async def simulate(body: SimulateRequest, request: Request) -> JSONResponse:
     potential and total energy at ``sample_rate``; joint limits are not enforced (a warning says when one is left)."""
     robot = await run_in_threadpool(robot_from_request, body.robot)
     _raise(simulate_problems(robot, body))
-    service = request.app.state.derivations
+    service = request.app.state.workers
     answer = await service.lookup("dynamics", robot)
     if answer is None:
         service.prepare("dynamics", robot)
