@@ -1,11 +1,28 @@
-// What a classroom room shows (docs/rooms.md): the bar at the foot of the page, for the instructor (students,
-// control, the join code, End room) or for a student (following, stepping out, their name), and the join card
-// the projector shows. Rendering only: room.js keeps the room's state and passes in what to draw and what the
-// buttons do.
+// What a classroom room shows (docs/rooms.md): the bar at the foot of the page — before a room starts (its title),
+// for the instructor (students, control, the join code, End room), for a student (following, stepping out, their
+// name), after the end — and the join card the projector shows. Rendering only: room.js keeps the room's state
+// and passes in what to draw and what the buttons do.
 
 import {h} from "./dom.js";
 
 const UI_KEY = "dhlab.room.ui.v1";    // sessionStorage: whether this tab's students list is open (kept over a reload)
+const TITLE_MAX = 100;                // the REST API's limit on a room's title
+
+/** The bar before a room starts: its title (optional), Start, Cancel. ``start(title)``, ``cancel()``. */
+export function renderStartForm(bar, {start, cancel}) {
+  const title = h("input", {type: "text", id: "room-title", maxlength: TITLE_MAX, placeholder: "e.g. Lecture 5: the Jacobian", "aria-label": "Room title (optional)"});
+  const form = h("form", {class: "room-start-form", onsubmit: (event) => {
+    event.preventDefault();
+    start(title.value.trim());
+  }},
+  h("label", {class: "room-title-field"}, h("span", {}, "Start a room · title "), title),
+  h("button", {type: "submit", class: "button", id: "room-start-confirm"}, "Start"),
+  h("button", {type: "button", class: "button", onclick: cancel}, "Cancel"));
+  bar.dataset.mode = "starting";
+  bar.hidden = false;
+  bar.replaceChildren(form);
+  title.focus();
+}
 
 /**
  * Draw the bar of a room that is on. ``view``: {room, status, members, delegate, me, myName, following,

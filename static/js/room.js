@@ -8,14 +8,13 @@
 import {ProblemError, getJSON, postJSON} from "./api.js";
 import {reconnectDelay} from "./backoff.js";
 import {h} from "./dom.js";
-import {createJoinCard, renderEndedBar, renderRoomBar} from "./room-bar.js";
+import {createJoinCard, renderEndedBar, renderRoomBar, renderStartForm} from "./room-bar.js";
 import {PHONE} from "./sections.js";
 import {wsScheme} from "./session.js";
 import {canonicalJSON} from "./state.js";
 
 const STORAGE_KEY = "dhlab.room.v1";  // sessionStorage: {code, token} of the room this tab instructs
 const NAME_KEY = "dhlab.name";        // localStorage: the name a student joins rooms with
-const TITLE_MAX = 100;                // the REST API's limit on a room's title
 // a follower's own controls: inert while the room drives them (a move there would go nowhere)
 const LOCKED = [".panel-robot", ".panel-joints .sliders", ".panel-dh .dh-editor", "#undo", ".view-toggles", ".panel-simulation"];
 const SEND_INTERVAL_MS = 33;           // a driver's changes go to the room at most ~30 times a second
@@ -71,24 +70,12 @@ export function createRoom({controls, bar}, page) {
   /** Start room asks for a title (optional) in the bar first. */
   function showStartForm() {
     startButton.disabled = true;
-    const title = h("input", {type: "text", id: "room-title", maxlength: TITLE_MAX, placeholder: "e.g. Lecture 5: the Jacobian", "aria-label": "Room title (optional)"});
-    const cancel = () => {
+    ended = null;
+    renderStartForm(bar, {start: startRoom, cancel: () => {
       startButton.disabled = false;
       bar.hidden = true;
       bar.replaceChildren();
-    };
-    const form = h("form", {class: "room-start-form", onsubmit: (event) => {
-      event.preventDefault();
-      startRoom(title.value.trim());
-    }},
-    h("label", {class: "room-title-field"}, h("span", {}, "Start a room · title "), title),
-    h("button", {type: "submit", class: "button", id: "room-start-confirm"}, "Start"),
-    h("button", {type: "button", class: "button", onclick: cancel}, "Cancel"));
-    ended = null;
-    bar.dataset.mode = "starting";
-    bar.hidden = false;
-    bar.replaceChildren(form);
-    title.focus();
+    }});
   }
 
   async function startRoom(title) {
