@@ -57,8 +57,7 @@ const viewer = createViewer(
   {state, send: (message) => session.send(message), onToggle: () => persister.schedule(), onKey},
 );
 // the session, the accepted robot, which replies are current; before the session, whose status it hears at once
-const protocol = createProtocol((message) => session.send(message));
-protocol.statesFrom(() => ({q: state.q, qd: state.qd, qdd: state.qdd}));
+const protocol = createProtocol((message) => session.send(message), () => ({q: state.q, qd: state.qd, qdd: state.qdd}));
 const session = createSession({onMessage: handleMessage, onStatus: showConnection});
 const tabs = createTabs($(".tabs"), {onShow: (name) => emit("tab", name)});
 const listeners = new Map();  // event → callbacks: "accepted", "numbers", "tab", "message:<type>"

@@ -5,10 +5,10 @@ const SENT_STATES_KEPT = 64;
 const STATE_INTERVAL_MS = 16;  // about one state message per display frame; the server coalesces too
 
 /**
- * The protocol over a session: ``send(message)`` is session.js's. It never touches the page: main.js asks it what
- * a message means and what to send, and shows the result.
+ * The protocol over a session: ``send(message)`` is session.js's, ``currentState()`` gives the {q, qd, qdd} a state
+ * sends. It never touches the page: main.js asks it what a message means and what to send, and shows the result.
  */
-export function createProtocol(send) {
+export function createProtocol(send, currentState) {
   let sid = null;              // the session that said hello on the open socket (null while disconnected)
   let counter = 0;             // numbers robot requests and state seqs alike: a problem's "request" echoes either
   let sentRobot = null;        // {request, payload, draft} of the latest robot message
@@ -19,14 +19,13 @@ export function createProtocol(send) {
   const sentStates = new Map();  // seq → the q sent with it (the latest few), for the numbers that answer it
   let stateTimer = null;
   let lastStateSent = -Infinity;
-  let currentState = null;     // () => {q, qd, qdd}: what a scheduled state sends
 
   function stale() {
     firstCurrentSeq = counter + 1;
   }
 
   function sendState() {
-    if (!accepted || !currentState) return false;
+    if (!accepted) return false;
     const {q, qd, qdd} = currentState();
     lastStateSent = performance.now();
     counter += 1;
@@ -94,10 +93,6 @@ export function createProtocol(send) {
     /** The joints were set from elsewhere (a 3D drag, a followed room): replies to states sent before are stale. */
     stale,
 
-    /** What every state sends: a function giving the current {q, qd, qdd}. */
-    statesFrom(read) {
-      currentState = read;
-    },
     /** Send the current state at once (nothing before a robot is accepted). */
     sendState,
     /**
