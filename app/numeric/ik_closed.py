@@ -61,7 +61,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.numeric.ik import DAMPING, ik_step, pose_error, rotation_vector
+from app.numeric.ik import DAMPING, ik_step, pose_error
+from app.numeric.ik_compiled import wrist_rotation_kernel
 from app.numeric.kinematics import check_vector, end_pose
 from app.numeric.program import Compiled
 
@@ -172,6 +173,13 @@ class JointChain:
     v0: np.ndarray
     shiftable: tuple[bool, ...]  # q_j + 2π gives the same pose (it drives only rotations, by integer factors)
     length: float  # the arm's length scale (Σ |constant translations|), for tolerances
+
+    @cached_property
+    def pose_check(self) -> Any:
+        """T0^n(q) against a target, compiled (:func:`app.numeric.ik_compiled.pose_check_kernel`)."""
+        from app.numeric.ik_compiled import pose_check_kernel
+
+        return pose_check_kernel(self)
 
 
 def joint_chain(model: Compiled) -> JointChain | None:
@@ -375,7 +383,7 @@ class SphericalWrist:
         C = self.chain.constants
         return WristPlan(
             1e-9 * self.chain.length, tuple(self.centre_in_tool.tolist()), _rows(C[0]), tuple(self.axis2.tolist()), _rows(C[1]),
-            chain_factors(self.chain), C[6][:3, :3].T.copy(), wrist_terms(C[4][:3, :3], C[5][:3, :3]),
+            wrist_rotation_kernel(self.chain), C[6][:3, :3].T.copy(), wrist_terms(C[4][:3, :3], C[5][:3, :3]),
             tuple(C[2][:3, 3].tolist()), None if self.chain.kinds[2] == "R" else tuple(C[2][:3, 2].tolist()),
             (float(C[1][2, 0]), float(C[1][2, 1])))
 
@@ -389,7 +397,7 @@ class WristPlan:
     base: tuple[tuple[float, ...], ...]  # rows (R | t) of C_0
     axis2: tuple[float, float, float]
     after1: tuple[tuple[float, ...], ...]  # rows of C_1
-    arm_factors: ChainFactors  # for R_0^3 C_3 of joints 1–3
+    wrist_rotation: Any  # (v1, v2, v3, R C_6ᵀ) → M = (R_0^3 C_3)ᵀ R C_6ᵀ (:func:`app.numeric.ik_compiled.wrist_rotation_kernel`)
     tool_rotation_T: np.ndarray  # R(C_6)ᵀ
     wrist: WristTerms
     elbow_offset: tuple[float, float, float]  # the translation of C_2
@@ -589,17 +597,17 @@ def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tu
     >>> [tuple(round(x, 9) for x in s) for s in wrist_angles(M, R, Rb)[0]][0]
     (0.3, 0.5, 0.7)
     """
-    return _wrist_angles(np.asarray(M, dtype=float).tolist(), wrist_terms(R4, R5))[:2]
+    return _wrist_angles(np.asarray(M, dtype=float).ravel().tolist(), wrist_terms(R4, R5))[:2]
 
 
-def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[float, float, float]], bool, list[float]]:
-    """:func:`wrist_angles` with M as nested lists and the wrist's constants precomputed; also z5·(z4 × z6) per root.
+def _wrist_angles(M: list[float], terms: WristTerms) -> tuple[list[tuple[float, float, float]], bool, list[float]]:
+    """:func:`wrist_angles` with M row-major in a list and the wrist's constants precomputed; also z5·(z4 × z6) per root.
 
     Seen from the frame R_0^3 C_3 R_z(θ4): z4 = k, z5 = R4 k and z6 = R4 R_z(θ5) g = v, so that
     z5·(z4 × z6) = (R4 k)·(−v_y, v_x, 0), the wrist flip of :func:`_wrist_arm_branch`.
     """
     a, b, c = terms.abc
-    m33 = M[2][2]
+    m33 = M[8]
     roots, kind = cos_sin_roots(a, b, m33 - c, 1e-12)
     if kind == "none":  # |M_33| rounded past the reach of R4 R5: the nearest root
         roots = [math.atan2(b, a) + (0.0 if m33 - c > 0 else math.pi)]
@@ -613,11 +621,11 @@ def _wrist_angles(M: list[list[float]], terms: WristTerms) -> tuple[list[tuple[f
         flips.append(vx * ky - vy * kx)
         if math.hypot(vx, vy) <= ALIGNED:
             aligned = True
-            N = np.array(M) @ (terms.R4 @ _rz(t5)[:3, :3] @ terms.R5).T  # = R_z(θ4) with θ6 = 0
+            N = np.reshape(M, (3, 3)) @ (terms.R4 @ _rz(t5)[:3, :3] @ terms.R5).T  # = R_z(θ4) with θ6 = 0
             result.append((math.atan2(N[1, 0], N[0, 0]), t5, 0.0))
             continue
-        t4 = math.atan2(M[1][2], M[0][2]) - math.atan2(vy, vx)
-        t6 = math.atan2(w0y + c5 * w1y + s5 * w2y, w0x + c5 * w1x + s5 * w2x) - math.atan2(M[2][1], M[2][0])
+        t4 = math.atan2(M[5], M[2]) - math.atan2(vy, vx)
+        t6 = math.atan2(w0y + c5 * w1y + s5 * w2y, w0x + c5 * w1x + s5 * w2x) - math.atan2(M[7], M[6])
         result.append((t4, t5, t6))
     return result, aligned, flips
 
@@ -674,8 +682,10 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     names: list[dict[str, str]] = []
     on: list[tuple[str, ...]] = []
     if arms:
-        K3C3 = batch_end_poses(plan.arm_factors, np.array(arms))[:, :3, :3]  # R_0^3 C_3 of each arm solution
-        Ms = (K3C3.transpose(0, 2, 1) @ (T[:3, :3] @ plan.tool_rotation_T)).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ
+        inputs = np.empty((len(arms), 12))
+        inputs[:, :3] = arms
+        inputs[:, 3:] = (T[:3, :3] @ plan.tool_rotation_T).ravel()
+        Ms = plan.wrist_rotation(inputs).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ of each arm solution, row-major
         key = "boom" if s.chain.kinds[2] == "P" else "elbow"
         for arm, (shoulder, side), these, M in zip(arms, arm_names, arm_notes, Ms):
             angles, aligned, flips = _wrist_angles(M, plan.wrist)
@@ -984,15 +994,6 @@ def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     return frames
 
 
-def batch_end_poses(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
-    """(N, 4, 4): T0^n for N rows of motion values (the last of :func:`batch_axis_frames`, without the others)."""
-    F = _factor_matrices(factors, V)
-    T = F[:, 0]
-    for i in range(1, V.shape[1]):
-        T = T @ F[:, i]
-    return T
-
-
 def _factor_matrices(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     """(N, n, 4, 4): Z_i(v_i) C_i (C_0 Z_1 C_1 for the first) for the first n = V.shape[1] joints."""
     n = V.shape[1]  # all joints, or the arm of a wrist-partitioned solver
@@ -1056,28 +1057,23 @@ def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarr
 _TURNS = TWO_PI * np.arange(-2.0, 3.0)
 
 
-def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> np.ndarray:
-    """‖pose_error(T0^n, T)[task rows]‖ for each of N poses (:func:`app.numeric.ik.pose_error`, row by row)."""
-    dp = T[:3, 3] - ends[:, :3, 3]
-    R = T[:3, :3] @ ends[:, :3, :3].transpose(0, 2, 1)
-    axis = (R - R.transpose(0, 2, 1))[:, [2, 0, 1], [1, 2, 0]]  # (R32 − R23, R13 − R31, R21 − R12) = 2 sin θ · u
-    axis2 = _dots(axis, axis)
-    sin_angle = 0.5 * np.sqrt(axis2)
-    angle = np.arctan2(sin_angle, (np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0)
-    small = angle < 1e-9
-    if task_rows == _ALL_ROWS and small.all():  # every root a solution: first order, R ≈ I + [φ]×, Δφ = axis / 2
-        return np.sqrt(_dots(dp, dp) + 0.25 * axis2)
-    error = np.empty((len(ends), 6))
-    error[:, :3] = dp
-    if small.all():
-        error[:, 3:] = 0.5 * axis
-    else:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            error[:, 3:] = np.where(small[:, None], 0.5 * axis, angle[:, None] * axis / (2.0 * sin_angle)[:, None])
-        for i in np.flatnonzero(math.pi - angle < 1e-6).tolist():  # near a half turn: the careful formula
-            error[i, 3:] = rotation_vector(R[i])
-    rows = error if task_rows == _ALL_ROWS else error[:, list(task_rows)]
-    return np.sqrt(_dots(rows, rows))
+def _residuals(arm: NumericRobot, chain: JointChain, Q: np.ndarray, T: np.ndarray) -> list[float]:
+    """‖pose_error(T0^n(q), T)[task rows]‖ for each row q of Q (:func:`app.numeric.ik.pose_error`), by the chain's compiled
+    pose check: to first order in the angle where it is below 1e-9 rad (every solution), else :func:`_residual`."""
+    n = Q.shape[1]
+    inputs = np.empty((len(Q), n + 12))
+    inputs[:, :n] = Q
+    inputs[:, n:] = T[:3].ravel()
+    task_rows = arm.task_rows
+    residuals = []
+    for q, (*error, trace, w2, both) in zip(Q, chain.pose_check(inputs).tolist()):
+        if not math.isfinite(both):
+            residuals.append(math.inf)
+        elif w2 < 1e-18 and trace > 1.0:  # sin θ < 1e-9 and cos θ > 0: Δφ = (R − Rᵀ)∨ / 2
+            residuals.append(math.sqrt(both) if task_rows == _ALL_ROWS else math.sqrt(sum(error[k] ** 2 for k in task_rows)))
+        else:  # not a solution: the exact rotation vector
+            residuals.append(_residual(arm, q, T))
+    return residuals
 
 
 _ALL_ROWS = (0, 1, 2, 3, 4, 5)
@@ -1233,10 +1229,10 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
     Q = _to_joints(factors, np.array(found, dtype=float), limits)
     V = Q if factors.direct else Q @ factors.G_T + chain.v0  # forward kinematics of the joint values themselves
     frames = batch_axis_frames(factors, V) if callable(names) else None
-    residuals = _residuals(batch_end_poses(factors, V) if frames is None else frames[:, -1], T, arm.task_rows)
+    residuals = _residuals(arm, chain, Q, T)
     within = ((Q >= low) & (Q <= high)).all(axis=1).tolist()
     accept = ACCEPT * max(1.0, chain.length)
-    good = (residuals <= accept).tolist()  # a root not finite has no finite residual
+    good = [residual <= accept for residual in residuals]  # a root not finite has no finite residual
     close = _duplicates(Q, None if factors.all_shiftable else factors.shiftable)
     kept: list[int] = []
     notes = on if any(on) else None  # the notes of each kept root, a duplicate's added (None: no root has any)
@@ -1249,7 +1245,7 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
         elif notes is not None and on[i]:
             notes[same] = tuple(sorted(set(notes[same] + on[i])))
     branches = names(frames[kept]) if frames is not None else [names[i] for i in kept]
-    rows, values = Q.tolist(), residuals.tolist()
+    rows, values = Q.tolist(), residuals
     if notes is None:
         return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
     return [IKSolution(tuple(rows[i]), branch, within[i], values[i], tuple(sorted(notes[i]))) for i, branch in zip(kept, branches)]
