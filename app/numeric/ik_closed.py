@@ -62,7 +62,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.numeric.ik import DAMPING, ik_step, pose_error
-from app.numeric.ik_compiled import wrist_rotation_kernel
+from app.numeric.ik_compiled import SOLUTION_OUTPUTS, GeneralPosition, spherical_wrist_kernel, wrist_rotation_kernel
 from app.numeric.kinematics import check_vector, end_pose
 from app.numeric.program import Compiled
 
@@ -307,11 +307,12 @@ class TwoLink:
             b, c, s = R[:, 2] * wz + t, R @ [wx, wy, 0.0], R @ [-wy, wx, 0.0]
         return (float(b[0]), float(b[1]), float(c[0]), float(c[1]), float(s[0]), float(s[1]))
 
-    def _u_xy(self, v: float) -> tuple[float, float]:
+    def u_xy(self, v: Any, ops: Any = math) -> tuple[Any, Any]:
+        """u_xy(v); ``ops`` gives cos and sin (the math module, or symengine for :mod:`app.numeric.ik_compiled`)."""
         bx, by, cx, cy, sx, sy = self._u_terms
         if self.prismatic:
             return bx + v * cx, by + v * cy
-        c, s = math.cos(v), math.sin(v)
+        c, s = ops.cos(v), ops.sin(v)
         return bx + c * cx + s * sx, by + c * cy + s * sy
 
     def solve(self, p: np.ndarray, tolerance: float) -> tuple[list[tuple[float, float]], str]:
@@ -331,7 +332,7 @@ class TwoLink:
             roots, kind = cos_sin_roots(A, B, r2 - K, tolerance * max(1.0, abs(K)))
         pairs = []
         for v in roots:
-            ux, uy = self._u_xy(v)
+            ux, uy = self.u_xy(v)
             if math.hypot(ux, uy) <= tolerance:  # the point on axis a (then so is p): θ_a is free
                 kind += "+free-a"
                 pairs.append((0.0, v))
@@ -383,9 +384,18 @@ class SphericalWrist:
         C = self.chain.constants
         return WristPlan(
             1e-9 * self.chain.length, tuple(self.centre_in_tool.tolist()), _rows(C[0]), tuple(self.axis2.tolist()), _rows(C[1]),
-            wrist_rotation_kernel(self.chain), C[6][:3, :3].T.copy(), wrist_terms(C[4][:3, :3], C[5][:3, :3]),
+            wrist_rotation_kernel(self.chain), wrist_terms(C[4][:3, :3], C[5][:3, :3]),
             tuple(C[2][:3, 3].tolist()), None if self.chain.kinds[2] == "R" else tuple(C[2][:3, 2].tolist()),
             (float(C[1][2, 0]), float(C[1][2, 1])))
+
+    @cached_property
+    def general_position(self) -> GeneralPosition | None:
+        """The compiled solver of targets in general position (:func:`app.numeric.ik_compiled.spherical_wrist_kernel`),
+        or None: joints coupled (G ≠ I), or a kernel that disagrees with the float solver (a guard, never expected)."""
+        if not np.array_equal(self.chain.G_inverse, np.eye(6)):
+            return None
+        kernel = spherical_wrist_kernel(self)
+        return kernel if _kernel_agrees(self, kernel) else None
 
 
 @dataclass(frozen=True)
@@ -398,7 +408,6 @@ class WristPlan:
     axis2: tuple[float, float, float]
     after1: tuple[tuple[float, ...], ...]  # rows of C_1
     wrist_rotation: Any  # (v1, v2, v3, R C_6ᵀ) → M = (R_0^3 C_3)ᵀ R C_6ᵀ (:func:`app.numeric.ik_compiled.wrist_rotation_kernel`)
-    tool_rotation_T: np.ndarray  # R(C_6)ᵀ
     wrist: WristTerms
     elbow_offset: tuple[float, float, float]  # the translation of C_2
     boom_axis: tuple[float, float, float] | None  # C_2 k for a prismatic joint 3
@@ -575,6 +584,7 @@ class WristTerms:
     abc: tuple[float, float, float]
     v: tuple[float, ...]  # v0x, v0y, v1x, v1y, v2x, v2y
     w: tuple[float, ...]
+    k: tuple[float, float]  # (R4 k)_x, (R4 k)_y: z5 seen from the frame of axis 4
 
 
 def wrist_terms(R4: np.ndarray, R5: np.ndarray) -> WristTerms:
@@ -582,7 +592,8 @@ def wrist_terms(R4: np.ndarray, R5: np.ndarray) -> WristTerms:
     v = (R4[:, 2] * g[2], R4 @ [g[0], g[1], 0.0], R4 @ [-g[1], g[0], 0.0])
     w = (R5[2] * f[2], R5.T @ [f[0], f[1], 0.0], R5.T @ [f[1], -f[0], 0.0])
     abc = (float(f[0] * g[0] + f[1] * g[1]), float(f[1] * g[0] - f[0] * g[1]), float(f[2] * g[2]))
-    return WristTerms(R4, R5, abc, tuple(float(x) for u in v for x in u[:2]), tuple(float(x) for u in w for x in u[:2]))
+    return WristTerms(R4, R5, abc, tuple(float(x) for u in v for x in u[:2]), tuple(float(x) for u in w for x in u[:2]),
+                      (float(R4[0, 2]), float(R4[1, 2])))
 
 
 def wrist_angles(M: np.ndarray, R4: np.ndarray, R5: np.ndarray) -> tuple[list[tuple[float, float, float]], bool]:
@@ -611,23 +622,29 @@ def _wrist_angles(M: list[float], terms: WristTerms) -> tuple[list[tuple[float, 
     roots, kind = cos_sin_roots(a, b, m33 - c, 1e-12)
     if kind == "none":  # |M_33| rounded past the reach of R4 R5: the nearest root
         roots = [math.atan2(b, a) + (0.0 if m33 - c > 0 else math.pi)]
-    v0x, v0y, v1x, v1y, v2x, v2y = terms.v
-    w0x, w0y, w1x, w1y, w2x, w2y = terms.w
-    kx, ky = terms.R4[0, 2], terms.R4[1, 2]
     result, aligned, flips = [], False, []
     for t5 in roots:
-        c5, s5 = math.cos(t5), math.sin(t5)
-        vx, vy = v0x + c5 * v1x + s5 * v2x, v0y + c5 * v1y + s5 * v2y
-        flips.append(vx * ky - vy * kx)
+        vx, vy, flip, t4, t6 = wrist_root(M, terms, t5)
+        flips.append(flip)
         if math.hypot(vx, vy) <= ALIGNED:
             aligned = True
             N = np.reshape(M, (3, 3)) @ (terms.R4 @ _rz(t5)[:3, :3] @ terms.R5).T  # = R_z(θ4) with θ6 = 0
             result.append((math.atan2(N[1, 0], N[0, 0]), t5, 0.0))
             continue
-        t4 = math.atan2(M[5], M[2]) - math.atan2(vy, vx)
-        t6 = math.atan2(w0y + c5 * w1y + s5 * w2y, w0x + c5 * w1x + s5 * w2x) - math.atan2(M[7], M[6])
         result.append((t4, t5, t6))
     return result, aligned, flips
+
+
+def wrist_root(M: list[Any], terms: WristTerms, t5: Any, ops: Any = math) -> tuple[Any, Any, Any, Any, Any]:
+    """For one θ5 of :func:`wrist_angles` (M row-major): z6 seen from the frame of axis 4, (v_x, v_y); the wrist flip
+    z5·(z4 × z6); θ4 and θ6.  Meaningful while (v_x, v_y) ≠ 0 (s5 ≠ 0); ``ops``: math, or symengine."""
+    v0x, v0y, v1x, v1y, v2x, v2y = terms.v
+    w0x, w0y, w1x, w1y, w2x, w2y = terms.w
+    c5, s5 = ops.cos(t5), ops.sin(t5)
+    vx, vy = v0x + c5 * v1x + s5 * v2x, v0y + c5 * v1y + s5 * v2y
+    t4 = ops.atan2(M[5], M[2]) - ops.atan2(vy, vx)
+    t6 = ops.atan2(w0y + c5 * w1y + s5 * w2y, w0x + c5 * w1x + s5 * w2x) - ops.atan2(M[7], M[6])
+    return vx, vy, vx * terms.k[1] - vy * terms.k[0], t4, t6
 
 
 def _shoulder_roots(rows: list[list[float]], in_tool: tuple[float, float, float], base, axis2: tuple[float, float, float],
@@ -637,13 +654,29 @@ def _shoulder_roots(rows: list[list[float]], in_tool: tuple[float, float, float]
     ``rows`` are T's top three rows: the point in the base frame, then p in C_0's frame, where axis 2's direction
     n turned by θ1 must put it at ``height``: a cos θ1 + b sin θ1 = c (:func:`cos_sin_roots`).
     Returns (the point in the base frame, p, the roots, their kind)."""
+    point, p, (a, b, c) = shoulder_equation(rows, in_tool, base, axis2, height)
+    roots, kind = cos_sin_roots(a, b, c, tol)
+    return point, p, roots, kind
+
+
+def shoulder_equation(rows: Any, in_tool: tuple[float, float, float], base: Any, axis2: tuple[float, float, float],
+                      height: float) -> tuple[tuple[Any, Any, Any], tuple[Any, Any, Any], tuple[Any, Any, Any]]:
+    """The point, p and the coefficients (a, b, c) of θ1's equation of :func:`_shoulder_roots`: arithmetic only, on floats
+    or on symengine expressions (:mod:`app.numeric.ik_compiled`)."""
     (r00, r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z) = rows
     cx, cy, cz = in_tool
     point = (r00 * cx + r01 * cy + r02 * cz + x, r10 * cx + r11 * cy + r12 * cz + y, r20 * cx + r21 * cy + r22 * cz + z)
     p = _inverse_apply(base, point)
     n0, n1, n2 = axis2
-    roots, kind = cos_sin_roots(n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], height - n2 * p[2], tol)
-    return point, p, roots, kind
+    return point, p, (n0 * p[0] + n1 * p[1], n0 * p[1] - n1 * p[0], height - n2 * p[2])
+
+
+def shoulder_turn(plan: WristPlan, c1: Any, s1: Any, p: tuple[Any, Any, Any]) -> tuple[Any, tuple[Any, Any, Any]]:
+    """For one θ1 (c1, s1) of a spherical wrist: the shoulder's side value (z1 × z2)·(o_c − o1) ("right" > 0), seen from
+    C_0's frame (z1 = k, o1 = 0, z2 = R_z(θ1) n, the wrist centre p), and the wrist centre p1 seen from axis 2's frame."""
+    n0, n1, _ = plan.axis2
+    side = (c1 * n0 - s1 * n1) * p[1] - (s1 * n0 + c1 * n1) * p[0]
+    return side, _inverse_apply(plan.after1, (c1 * p[0] + s1 * p[1], c1 * p[1] - s1 * p[0], p[2]))
 
 
 def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
@@ -654,7 +687,6 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     plan = s.plan
     tol = plan.tolerance
     centre, p, t1_roots, t1_kind = _shoulder_roots(T[:3].tolist(), plan.centre_in_tool, plan.base, plan.axis2, s.height, tol)
-    n0, n1, n2 = plan.axis2
     notes: dict[str, str] = {}
     everywhere: tuple[str, ...] = ()  # the notes of every root
     if t1_kind == "free":
@@ -663,10 +695,8 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
         everywhere = (_note(notes, SHOULDER, "wrist centre at the shoulder offset's distance from axis 1: the two shoulder solutions coincide"),)
     arms, arm_names, arm_notes = [], [], []
     for t1 in t1_roots:
-        c1, s1 = math.cos(t1), math.sin(t1)
-        # from C_0's frame: z1 = k, o1 = 0, z2 = R_z(θ1) n, the wrist centre p
-        shoulder = _side((c1 * n0 - s1 * n1) * p[1] - (s1 * n0 + c1 * n1) * p[0], "right", "left")
-        p1 = _inverse_apply(plan.after1, (c1 * p[0] + s1 * p[1], c1 * p[1] - s1 * p[0], p[2]))  # seen from axis 2's frame
+        side, p1 = shoulder_turn(plan, math.cos(t1), math.sin(t1), p)
+        shoulder = _side(side, "right", "left")
         pairs, kind = s.pair.solve(p1, tol)
         these = everywhere
         if kind.startswith("double"):
@@ -684,7 +714,7 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     if arms:
         inputs = np.empty((len(arms), 12))
         inputs[:, :3] = arms
-        inputs[:, 3:] = (T[:3, :3] @ plan.tool_rotation_T).ravel()
+        inputs[:, 3:] = T[:3, :3].ravel()
         Ms = plan.wrist_rotation(inputs).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ of each arm solution, row-major
         key = "boom" if s.chain.kinds[2] == "P" else "elbow"
         for arm, (shoulder, side), these, M in zip(arms, arm_names, arm_notes, Ms):
@@ -697,24 +727,85 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     return found, names, np.array(centre), notes, on
 
 
-def _arm_side(plan: WristPlan, t2: float, p1: tuple[float, float, float]) -> str:
-    """The elbow (or boom) name of :func:`_wrist_arm_branch`, from axis 2's frame: o2 = 0, z2 = k, the wrist centre p1,
+def _kernel_agrees(s: SphericalWrist, kernel: GeneralPosition, targets: int = 6) -> bool:
+    """Does ``kernel`` give the float solver's solutions (joint values to 1e-9) at targets from random configurations?"""
+    rng = np.random.default_rng(6)
+    for _ in range(targets):
+        T = chain_pose(s.chain, rng.uniform(-2.5, 2.5, 6) + s.chain.v0)
+        out = kernel.function(np.ascontiguousarray(T[:3].ravel()))
+        if not (out[:kernel.margins] > 0.0).all():
+            continue  # a target near a degenerate set, where the float solver answers
+        ours = out[kernel.margins:].reshape(kernel.solutions, SOLUTION_OUTPUTS)[:, :6]
+        theirs = np.array(_solve_spherical_wrist(s, T)[0]) - s.chain.v0
+        if len(theirs) != len(ours):
+            return False
+        d = joint_differences(ours[:, None, :] - theirs[None, :, :], s.chain.shiftable)
+        if not (np.abs(d).max(axis=2).min(axis=1) < 1e-9).all():
+            return False
+    return True
 
-    o3 = R_z(θ2) t_2 (t_2 the translation of C_2), z3 = R_z(θ2) C_2 k and z1 = C_1ᵀ k (the third row of C_1's rotation).
-    """
-    c2, s2 = math.cos(t2), math.sin(t2)
+
+def _general_position(arm: NumericRobot, structure: Any, T: np.ndarray) -> list[IKSolution] | None:
+    """The solutions of T by the structure's compiled solver of targets in general position, or None: no such solver,
+    or T near a degenerate set (a margin not positive), where the float solver decides.
+
+    In general position every equation's two roots differ by at least 2 acos(1 − 1e-10) ≈ 3e-5 rad, far more than
+    SAME, so no two of the solutions are one and none needs merging."""
+    kernel = structure.general_position if isinstance(structure, SphericalWrist) else None
+    _, _, _, limits = _entry(arm)
+    if kernel is None or not limits.simple or arm.task_rows != _ALL_ROWS:
+        return None
+    out = np.empty(kernel.size)
+    kernel.function.unsafe_real(T[:3].ravel(), out)  # unchecked: T is check_pose's fresh C-contiguous float array
+    values = out[:kernel.margins].tolist()
+    if not all(margin > 0.0 for margin in values):  # a NaN margin is not positive either
+        return None
+    rows = out[kernel.margins:].reshape(kernel.solutions, SOLUTION_OUTPUTS)
+    within = ((rows[:, :6] >= limits.low) & (rows[:, :6] <= limits.high)).all(axis=1).tolist()
+    accept = ACCEPT * max(1.0, structure.chain.length)
+    boom = structure.plan.boom_axis is not None
+    ties = limits.tie_joints if limits.any_ties else None
+    solutions = []
+    for (*q, shoulder, side, size2, flip, both), inside in zip(rows.tolist(), within):
+        residual = math.sqrt(both)
+        if not residual <= accept:
+            return None  # never expected: the float solver decides
+        if boom:
+            branch = {"shoulder": _side(shoulder, "right", "left"), "boom": _side(side, "forward", "reversed")}
+        else:
+            branch = {"shoulder": _side(shoulder, "right", "left"), "elbow": "singular" if size2 < 1e-24 else _side(side / size2, "up", "down")}
+        branch["wrist"] = _side(flip, "flip", "noflip")
+        if ties is not None:  # π and −π: the tie goes to −π (:class:`Limits`)
+            q = [-math.pi if tie and x == math.pi else x for x, tie in zip(q, ties)]
+        solutions.append(IKSolution(tuple(q), branch, inside, residual))
+    return solutions
+
+
+def _arm_side(plan: WristPlan, t2: float, p1: tuple[float, float, float]) -> str:
+    """The elbow (or boom) name of :func:`_wrist_arm_branch` (:func:`arm_side_value`)."""
+    value, size2 = arm_side_value(plan, t2, p1)
+    if plan.boom_axis is not None:
+        return _side(value, "forward", "reversed")
+    return "singular" if size2 < 1e-24 else _side(value / size2, "up", "down")
+
+
+def arm_side_value(plan: WristPlan, t2: Any, p1: tuple[Any, Any, Any], ops: Any = math) -> tuple[Any, Any]:
+    """The elbow's side value and |p1_xy|², from axis 2's frame: o2 = 0, z2 = k, the wrist centre p1, o3 = R_z(θ2) t_2
+    (t_2 the translation of C_2), z3 = R_z(θ2) C_2 k and z1 = C_1ᵀ k (the third row of C_1's rotation).
+
+    Elbow: "up" when the elbow lies on the +z1 side of the line from o2 to p1, value / |p1_xy|² the (signed) distance;
+    boom: (p1 − o3)·z3 ("forward" > 0) and 1.  ``ops``: math, or symengine."""
+    c2, s2 = ops.cos(t2), ops.sin(t2)
     tx, ty, tz = plan.elbow_offset
     ex, ey = c2 * tx - s2 * ty, s2 * tx + c2 * ty
     if plan.boom_axis is not None:
         ax, ay, az = plan.boom_axis
-        return _side((p1[0] - ex) * (c2 * ax - s2 * ay) + (p1[1] - ey) * (s2 * ax + c2 * ay) + (p1[2] - tz) * az, "forward", "reversed")
-    size = math.hypot(p1[0], p1[1])
-    if size < 1e-12:
-        return "singular"
-    dx, dy = p1[0] / size, p1[1] / size
+        return (p1[0] - ex) * (c2 * ax - s2 * ay) + (p1[1] - ey) * (s2 * ax + c2 * ay) + (p1[2] - tz) * az, 1.0
+    dx, dy = p1[0], p1[1]
+    size2 = dx * dx + dy * dy
     along = ex * dx + ey * dy
     up_x, up_y = plan.up
-    return _side((ex - along * dx) * up_x + (ey - along * dy) * up_y, "up", "down")
+    return (size2 * ex - along * dx) * up_x + (size2 * ey - along * dy) * up_y, size2
 
 
 def _inverse_apply(frame: tuple[tuple[float, ...], ...], p: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -948,7 +1039,7 @@ class ChainFactors:
     direct: bool  # G = I and v_0 = 0: the motion values are the joint values
     all_revolute: bool  # the flags of the arrays above as plain bools (numpy's all/any cost more than the work they guard)
     any_shiftable: bool
-    all_shiftable: bool
+    shiftable_joints: tuple[bool, ...]
 
 
 def chain_factors(chain: JointChain) -> ChainFactors:
@@ -969,7 +1060,7 @@ def chain_factors(chain: JointChain) -> ChainFactors:
     return ChainFactors(chain.constants[0], np.array(P0), np.array(P1), np.array(P2), np.array([k == "R" for k in chain.kinds]),
                         G_inverse.T.copy(), np.linalg.inv(G_inverse).T.copy(), np.array(chain.shiftable), chain.v0,
                         bool(np.array_equal(G_inverse, np.eye(len(chain.kinds))) and not chain.v0.any()),
-                        all(k == "R" for k in chain.kinds), any(chain.shiftable), all(chain.shiftable))
+                        all(k == "R" for k in chain.kinds), any(chain.shiftable), tuple(chain.shiftable))
 
 
 def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
@@ -1018,7 +1109,7 @@ class Limits:
     low: np.ndarray
     high: np.ndarray
     simple: bool
-    ties: np.ndarray  # (n,) bool: the joints with limits containing [−π, π]
+    tie_joints: tuple[bool, ...]  # the joints that may turn by 2π with limits containing [−π, π]
     any_ties: bool
 
 
@@ -1027,31 +1118,32 @@ def limits_of(model: Compiled, shiftable: tuple[bool, ...]) -> Limits:
     low, high = lower - 1e-12, upper + 1e-12
     narrow, wide = (low > -math.pi) & (high < math.pi), (low <= -math.pi) & (high >= math.pi)
     turning = np.array(shiftable, dtype=bool)
-    return Limits(low, high, bool((narrow | wide | ~turning).all()), wide & turning, bool((wide & turning).any()))
+    return Limits(low, high, bool((narrow | wide | ~turning).all()), tuple((wide & turning).tolist()), bool((wide & turning).any()))
 
 
-def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarray:
+def _to_joints(factors: ChainFactors, found: list[list[float]], limits: Limits) -> list[list[float]]:
     """Q = G⁻¹ (v − v_0) row by row, each joint that may turn by 2π put at its representative within limits nearest 0.
 
     The representatives are base + 2πk, k = −2 … 2, base = q mod 2π in
-    [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.
+    [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.  Plain floats, but
+    for limits that leave a choice (:class:`Limits`).
     """
-    Q = V if factors.direct else (V - factors.v0) @ factors.G_inverse_T
+    Q = found if factors.direct else ((np.array(found) - factors.v0) @ factors.G_inverse_T).tolist()
     if not factors.any_shiftable:
         return Q
-    base = Q - TWO_PI * np.round(Q / TWO_PI)  # math.remainder(q, 2π), but for the rounding of q / 2π:
-    near = np.abs(base) > math.pi - 1e-9
-    if near.any():  # near ±π that rounding decides the sign, so ask math.remainder
-        for i, j in np.argwhere(near).tolist():
-            base[i, j] = math.remainder(Q[i, j], TWO_PI)
-    if limits.simple:  # no joint's limits leave a choice (:class:`Limits`): base, but for the ties
-        chosen = base if not limits.any_ties else np.where(limits.ties & (base == math.pi), -math.pi, base)
-        return chosen if factors.all_shiftable else np.where(factors.shiftable, chosen, Q)
-    candidates = base[:, :, None] + _TURNS
+    remainder, shiftable = math.remainder, factors.shiftable_joints
+    base = [[remainder(q, TWO_PI) if turns else q for q, turns in zip(row, shiftable)] for row in Q]
+    if limits.simple:  # no joint's limits leave a choice: base, but for the ties
+        if not limits.any_ties:
+            return base
+        ties = limits.tie_joints
+        return [[-math.pi if tie and b == math.pi else b for b, tie in zip(row, ties)] for row in base]
+    B = np.array(base)
+    candidates = B[:, :, None] + _TURNS
     inside = (candidates >= limits.low[:, None]) & (candidates <= limits.high[:, None])
     pick = np.where(inside, np.abs(candidates), np.inf).argmin(axis=2)
-    chosen = np.where(inside.any(axis=2), base + _TURNS[pick], base)
-    return chosen if factors.all_shiftable else np.where(factors.shiftable, chosen, Q)
+    chosen = np.where(inside.any(axis=2), B + _TURNS[pick], B)
+    return np.where(factors.shiftable, chosen, B).tolist()
 
 
 _TURNS = TWO_PI * np.arange(-2.0, 3.0)
@@ -1095,9 +1187,25 @@ def joint_distances(Q: np.ndarray, shiftable: Any) -> np.ndarray:
     return np.abs(joint_differences(Q[:, None, :] - Q[None, :, :], shiftable)).max(axis=2)
 
 
-def _duplicates(Q: np.ndarray, shiftable: np.ndarray | None) -> list[list[bool]]:
-    """close[i][j]: rows i and j are one solution (every joint within SAME, angles of shiftable joints modulo 2π; None: all)."""
-    return (joint_distances(Q, shiftable) < SAME).tolist()
+def _same_pairs(rows: list[list[float]], shiftable: tuple[bool, ...]) -> set[tuple[int, int]]:
+    """The pairs (i, j), j < i, of rows that are one solution: every joint within SAME (angles of shiftable joints
+    modulo 2π).  Plain floats: the first joint rules out almost every pair.
+
+    >>> sorted(_same_pairs([[0.1, 1.0], [0.1 + 2 * math.pi, 1.0], [0.1, 2.0]], (True, False)))
+    [(1, 0)]
+    """
+    remainder, first_turns = math.remainder, shiftable[0]
+    pairs = set()
+    for i in range(1, len(rows)):
+        row = rows[i]
+        for j in range(i):
+            other = rows[j]
+            d = row[0] - other[0]
+            if abs(remainder(d, TWO_PI) if first_turns else d) >= SAME:
+                continue
+            if all(abs(remainder(a - b, TWO_PI) if turns else a - b) < SAME for a, b, turns in zip(row, other, shiftable)):
+                pairs.add((i, j))
+    return pairs
 
 
 _SOLVERS: dict[type, tuple[Any, Any]] = {
@@ -1202,6 +1310,10 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     structure = structure_of(arm)
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
+    solutions = _general_position(arm, structure, T)
+    if solutions is not None:
+        solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
+        return IKResult(tuple(solutions), "closed-form", structure.description)
     solver, namer = _SOLVERS[type(structure)]
     found, names, point, notes, on = solver(structure, T)
     solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)), on)
@@ -1225,27 +1337,26 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
         return []
     chain = structure.chain
     _, _, factors, limits = _entry(arm)
-    low, high = limits.low, limits.high
-    Q = _to_joints(factors, np.array(found, dtype=float), limits)
-    V = Q if factors.direct else Q @ factors.G_T + chain.v0  # forward kinematics of the joint values themselves
-    frames = batch_axis_frames(factors, V) if callable(names) else None
-    residuals = _residuals(arm, chain, Q, T)
-    within = ((Q >= low) & (Q <= high)).all(axis=1).tolist()
+    rows = _to_joints(factors, found, limits)
+    Q = np.array(rows)
+    frames = None
+    if callable(names):  # forward kinematics of the joint values themselves
+        frames = batch_axis_frames(factors, Q if factors.direct else Q @ factors.G_T + chain.v0)
+    values = _residuals(arm, chain, Q, T)
+    within = ((Q >= limits.low) & (Q <= limits.high)).all(axis=1).tolist()
     accept = ACCEPT * max(1.0, chain.length)
-    good = [residual <= accept for residual in residuals]  # a root not finite has no finite residual
-    close = _duplicates(Q, None if factors.all_shiftable else factors.shiftable)
+    same = _same_pairs(rows, factors.shiftable_joints)
     kept: list[int] = []
     notes = on if any(on) else None  # the notes of each kept root, a duplicate's added (None: no root has any)
-    for i, ok in enumerate(good):
-        if not ok:
+    for i, residual in enumerate(values):
+        if not residual <= accept:  # a root not finite has no finite residual
             continue
-        same = next((j for j in kept if close[i][j]), None)
-        if same is None:
+        first = next((j for j in kept if (i, j) in same), None) if same else None
+        if first is None:
             kept.append(i)
         elif notes is not None and on[i]:
-            notes[same] = tuple(sorted(set(notes[same] + on[i])))
+            notes[first] = tuple(sorted(set(notes[first] + on[i])))
     branches = names(frames[kept]) if frames is not None else [names[i] for i in kept]
-    rows, values = Q.tolist(), residuals
     if notes is None:
         return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
     return [IKSolution(tuple(rows[i]), branch, within[i], values[i], tuple(sorted(notes[i]))) for i, branch in zip(kept, branches)]
