@@ -61,8 +61,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.numeric.ik import DAMPING, ik_step, pose_error
-from app.numeric.ik_compiled import SOLUTION_OUTPUTS, GeneralPosition, spherical_wrist_kernel, wrist_rotation_kernel
+from app.numeric.ik import DAMPING, ik_step, pose_error, rotation_vector
+from app.numeric.ik_compiled import SOLUTION_OUTPUTS, GeneralPosition, spherical_wrist_kernel
 from app.numeric.kinematics import check_vector, end_pose
 from app.numeric.program import Compiled
 
@@ -79,6 +79,8 @@ ACCEPT = 1e-7  # a closed-form root whose residual is above this × L is not a s
 MAX_REACH = 1e6  # m: a target position beyond it is an input mistake, not a pose
 NUMERIC_SEEDS = 16  # starting points of the numeric fallback
 NUMERIC_ITERATIONS = 40
+WARM_UP = 8  # targets of one compiled model the float solver answers before its compiled solver is built (0.1–0.2 s):
+# a model asked once (a parameter slider's every value is a model) never pays for it
 
 # The degenerate cases, by the formula that degenerates (each note of IKResult.degenerate is one of them):
 SHOULDER = "shoulder"  # θ1's equation A cos θ1 + B sin θ1 = C: a double root (the shoulder branches meet) or θ1 free
@@ -173,13 +175,6 @@ class JointChain:
     v0: np.ndarray
     shiftable: tuple[bool, ...]  # q_j + 2π gives the same pose (it drives only rotations, by integer factors)
     length: float  # the arm's length scale (Σ |constant translations|), for tolerances
-
-    @cached_property
-    def pose_check(self) -> Any:
-        """T0^n(q) against a target, compiled (:func:`app.numeric.ik_compiled.pose_check_kernel`)."""
-        from app.numeric.ik_compiled import pose_check_kernel
-
-        return pose_check_kernel(self)
 
 
 def joint_chain(model: Compiled) -> JointChain | None:
@@ -384,9 +379,10 @@ class SphericalWrist:
         C = self.chain.constants
         return WristPlan(
             1e-9 * self.chain.length, tuple(self.centre_in_tool.tolist()), _rows(C[0]), tuple(self.axis2.tolist()), _rows(C[1]),
-            wrist_rotation_kernel(self.chain), wrist_terms(C[4][:3, :3], C[5][:3, :3]),
+            chain_factors(self.chain), C[6][:3, :3].T.copy(), wrist_terms(C[4][:3, :3], C[5][:3, :3]),
             tuple(C[2][:3, 3].tolist()), None if self.chain.kinds[2] == "R" else tuple(C[2][:3, 2].tolist()),
             (float(C[1][2, 0]), float(C[1][2, 1])))
+
 
     @cached_property
     def general_position(self) -> GeneralPosition | None:
@@ -407,7 +403,8 @@ class WristPlan:
     base: tuple[tuple[float, ...], ...]  # rows (R | t) of C_0
     axis2: tuple[float, float, float]
     after1: tuple[tuple[float, ...], ...]  # rows of C_1
-    wrist_rotation: Any  # (v1, v2, v3, R C_6ᵀ) → M = (R_0^3 C_3)ᵀ R C_6ᵀ (:func:`app.numeric.ik_compiled.wrist_rotation_kernel`)
+    arm_factors: ChainFactors  # for R_0^3 C_3 of joints 1–3
+    tool_rotation_T: np.ndarray  # R(C_6)ᵀ
     wrist: WristTerms
     elbow_offset: tuple[float, float, float]  # the translation of C_2
     boom_axis: tuple[float, float, float] | None  # C_2 k for a prismatic joint 3
@@ -712,10 +709,8 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     names: list[dict[str, str]] = []
     on: list[tuple[str, ...]] = []
     if arms:
-        inputs = np.empty((len(arms), 12))
-        inputs[:, :3] = arms
-        inputs[:, 3:] = T[:3, :3].ravel()
-        Ms = plan.wrist_rotation(inputs).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ of each arm solution, row-major
+        K3C3 = batch_end_poses(plan.arm_factors, np.array(arms))[:, :3, :3]  # R_0^3 C_3 of each arm solution
+        Ms = (K3C3.transpose(0, 2, 1) @ (T[:3, :3] @ plan.tool_rotation_T)).reshape(-1, 9).tolist()  # M = (R_0^3 C_3)ᵀ R C_6ᵀ, row-major
         key = "boom" if s.chain.kinds[2] == "P" else "elbow"
         for arm, (shoulder, side), these, M in zip(arms, arm_names, arm_notes, Ms):
             angles, aligned, flips = _wrist_angles(M, plan.wrist)
@@ -751,9 +746,15 @@ def _general_position(arm: NumericRobot, structure: Any, T: np.ndarray) -> list[
 
     In general position every equation's two roots differ by at least 2 acos(1 − 1e-10) ≈ 3e-5 rad, far more than
     SAME, so no two of the solutions are one and none needs merging."""
-    kernel = structure.general_position if isinstance(structure, SphericalWrist) else None
-    _, _, _, limits = _entry(arm)
-    if kernel is None or not limits.simple or arm.task_rows != _ALL_ROWS:
+    entry = _entry(arm)
+    limits = entry.limits
+    if not isinstance(structure, SphericalWrist) or not limits.simple or arm.task_rows != _ALL_ROWS:
+        return None
+    entry.targets += 1
+    if entry.targets <= WARM_UP:
+        return None
+    kernel = structure.general_position
+    if kernel is None:
         return None
     out = np.empty(kernel.size)
     kernel.function.unsafe_real(T[:3].ravel(), out)  # unchecked: T is check_pose's fresh C-contiguous float array
@@ -764,7 +765,7 @@ def _general_position(arm: NumericRobot, structure: Any, T: np.ndarray) -> list[
     within = ((rows[:, :6] >= limits.low) & (rows[:, :6] <= limits.high)).all(axis=1).tolist()
     accept = ACCEPT * max(1.0, structure.chain.length)
     boom = structure.plan.boom_axis is not None
-    ties = limits.tie_joints if limits.any_ties else None
+    ties = limits.ties.tolist() if limits.any_ties else None
     solutions = []
     for (*q, shoulder, side, size2, flip, both), inside in zip(rows.tolist(), within):
         residual = math.sqrt(both)
@@ -1039,7 +1040,7 @@ class ChainFactors:
     direct: bool  # G = I and v_0 = 0: the motion values are the joint values
     all_revolute: bool  # the flags of the arrays above as plain bools (numpy's all/any cost more than the work they guard)
     any_shiftable: bool
-    shiftable_joints: tuple[bool, ...]
+    all_shiftable: bool
 
 
 def chain_factors(chain: JointChain) -> ChainFactors:
@@ -1060,7 +1061,7 @@ def chain_factors(chain: JointChain) -> ChainFactors:
     return ChainFactors(chain.constants[0], np.array(P0), np.array(P1), np.array(P2), np.array([k == "R" for k in chain.kinds]),
                         G_inverse.T.copy(), np.linalg.inv(G_inverse).T.copy(), np.array(chain.shiftable), chain.v0,
                         bool(np.array_equal(G_inverse, np.eye(len(chain.kinds))) and not chain.v0.any()),
-                        all(k == "R" for k in chain.kinds), any(chain.shiftable), tuple(chain.shiftable))
+                        all(k == "R" for k in chain.kinds), any(chain.shiftable), all(chain.shiftable))
 
 
 def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
@@ -1083,6 +1084,15 @@ def batch_axis_frames(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
     for i in range(1, n):
         T = frames[:, i + 1] = T @ F[:, i]
     return frames
+
+
+def batch_end_poses(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
+    """(N, 4, 4): T0^n for N rows of motion values (the last of :func:`batch_axis_frames`, without the others)."""
+    F = _factor_matrices(factors, V)
+    T = F[:, 0]
+    for i in range(1, V.shape[1]):
+        T = T @ F[:, i]
+    return T
 
 
 def _factor_matrices(factors: ChainFactors, V: np.ndarray) -> np.ndarray:
@@ -1109,7 +1119,7 @@ class Limits:
     low: np.ndarray
     high: np.ndarray
     simple: bool
-    tie_joints: tuple[bool, ...]  # the joints that may turn by 2π with limits containing [−π, π]
+    ties: np.ndarray  # (n,) bool: the joints with limits containing [−π, π]
     any_ties: bool
 
 
@@ -1118,54 +1128,58 @@ def limits_of(model: Compiled, shiftable: tuple[bool, ...]) -> Limits:
     low, high = lower - 1e-12, upper + 1e-12
     narrow, wide = (low > -math.pi) & (high < math.pi), (low <= -math.pi) & (high >= math.pi)
     turning = np.array(shiftable, dtype=bool)
-    return Limits(low, high, bool((narrow | wide | ~turning).all()), tuple((wide & turning).tolist()), bool((wide & turning).any()))
+    return Limits(low, high, bool((narrow | wide | ~turning).all()), wide & turning, bool((wide & turning).any()))
 
 
-def _to_joints(factors: ChainFactors, found: list[list[float]], limits: Limits) -> list[list[float]]:
+def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarray:
     """Q = G⁻¹ (v − v_0) row by row, each joint that may turn by 2π put at its representative within limits nearest 0.
 
     The representatives are base + 2πk, k = −2 … 2, base = q mod 2π in
-    [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.  Plain floats, but
-    for limits that leave a choice (:class:`Limits`).
+    [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.
     """
-    Q = found if factors.direct else ((np.array(found) - factors.v0) @ factors.G_inverse_T).tolist()
+    Q = V if factors.direct else (V - factors.v0) @ factors.G_inverse_T
     if not factors.any_shiftable:
         return Q
-    remainder, shiftable = math.remainder, factors.shiftable_joints
-    base = [[remainder(q, TWO_PI) if turns else q for q, turns in zip(row, shiftable)] for row in Q]
-    if limits.simple:  # no joint's limits leave a choice: base, but for the ties
-        if not limits.any_ties:
-            return base
-        ties = limits.tie_joints
-        return [[-math.pi if tie and b == math.pi else b for b, tie in zip(row, ties)] for row in base]
-    B = np.array(base)
-    candidates = B[:, :, None] + _TURNS
+    base = Q - TWO_PI * np.round(Q / TWO_PI)  # math.remainder(q, 2π), but for the rounding of q / 2π:
+    near = np.abs(base) > math.pi - 1e-9
+    if near.any():  # near ±π that rounding decides the sign, so ask math.remainder
+        for i, j in np.argwhere(near).tolist():
+            base[i, j] = math.remainder(Q[i, j], TWO_PI)
+    if limits.simple:  # no joint's limits leave a choice (:class:`Limits`): base, but for the ties
+        chosen = base if not limits.any_ties else np.where(limits.ties & (base == math.pi), -math.pi, base)
+        return chosen if factors.all_shiftable else np.where(factors.shiftable, chosen, Q)
+    candidates = base[:, :, None] + _TURNS
     inside = (candidates >= limits.low[:, None]) & (candidates <= limits.high[:, None])
     pick = np.where(inside, np.abs(candidates), np.inf).argmin(axis=2)
-    chosen = np.where(inside.any(axis=2), B + _TURNS[pick], B)
-    return np.where(factors.shiftable, chosen, B).tolist()
+    chosen = np.where(inside.any(axis=2), base + _TURNS[pick], base)
+    return chosen if factors.all_shiftable else np.where(factors.shiftable, chosen, Q)
 
 
 _TURNS = TWO_PI * np.arange(-2.0, 3.0)
 
 
-def _residuals(arm: NumericRobot, chain: JointChain, Q: np.ndarray, T: np.ndarray) -> list[float]:
-    """‖pose_error(T0^n(q), T)[task rows]‖ for each row q of Q (:func:`app.numeric.ik.pose_error`), by the chain's compiled
-    pose check: to first order in the angle where it is below 1e-9 rad (every solution), else :func:`_residual`."""
-    n = Q.shape[1]
-    inputs = np.empty((len(Q), n + 12))
-    inputs[:, :n] = Q
-    inputs[:, n:] = T[:3].ravel()
-    task_rows = arm.task_rows
-    residuals = []
-    for q, (*error, trace, w2, both) in zip(Q, chain.pose_check(inputs).tolist()):
-        if not math.isfinite(both):
-            residuals.append(math.inf)
-        elif w2 < 1e-18 and trace > 1.0:  # sin θ < 1e-9 and cos θ > 0: Δφ = (R − Rᵀ)∨ / 2
-            residuals.append(math.sqrt(both) if task_rows == _ALL_ROWS else math.sqrt(sum(error[k] ** 2 for k in task_rows)))
-        else:  # not a solution: the exact rotation vector
-            residuals.append(_residual(arm, q, T))
-    return residuals
+def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> np.ndarray:
+    """‖pose_error(T0^n, T)[task rows]‖ for each of N poses (:func:`app.numeric.ik.pose_error`, row by row)."""
+    dp = T[:3, 3] - ends[:, :3, 3]
+    R = T[:3, :3] @ ends[:, :3, :3].transpose(0, 2, 1)
+    axis = (R - R.transpose(0, 2, 1))[:, [2, 0, 1], [1, 2, 0]]  # (R32 − R23, R13 − R31, R21 − R12) = 2 sin θ · u
+    axis2 = _dots(axis, axis)
+    sin_angle = 0.5 * np.sqrt(axis2)
+    angle = np.arctan2(sin_angle, (np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0)
+    small = angle < 1e-9
+    if task_rows == _ALL_ROWS and small.all():  # every root a solution: first order, R ≈ I + [φ]×, Δφ = axis / 2
+        return np.sqrt(_dots(dp, dp) + 0.25 * axis2)
+    error = np.empty((len(ends), 6))
+    error[:, :3] = dp
+    if small.all():
+        error[:, 3:] = 0.5 * axis
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            error[:, 3:] = np.where(small[:, None], 0.5 * axis, angle[:, None] * axis / (2.0 * sin_angle)[:, None])
+        for i in np.flatnonzero(math.pi - angle < 1e-6).tolist():  # near a half turn: the careful formula
+            error[i, 3:] = rotation_vector(R[i])
+    rows = error if task_rows == _ALL_ROWS else error[:, list(task_rows)]
+    return np.sqrt(_dots(rows, rows))
 
 
 _ALL_ROWS = (0, 1, 2, 3, 4, 5)
@@ -1187,25 +1201,9 @@ def joint_distances(Q: np.ndarray, shiftable: Any) -> np.ndarray:
     return np.abs(joint_differences(Q[:, None, :] - Q[None, :, :], shiftable)).max(axis=2)
 
 
-def _same_pairs(rows: list[list[float]], shiftable: tuple[bool, ...]) -> set[tuple[int, int]]:
-    """The pairs (i, j), j < i, of rows that are one solution: every joint within SAME (angles of shiftable joints
-    modulo 2π).  Plain floats: the first joint rules out almost every pair.
-
-    >>> sorted(_same_pairs([[0.1, 1.0], [0.1 + 2 * math.pi, 1.0], [0.1, 2.0]], (True, False)))
-    [(1, 0)]
-    """
-    remainder, first_turns = math.remainder, shiftable[0]
-    pairs = set()
-    for i in range(1, len(rows)):
-        row = rows[i]
-        for j in range(i):
-            other = rows[j]
-            d = row[0] - other[0]
-            if abs(remainder(d, TWO_PI) if first_turns else d) >= SAME:
-                continue
-            if all(abs(remainder(a - b, TWO_PI) if turns else a - b) < SAME for a, b, turns in zip(row, other, shiftable)):
-                pairs.add((i, j))
-    return pairs
+def _duplicates(Q: np.ndarray, shiftable: np.ndarray | None) -> list[list[bool]]:
+    """close[i][j]: rows i and j are one solution (every joint within SAME, angles of shiftable joints modulo 2π; None: all)."""
+    return (joint_distances(Q, shiftable) < SAME).tolist()
 
 
 _SOLVERS: dict[type, tuple[Any, Any]] = {
@@ -1213,28 +1211,37 @@ _SOLVERS: dict[type, tuple[Any, Any]] = {
     ParallelAxes: (_solve_parallel_axes, _parallel_axes_branches),
     Planar: (_solve_planar, _planar_branches),
 }
-_STRUCTURES: dict[int, tuple[Any, Any, Any, Any]] = {}
+@dataclass
+class _Entry:
+    """What a compiled model's inverse kinematics needs, built once per model."""
+
+    model: weakref.ref
+    structure: SphericalWrist | ParallelAxes | Planar | None
+    factors: ChainFactors | None  # the structure's chain factors
+    limits: Limits | None
+    targets: int = 0  # targets the compiled solver could have answered: it is built after WARM_UP of them
 
 
-def _entry(arm: NumericRobot) -> tuple[Any, Any, Any, Any]:
-    """(a weak reference to the compiled model, its closed-form structure, the structure's chain factors, its
-    :class:`Limits`), built once per model."""
+_STRUCTURES: dict[int, _Entry] = {}
+
+
+def _entry(arm: NumericRobot) -> _Entry:
     model = arm.compiled
     entry = _STRUCTURES.get(id(model))
-    if entry is not None and entry[0]() is model:
+    if entry is not None and entry.model() is model:
         return entry
     structure = closed_form_structure(joint_chain(model))
     key = id(model)
-    entry = (weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure,
-             None if structure is None else chain_factors(structure.chain),
-             None if structure is None else limits_of(model, structure.chain.shiftable))
+    entry = _Entry(weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure,
+                   None if structure is None else chain_factors(structure.chain),
+                   None if structure is None else limits_of(model, structure.chain.shiftable))
     _STRUCTURES[key] = entry
     return entry
 
 
 def structure_of(arm: NumericRobot) -> SphericalWrist | ParallelAxes | Planar | None:
     """The closed-form structure of a compiled robot, found once per compiled model."""
-    return _entry(arm)[1]
+    return _entry(arm).structure
 
 
 def check_pose(T: Any) -> np.ndarray:
@@ -1336,27 +1343,29 @@ def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[f
     if not found:
         return []
     chain = structure.chain
-    _, _, factors, limits = _entry(arm)
-    rows = _to_joints(factors, found, limits)
-    Q = np.array(rows)
-    frames = None
-    if callable(names):  # forward kinematics of the joint values themselves
-        frames = batch_axis_frames(factors, Q if factors.direct else Q @ factors.G_T + chain.v0)
-    values = _residuals(arm, chain, Q, T)
-    within = ((Q >= limits.low) & (Q <= limits.high)).all(axis=1).tolist()
+    entry = _entry(arm)
+    factors, limits = entry.factors, entry.limits
+    low, high = limits.low, limits.high
+    Q = _to_joints(factors, np.array(found, dtype=float), limits)
+    V = Q if factors.direct else Q @ factors.G_T + chain.v0  # forward kinematics of the joint values themselves
+    frames = batch_axis_frames(factors, V) if callable(names) else None
+    residuals = _residuals(batch_end_poses(factors, V) if frames is None else frames[:, -1], T, arm.task_rows)
+    within = ((Q >= low) & (Q <= high)).all(axis=1).tolist()
     accept = ACCEPT * max(1.0, chain.length)
-    same = _same_pairs(rows, factors.shiftable_joints)
+    good = (residuals <= accept).tolist()  # a root not finite has no finite residual
+    close = _duplicates(Q, None if factors.all_shiftable else factors.shiftable)
     kept: list[int] = []
     notes = on if any(on) else None  # the notes of each kept root, a duplicate's added (None: no root has any)
-    for i, residual in enumerate(values):
-        if not residual <= accept:  # a root not finite has no finite residual
+    for i, ok in enumerate(good):
+        if not ok:
             continue
-        first = next((j for j in kept if (i, j) in same), None) if same else None
-        if first is None:
+        same = next((j for j in kept if close[i][j]), None)
+        if same is None:
             kept.append(i)
         elif notes is not None and on[i]:
-            notes[first] = tuple(sorted(set(notes[first] + on[i])))
+            notes[same] = tuple(sorted(set(notes[same] + on[i])))
     branches = names(frames[kept]) if frames is not None else [names[i] for i in kept]
+    rows, values = Q.tolist(), residuals.tolist()
     if notes is None:
         return [IKSolution(tuple(rows[i]), branch, within[i], values[i]) for i, branch in zip(kept, branches)]
     return [IKSolution(tuple(rows[i]), branch, within[i], values[i], tuple(sorted(notes[i]))) for i, branch in zip(kept, branches)]

@@ -1,32 +1,32 @@
-"""The per-target arithmetic of closed-form inverse kinematics as machine code, compiled once per robot.
+"""A spherical wrist's eight inverse-kinematics solutions of a target in general position, as machine code.
 
-:mod:`app.numeric.ik_closed` solves a target in plain floats; two of its steps
-are products of many 4 × 4 transforms, for every root at once, and cost more as
-numpy calls on a few numbers than as arithmetic.  Here they are symengine
-expressions of the robot's joint chain (its numeric constants folded in,
-T0^n = C_0 Z_1(v_1) C_1 ⋯ Z_n(v_n) C_n with v = G q + v_0) compiled with
-symengine's LLVM ``Lambdify`` (as :mod:`app.numeric.kernels`, about 20 ms per
-kernel), each called once per target on all the roots:
-
-* :func:`pose_check_kernel`: forward kinematics of a configuration against the
-  target, the residual of each solution;
-* :func:`wrist_rotation_kernel`: M = (R_0^3 C_3)ᵀ R C_6ᵀ, the rotation the
-  spherical wrist must make for each arm solution (Spong §4.3, R_3^6 = (R_0^3)ᵀ R).
+:mod:`app.numeric.ik_closed` solves a target in plain floats, branch by branch,
+with its tolerances deciding at each equation whether it has two roots, one or
+none, and a few numpy products of 4 × 4 transforms for every root at once:
+about 200 µs for a PUMA, most of it the cost of each Python and numpy step
+rather than arithmetic.  Away from the degenerate sets every equation has two
+distinct roots, so the whole solution is one expression per output.
+:func:`spherical_wrist_kernel` builds it from the float solver's own formulas
+evaluated on symengine symbols, for all eight branches, with the forward
+kinematics of each solution against the target (its residual) and, for each
+comparison the float solver makes with a tolerance, a *margin* that is positive
+exactly when the comparison goes the general way.  symengine's LLVM
+``Lambdify`` (as :mod:`app.numeric.kernels`) compiles it once per robot, in
+0.1–0.2 s; a call is a few µs.  When a margin is not positive the float solver
+answers (and names the degenerate set).
 
 >>> from app.model import load_robot
->>> from app.numeric.compile import compile_robot
->>> from app.numeric.ik_closed import joint_chain
->>> model = compile_robot(load_robot("planar-2r"))
->>> check = pose_check_kernel(joint_chain(model))
->>> T = np.eye(4); T[0, 3] = 1.8                              # the stretched arm: l1 + l2 = 1 + 0.8 along x
->>> out = check(np.array([[0.0, 0.0, *T[:3].ravel()], [0.0, 0.1, *T[:3].ravel()]]))
->>> [round(float(x), 12) for x in out[0]]                      # (Δp, Δφ to first order, trace, |Δφ|², |Δp|² + |Δφ|²)
-[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0]
->>> import math                                                # θ2 = 0.1: the tool is at (1 + 0.8 c, 0.8 s), turned by 0.1
->>> bool(np.allclose(out[1, :3], [0.8 - 0.8 * math.cos(0.1), -0.8 * math.sin(0.1), 0.0]))
+>>> from app.numeric.numeric_robot import NumericRobot
+>>> from app.numeric.ik_closed import structure_of
+>>> arm = NumericRobot.from_robot(load_robot("puma560"))
+>>> kernel = spherical_wrist_kernel(structure_of(arm))
+>>> q = [0.3, -0.4, 0.5, 0.6, 0.7, 0.8]
+>>> out = kernel.function(np.ascontiguousarray(arm.end_pose(q)[:3].ravel()))
+>>> bool((out[:kernel.margins] > 0).all())                     # general position
 True
->>> bool(np.allclose(out[1, 3:7], [0.0, 0.0, -math.sin(0.1), 1.0 + 2.0 * math.cos(0.1)]))
-True
+>>> rows = out[kernel.margins:].reshape(kernel.solutions, SOLUTION_OUTPUTS)
+>>> bool(np.abs(rows[:, :6] - q).max(axis=1).min() < 1e-12), float(rows[:, -1].max()) < 1e-24   # q among them; residuals
+(True, True)
 """
 
 from __future__ import annotations
@@ -41,8 +41,6 @@ if TYPE_CHECKING:
     from app.numeric.ik_closed import JointChain
 
 ROUND_OFF = 1e-15  # a constant this near 0 or ±1 is that number (cos(π/2) = 6e-17 is 0): shorter machine code
-
-POSE_CHECK_OUTPUTS = 9  # Δp (3), Δφ to first order (3), trace of R_target Rᵀ, |Δφ|², |Δp|² + |Δφ|²
 
 
 def _number(x: float) -> Any:
@@ -84,51 +82,15 @@ def _compile(inputs: list[Any], outputs: list[Any]) -> Any:
     return symengine.Lambdify(inputs, outputs, backend="llvm", cse=True, real=True)
 
 
-def pose_check_kernel(chain: JointChain) -> Any:
-    """Rows (q, the target's top 3 × 4 row-major) → rows of :data:`POSE_CHECK_OUTPUTS`: T0^n(q) against the target.
-
-    With E = T0^n(q) and R = R_target Eᵀ: Δp = p_target − p_E and Δφ ≈ (R₃₂ − R₂₃, R₁₃ − R₃₁, R₂₁ − R₁₂)/2, the
-    rotation vector of R to first order (sin θ · u; :func:`app.numeric.ik.rotation_vector` is exact), with the trace
-    of R (1 + 2 cos θ) to tell a small angle from one near π.
-    """
-    import symengine
-
-    n = len(chain.kinds)
-    q = symengine.symbols(f"q0:{n}")
-    target = symengine.symbols("t0:12")
-    G = np.linalg.inv(chain.G_inverse)
-    v = [sum((_number(float(G[i, j])) * q[j] for j in range(n) if G[i, j] != 0.0), _number(float(chain.v0[i]))) for i in range(n)]
-    E = chain_product(chain, v, n)
+def _pose_check(E: Any, target: list[Any]) -> tuple[Any, Any, Any]:
+    """E = T0^n against the target's top 3 × 4 (row-major symbols), as :func:`app.numeric.ik.pose_error` sees it to
+    first order: with R = R_target Eᵀ, Δp = p_target − p_E and Δφ ≈ (R₃₂ − R₂₃, R₁₃ − R₃₁, R₂₁ − R₁₂)/2 = sin θ · u.
+    Returns the trace of R (1 + 2 cos θ), |Δφ|² and |Δp|² + |Δφ|²."""
     dp = [target[4 * i + 3] - E[i, 3] for i in range(3)]
     R = [[sum(target[4 * i + k] * E[j, k] for k in range(3)) for j in range(3)] for i in range(3)]
     w = [(R[2][1] - R[1][2]) / 2, (R[0][2] - R[2][0]) / 2, (R[1][0] - R[0][1]) / 2]
     w2 = w[0] ** 2 + w[1] ** 2 + w[2] ** 2
-    outputs = [*dp, *w, R[0][0] + R[1][1] + R[2][2], w2, dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2 + w2]
-    return _compile([*q, *target], outputs)
-
-
-def wrist_rotation_kernel(chain: JointChain) -> Any:
-    """Rows (v_1, v_2, v_3, the target's R row-major) → rows of M = (R_0^3 C_3)ᵀ R C_6ᵀ, row-major (9).
-
-    R_0^3 C_3 is the rotation of C_0 Z_1 C_1 Z_2 C_2 Z_3 C_3 (the frame of axis 4 with the wrist joints at 0), C_6 the
-    constant after the last joint.
-    """
-    import symengine
-
-    v = list(symengine.symbols("v0:3"))
-    R = symengine.DenseMatrix(3, 3, list(symengine.symbols("r0:9")))
-    K = chain_product(chain, v, 3)[:3, :3]
-    M = K.T * R * _constant(chain.constants[6])[:3, :3].T
-    return _compile([*v, *R], [M[i, j] for i in range(3) for j in range(3)])
-
-
-def _pose_terms(E: Any, target: list[Any]) -> list[Any]:
-    """:data:`POSE_CHECK_OUTPUTS` of E = T0^n against the target's top 3 × 4 (row-major symbols)."""
-    dp = [target[4 * i + 3] - E[i, 3] for i in range(3)]
-    R = [[sum(target[4 * i + k] * E[j, k] for k in range(3)) for j in range(3)] for i in range(3)]
-    w = [(R[2][1] - R[1][2]) / 2, (R[0][2] - R[2][0]) / 2, (R[1][0] - R[0][1]) / 2]
-    w2 = w[0] ** 2 + w[1] ** 2 + w[2] ** 2
-    return [*dp, *w, R[0][0] + R[1][1] + R[2][2], w2, dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2 + w2]
+    return R[0][0] + R[1][1] + R[2][2], w2, dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2 + w2
 
 
 @dataclass(frozen=True)
@@ -205,8 +167,8 @@ def spherical_wrist_kernel(s: Any) -> GeneralPosition:
                 vx, vy, flip, t4, t6 = ik.wrist_root(M, plan.wrist, t5, symengine)
                 margins.append(vx ** 2 + vy ** 2 - ik.ALIGNED ** 2)
                 v = [t1, t2, v3, t4, t5, t6]
-                *_, trace, w2, both = _pose_terms(chain_product(chain, v, 6), t)
-                margins += [1e-18 - w2, trace - 1]
+                trace, w2, both = _pose_check(chain_product(chain, v, 6), t)
+                margins += [1e-18 - w2, trace - 1]  # θ < 1e-9 (sin θ < 1e-9, cos θ > 0): Δφ to first order is exact
                 q = [value - float(offset) for value, offset in zip(v, chain.v0)]
                 q = [symengine.atan2(symengine.sin(x), symengine.cos(x)) if kind == "R" else x for x, kind in zip(q, chain.kinds)]
                 per_solution += [*q, side1, side2, size2, flip, both]
