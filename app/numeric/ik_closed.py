@@ -740,18 +740,15 @@ def _kernel_agrees(s: SphericalWrist, kernel: GeneralPosition, targets: int = 6)
     return True
 
 
-def _general_position(arm: NumericRobot, structure: Any, T: np.ndarray) -> list[IKSolution] | None:
-    """The solutions of T by the structure's compiled solver of targets in general position, or None: no such solver,
-    or T near a degenerate set (a margin not positive), where the float solver decides.
+def compiled_solutions(arm: NumericRobot, structure: Any, T: np.ndarray) -> list[IKSolution] | None:
+    """The solutions of T (from :func:`check_pose`) by the structure's compiled solver of targets in general position,
+    or None: no such solver (:attr:`SphericalWrist.general_position`; joint limits that leave :func:`_to_joints` a
+    choice), or T near a degenerate set (a margin not positive), where :func:`float_solutions` decides.
 
     In general position every equation's two roots differ by at least 2 acos(1 − 1e-10) ≈ 3e-5 rad, far more than
     SAME, so no two of the solutions are one and none needs merging."""
-    entry = _entry(arm)
-    limits = entry.limits
+    limits = _entry(arm).limits
     if not isinstance(structure, SphericalWrist) or not limits.simple or arm.task_rows != _ALL_ROWS:
-        return None
-    entry.targets += 1
-    if entry.targets <= WARM_UP:
         return None
     kernel = structure.general_position
     if kernel is None:
@@ -1219,7 +1216,7 @@ class _Entry:
     structure: SphericalWrist | ParallelAxes | Planar | None
     factors: ChainFactors | None  # the structure's chain factors
     limits: Limits | None
-    targets: int = 0  # targets the compiled solver could have answered: it is built after WARM_UP of them
+    targets: int = 0  # targets asked of this model: its compiled solver is built after WARM_UP of them
 
 
 _STRUCTURES: dict[int, _Entry] = {}
@@ -1314,23 +1311,30 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     solutions are sorted by branch names, then by q.
     """
     T = check_pose(T)
-    structure = structure_of(arm)
+    entry = _entry(arm)
+    structure = entry.structure
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
-    solutions = _general_position(arm, structure, T)
-    if solutions is not None:
-        solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
-        return IKResult(tuple(solutions), "closed-form", structure.description)
-    solver, namer = _SOLVERS[type(structure)]
-    found, names, point, notes, on = solver(structure, T)
-    solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)), on)
-    if not solutions:
-        _note(notes, UNREACHABLE, "unreachable: no configuration reaches this pose")
+    entry.targets += 1
+    solutions = compiled_solutions(arm, structure, T) if entry.targets > WARM_UP else None
+    notes: dict[str, str] = {}
+    if solutions is None:
+        solutions, notes = float_solutions(arm, structure, T)
     solutions.sort(key=lambda s: (tuple(sorted(s.branch.items())), s.q))
     if not notes:
         return IKResult(tuple(solutions), "closed-form", structure.description)
     ordered = tuple(sorted(notes))
     return IKResult(tuple(solutions), "closed-form", structure.description, ordered, tuple(notes[note] for note in ordered))
+
+
+def float_solutions(arm: NumericRobot, structure: Any, T: np.ndarray) -> tuple[list[IKSolution], dict[str, str]]:
+    """The closed-form solutions of T by the structure's float solver, and the degenerate notes (note → case)."""
+    solver, namer = _SOLVERS[type(structure)]
+    found, names, point, notes, on = solver(structure, T)
+    solutions = _closed_form_solutions(arm, structure, found, T, names if names is not None else (lambda frames: namer(structure, frames, point)), on)
+    if not solutions:
+        _note(notes, UNREACHABLE, "unreachable: no configuration reaches this pose")
+    return solutions, notes
 
 
 def _closed_form_solutions(arm: NumericRobot, structure: Any, found: list[list[float]], T: np.ndarray,

@@ -1,0 +1,115 @@
+"""The compiled solver of targets in general position (app.numeric.ik_compiled) against the float solver it
+replaces there, and against forward kinematics by the textbook DH product (numeric_support.Reference)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.model import load_robot
+from app.numeric import NumericRobot
+from app.numeric.ik_closed import WARM_UP, check_pose, compiled_solutions, float_solutions, inverse_kinematics, structure_of
+
+try:
+    from tests.numeric.numeric_support import Reference
+    from tests.numeric.test_ik_closed import SIX_AXIS, arm_of, distance, random_configuration, random_wrist_arm
+except ModuleNotFoundError:  # pragma: no cover
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from numeric_support import Reference
+    from test_ik_closed import SIX_AXIS, arm_of, distance, random_configuration, random_wrist_arm
+
+
+def by_branch(solutions):
+    return sorted(solutions, key=lambda s: (tuple(sorted(s.branch.items())), s.q))
+
+
+def assert_same_answer(arm: NumericRobot, ref: Reference, compiled, T):
+    """The compiled solutions reach T (by the DH product), and the float solver gives the same ones, names and flags."""
+    floats, notes = float_solutions(arm, structure_of(arm), T)
+    assert notes == {}
+    assert len(compiled) == len(floats)
+    lower, upper = np.array(arm.limits).T
+    for ours, theirs in zip(by_branch(compiled), by_branch(floats)):
+        assert np.abs(ref.frames(ours.q)[-1] - T).max() < 1e-9
+        assert ours.residual < 1e-9 and theirs.residual < 1e-9
+        assert distance(arm, ours.q, theirs.q) < 1e-9, (ours, theirs)
+        assert ours.branch == theirs.branch and ours.degenerate == ()
+        q = np.array(ours.q)
+        assert ours.within_limits == theirs.within_limits == bool(np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12))
+        assert np.all(np.abs(q[np.array(arm.joint_types) == "R"]) <= np.pi)
+
+
+@pytest.mark.parametrize("name", SIX_AXIS)
+def test_eight_solutions_in_general_position_reach_the_target_and_are_the_float_solvers(name):
+    arm, ref, _ = arm_of(name)
+    rng = np.random.default_rng(sum(map(ord, name)) + 1)
+    for _ in range(12):
+        q = random_configuration(arm, ref, rng)
+        T = check_pose(ref.frames(q)[-1])
+        compiled = compiled_solutions(arm, structure_of(arm), T)
+        assert compiled is not None and len(compiled) == 8
+        assert min(distance(arm, s.q, q) for s in compiled) < 1e-7, "the configuration T came from is a solution"
+        assert_same_answer(arm, ref, compiled, T)
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_any_table_with_a_spherical_wrist_gets_the_float_solvers_answer(convention):
+    rng = np.random.default_rng(7 if convention == "standard" else 77)
+    answered = 0
+    for _ in range(16):
+        robot = load_robot(random_wrist_arm(rng, convention))
+        arm, ref = NumericRobot.from_robot(robot), Reference(robot)
+        q = random_configuration(arm, ref, rng)
+        T = check_pose(ref.frames(q)[-1])
+        compiled = compiled_solutions(arm, structure_of(arm), T)
+        if compiled is None:  # a branch out of reach (fewer than 8 solutions): the float solver answers
+            assert len(float_solutions(arm, structure_of(arm), T)[0]) < 8
+            continue
+        answered += 1
+        assert_same_answer(arm, ref, compiled, T)
+    assert answered >= 4
+
+
+@pytest.mark.parametrize(("name", "q"), [
+    ("puma560", [0.4, 0.5, -1.1, 0.3, 0.0, -0.5]),  # s5 = 0
+    ("stanford", [0.4, 0.7, 0.8, 0.3, 0.0, -0.5]),  # s5 = 0
+    ("articulated-6r-spherical-wrist", [0.4, 0.5, 0.0, 0.3, 0.9, -0.5]),  # the elbow stretched
+    ("articulated-6r-spherical-wrist", [0.4, 0.5, 1e-6, 0.3, 0.9, -0.5]),  # 1e-6 rad from it: D = 1 − O(1e-13)
+    ("puma560", [0.4, 0.5, -1.1, 0.3, 1e-10, -0.5]),  # 1e-10 rad from s5 = 0
+])
+def test_a_target_on_or_next_to_a_degenerate_set_is_left_to_the_float_solver(name, q):
+    arm, ref, _ = arm_of(name)
+    T = check_pose(ref.frames(np.array(q))[-1])
+    assert compiled_solutions(arm, structure_of(arm), T) is None
+    assert float_solutions(arm, structure_of(arm), T)[1], "the float solver names the degenerate set"
+
+
+def test_the_wrist_centre_on_axis_1_and_an_unreachable_pose_are_left_to_the_float_solver():
+    arm, ref, robot = arm_of("articulated-6r-spherical-wrist")
+    a2, a3 = robot.parameters["a2"], robot.parameters["a3"]
+    q2 = np.arctan2(a2 + a3 * np.cos(1.0), a3 * np.sin(1.0))  # a2 c2 + a3 c23 = 0: the wrist centre above the base
+    far = ref.frames(np.zeros(6))[-1]
+    far[0, 3] += 5.0
+    for T in (ref.frames(np.array([0.7, q2, 1.0, 0.3, 0.9, -0.5]))[-1], far):
+        assert compiled_solutions(arm, structure_of(arm), check_pose(T)) is None
+
+
+def test_a_model_is_compiled_only_after_its_warm_up_and_answers_the_same_before_and_after():
+    rng = np.random.default_rng(2027)
+    robot = load_robot(random_wrist_arm(rng, "standard"))
+    arm, ref = NumericRobot.from_robot(robot), Reference(robot)
+    answers = []
+    for target in range(WARM_UP + 3):
+        T = ref.frames(random_configuration(arm, ref, rng))[-1]
+        answers.append((T, inverse_kinematics(arm, T)))
+        compiled = "general_position" in vars(structure_of(arm))
+        assert compiled == (target >= WARM_UP), target
+    for T, result in answers:
+        again = inverse_kinematics(arm, T)  # by the compiled solver where the target is in general position
+        assert [s.branch for s in again.solutions] == [s.branch for s in result.solutions]
+        assert max(distance(arm, a.q, b.q) for a, b in zip(again.solutions, result.solutions)) < 1e-9
+        for solution in again.solutions:
+            assert np.abs(ref.frames(solution.q)[-1] - T).max() < 1e-9
