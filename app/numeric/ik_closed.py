@@ -1158,6 +1158,9 @@ _TURNS = TWO_PI * np.arange(-2.0, 3.0)
 def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> np.ndarray:
     """‖pose_error(T0^n, T)[task rows]‖ for each of N poses (:func:`app.numeric.ik.pose_error`, row by row)."""
     dp = T[:3, 3] - ends[:, :3, 3]
+    if max(task_rows) < 3:  # positions only (a planar 2R): no rotation to measure
+        rows = dp[:, list(task_rows)]
+        return np.sqrt(_dots(rows, rows))
     R = T[:3, :3] @ ends[:, :3, :3].transpose(0, 2, 1)
     axis = (R - R.transpose(0, 2, 1))[:, [2, 0, 1], [1, 2, 0]]  # (R32 − R23, R13 − R31, R21 − R12) = 2 sin θ · u
     axis2 = _dots(axis, axis)
