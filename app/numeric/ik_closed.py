@@ -876,65 +876,34 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> Roots:
     plan = s.plan
     tol = plan.tolerance
     rows = T[:3].tolist()
-    (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz) = rows
-    point, p, t1_roots, t1_kind = _shoulder_roots(rows, plan.point_in_tool, plan.base, plan.axis2, plan.height, tol)
-    n0, n1, n2 = plan.axis2
+    point, _, t1_roots, t1_kind = _shoulder_roots(rows, plan.point_in_tool, plan.base, plan.axis2, plan.height, tol)
+    tool = tool_in_base(plan, rows)
     notes: dict[str, str] = {}
     everywhere: tuple[str, ...] = ()
     if t1_kind == "free":
         everywhere = (_note(notes, SHOULDER, "axis 6's wrist point on axis 1 (the shoulder singularity): θ1 is free, one representative θ1 = 0 is given"),)
     elif t1_kind == "double":
         everywhere = (_note(notes, SHOULDER, "axis 6's wrist point at the shoulder offset's distance from axis 1: the two shoulder solutions coincide"),)
-    ax, ay, az = plan.axis6_in_tool
-    axis6 = (r00 * ax + r01 * ay + r02 * az, r10 * ax + r11 * ay + r12 * az, r20 * ax + r21 * ay + r22 * az)  # base frame
-    (b00, b01, b02, _), (b10, b11, b12, _), (b20, b21, b22, _) = plan.base
-    # P = R0ᵀ R and p_o = R0ᵀ (o − t0): a point q of the end frame is P q + p_o in C_0's frame
-    P = tuple(tuple(b0i * r0j + b1i * r1j + b2i * r2j for r0j, r1j, r2j in ((r00, r10, r20), (r01, r11, r21), (r02, r12, r22)))
-              for b0i, b1i, b2i in ((b00, b10, b20), (b01, b11, b21), (b02, b12, b22)))
-    p_o = _inverse_apply(plan.base, (ox, oy, oz))
     A5, B5, fg = plan.wrist
-    sigma = plan.sigma
-    m0x, m0y, m1x, m1y, m2x, m2y = plan.m_terms
-    (e00, e01, e02), (e10, e11, e12) = plan.tool_xy
-
-    def axis4_point(c1: float, s1: float, c5: float, s5: float, t6: float) -> tuple[float, float, float]:
-        """The point of axis 4 seen from the frame of axis 2: inv(C_6) R_z(−θ6) inv(C_5) R_z(−θ5) inv(C_4) 0 in the end
-        frame (y = Y0 + c5 Y1 + s5 Y2 before R_z(−θ6)), then in C_0's frame, R_z(−θ1), inv(C_1)."""
-        (y00, y01, y02), (y10, y11, y12), (y20, y21, y22) = plan.y_terms
-        y0, y1, y2 = y00 + c5 * y10 + s5 * y20, y01 + c5 * y11 + s5 * y21, y02 + c5 * y12 + s5 * y22
-        c6, s6 = math.cos(t6), math.sin(t6)
-        (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = plan.tool_R
-        w0, w1, w2 = c6 * y0 + s6 * y1 - plan.tool_t[0], c6 * y1 - s6 * y0 - plan.tool_t[1], y2 - plan.tool_t[2]
-        q0, q1, q2 = g00 * w0 + g10 * w1 + g20 * w2, g01 * w0 + g11 * w1 + g21 * w2, g02 * w0 + g12 * w1 + g22 * w2
-        x0, x1, x2 = (P[0][0] * q0 + P[0][1] * q1 + P[0][2] * q2 + p_o[0], P[1][0] * q0 + P[1][1] * q1 + P[1][2] * q2 + p_o[1],
-                      P[2][0] * q0 + P[2][1] * q1 + P[2][2] * q2 + p_o[2])
-        return _inverse_apply(plan.after1, (c1 * x0 + s1 * x1, c1 * x1 - s1 * x0, x2))
-
     on: list[tuple[str, ...]] = []
     found = []
     for t1 in t1_roots:
         c1, s1 = math.cos(t1), math.sin(t1)
-        u0, u1 = c1 * n0 - s1 * n1, s1 * n0 + c1 * n1  # z2 = R0 R_z(θ1) n, the axis of joint 2
-        z2 = (b00 * u0 + b01 * u1 + b02 * n2, b10 * u0 + b11 * u1 + b12 * n2, b20 * u0 + b21 * u1 + b22 * n2)
-        dz = z2[0] * axis6[0] + z2[1] * axis6[1] + z2[2] * axis6[2]  # axis 6 along axis 2: σ fᵀ R_z(θ5) g
-        t5_roots, t5_kind = cos_sin_roots(A5, B5, sigma * dz - fg, 1e-12)
+        wrist_c, (a2x, a2y) = axis2_seen(plan, rows, tool, c1, s1)
+        t5_roots, t5_kind = cos_sin_roots(A5, B5, wrist_c, 1e-12)
         if t5_kind == "none":  # |d_z| rounded past 1: the nearest root
-            t5_roots = [math.atan2(B5, A5) + (0.0 if sigma * dz - fg > 0 else math.pi)]
-        v0 = r00 * z2[0] + r10 * z2[1] + r20 * z2[2]  # Rᵀ z2, then axis 2 seen from the tool: C6 Rᵀ z2 (x, y)
-        v1 = r01 * z2[0] + r11 * z2[1] + r21 * z2[2]
-        v2 = r02 * z2[0] + r12 * z2[1] + r22 * z2[2]
-        a2x, a2y = e00 * v0 + e01 * v1 + e02 * v2, e10 * v0 + e11 * v1 + e12 * v2
+            t5_roots = [math.atan2(B5, A5) + (0.0 if wrist_c > 0 else math.pi)]
         for t5 in t5_roots:
             c5, s5 = math.cos(t5), math.sin(t5)
-            mx, my = m0x + c5 * m1x + s5 * m2x, m0y + c5 * m1y + s5 * m2y  # axis 2 seen from the frame before Z_6
+            mx, my = axis2_before_joint6(plan, c5, s5)
             these = everywhere
             if math.hypot(mx, my) <= ALIGNED or math.hypot(a2x, a2y) <= ALIGNED:
                 these += (_note(notes, WRIST, "s5 = 0: axis 6 is parallel to axes 2, 3, 4, θ6 is free; one representative is given "
                                               "(θ6 = 0 unless that puts the point of axis 4 out of the arm's reach)"),)
-                t6 = _free_theta6(s.pair, lambda t6, c5=c5, s5=s5, c1=c1, s1=s1: axis4_point(c1, s1, c5, s5, t6), tol)
+                t6 = _free_theta6(s.pair, lambda t6, c5=c5, s5=s5, c1=c1, s1=s1: axis4_point(plan, tool, c1, s1, c5, s5, t6), tol)
             else:
                 t6 = math.atan2(my, mx) - math.atan2(a2y, a2x)
-            pairs, kind = s.pair.solve(axis4_point(c1, s1, c5, s5, t6), tol)
+            pairs, kind = s.pair.solve(axis4_point(plan, tool, c1, s1, c5, s5, t6), tol)
             if kind.startswith("double"):
                 these += (_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide"),)
             if "free-a" in kind:
@@ -949,6 +918,56 @@ def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> Roots:
         for row, t4 in zip(found, np.arctan2(_dots(B4[:, :, 1], y), _dots(B4[:, :, 0], y)).tolist()):
             row[3] = t4
     return found, None, np.array(point), notes, on
+
+
+def tool_in_base(plan: ParallelPlan, rows: Any) -> tuple[Any, Any]:
+    """P = R0ᵀ R and p_o = R0ᵀ (o − t0) from T's top rows: a point q of the end frame is P q + p_o in C_0's frame.
+    Arithmetic only (floats, or symengine expressions for :mod:`app.numeric.ik_compiled`)."""
+    (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz) = rows
+    (b00, b01, b02, _), (b10, b11, b12, _), (b20, b21, b22, _) = plan.base
+    P = tuple(tuple(b0i * r0j + b1i * r1j + b2i * r2j for r0j, r1j, r2j in ((r00, r10, r20), (r01, r11, r21), (r02, r12, r22)))
+              for b0i, b1i, b2i in ((b00, b10, b20), (b01, b11, b21), (b02, b12, b22)))
+    return P, _inverse_apply(plan.base, (ox, oy, oz))
+
+
+def axis2_seen(plan: ParallelPlan, rows: Any, tool: tuple[Any, Any], c1: Any, s1: Any) -> tuple[Any, tuple[Any, Any]]:
+    """For one θ1 (c1, s1): the right side σ d_z − f_z g_z of θ5's equation A cos θ5 + B sin θ5 = σ d_z − f_z g_z (d_z: axis 6
+    along axis 2), and axis 2 seen from the tool, C6 Rᵀ z2 (x, y), that θ6 turns.  Arithmetic only."""
+    n0, n1, n2 = plan.axis2
+    (b00, b01, b02, _), (b10, b11, b12, _), (b20, b21, b22, _) = plan.base
+    (r00, r01, r02, _), (r10, r11, r12, _), (r20, r21, r22, _) = rows
+    ax, ay, az = plan.axis6_in_tool
+    axis6 = (r00 * ax + r01 * ay + r02 * az, r10 * ax + r11 * ay + r12 * az, r20 * ax + r21 * ay + r22 * az)  # base frame
+    u0, u1 = c1 * n0 - s1 * n1, s1 * n0 + c1 * n1  # z2 = R0 R_z(θ1) n, the axis of joint 2
+    z2 = (b00 * u0 + b01 * u1 + b02 * n2, b10 * u0 + b11 * u1 + b12 * n2, b20 * u0 + b21 * u1 + b22 * n2)
+    dz = z2[0] * axis6[0] + z2[1] * axis6[1] + z2[2] * axis6[2]  # axis 6 along axis 2: σ fᵀ R_z(θ5) g
+    v0 = r00 * z2[0] + r10 * z2[1] + r20 * z2[2]  # Rᵀ z2
+    v1 = r01 * z2[0] + r11 * z2[1] + r21 * z2[2]
+    v2 = r02 * z2[0] + r12 * z2[1] + r22 * z2[2]
+    (e00, e01, e02), (e10, e11, e12) = plan.tool_xy
+    return plan.sigma * dz - plan.wrist[2], (e00 * v0 + e01 * v1 + e02 * v2, e10 * v0 + e11 * v1 + e12 * v2)
+
+
+def axis2_before_joint6(plan: ParallelPlan, c5: Any, s5: Any) -> tuple[Any, Any]:
+    """Axis 2 seen from the frame before Z_6 for one θ5 (c5, s5): C5ᵀ R_z(−θ5) σ f (x, y).  Arithmetic only."""
+    m0x, m0y, m1x, m1y, m2x, m2y = plan.m_terms
+    return m0x + c5 * m1x + s5 * m2x, m0y + c5 * m1y + s5 * m2y
+
+
+def axis4_point(plan: ParallelPlan, tool: tuple[Any, Any], c1: Any, s1: Any, c5: Any, s5: Any, t6: Any, ops: Any = math) -> tuple[Any, Any, Any]:
+    """The point of axis 4 seen from the frame of axis 2: inv(C_6) R_z(−θ6) inv(C_5) R_z(−θ5) inv(C_4) 0 in the end
+    frame (y = Y0 + c5 Y1 + s5 Y2 before R_z(−θ6)), then in C_0's frame (``tool``: :func:`tool_in_base`), R_z(−θ1),
+    inv(C_1).  ``ops``: math, or symengine."""
+    P, p_o = tool
+    (y00, y01, y02), (y10, y11, y12), (y20, y21, y22) = plan.y_terms
+    y0, y1, y2 = y00 + c5 * y10 + s5 * y20, y01 + c5 * y11 + s5 * y21, y02 + c5 * y12 + s5 * y22
+    c6, s6 = ops.cos(t6), ops.sin(t6)
+    (g00, g01, g02), (g10, g11, g12), (g20, g21, g22) = plan.tool_R
+    w0, w1, w2 = c6 * y0 + s6 * y1 - plan.tool_t[0], c6 * y1 - s6 * y0 - plan.tool_t[1], y2 - plan.tool_t[2]
+    q0, q1, q2 = g00 * w0 + g10 * w1 + g20 * w2, g01 * w0 + g11 * w1 + g21 * w2, g02 * w0 + g12 * w1 + g22 * w2
+    x0, x1, x2 = (P[0][0] * q0 + P[0][1] * q1 + P[0][2] * q2 + p_o[0], P[1][0] * q0 + P[1][1] * q1 + P[1][2] * q2 + p_o[1],
+                  P[2][0] * q0 + P[2][1] * q1 + P[2][2] * q2 + p_o[2])
+    return _inverse_apply(plan.after1, (c1 * x0 + s1 * x1, c1 * x1 - s1 * x0, x2))
 
 
 def _free_theta6(pair: TwoLink, point: Any, tolerance: float) -> float:
