@@ -62,7 +62,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.numeric.ik import DAMPING, ik_step, pose_error, rotation_vector
-from app.numeric.ik_compiled import SOLUTION_OUTPUTS, GeneralPosition, spherical_wrist_kernel
+from app.numeric.ik_compiled import GeneralPosition, parallel_axes_kernel, spherical_wrist_kernel
 from app.numeric.kinematics import check_vector, end_pose
 from app.numeric.program import Compiled
 
@@ -159,9 +159,9 @@ def _angle(v: np.ndarray) -> float:
     return math.atan2(v[1], v[0])
 
 
-def _triple(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
-    """(a × b)·c, without numpy's general ``cross`` (slow on 3-vectors)."""
-    return float((a[1] * b[2] - a[2] * b[1]) * c[0] + (a[2] * b[0] - a[0] * b[2]) * c[1] + (a[0] * b[1] - a[1] * b[0]) * c[2])
+def triple(a: Any, b: Any, c: Any) -> Any:
+    """(a × b)·c for 3-sequences: of floats, of numpy columns (:func:`_triples`) or of symengine expressions."""
+    return (a[1] * b[2] - a[2] * b[1]) * c[0] + (a[2] * b[0] - a[0] * b[2]) * c[1] + (a[0] * b[1] - a[1] * b[0]) * c[2]
 
 
 # -- the joint chain ----------------------------------------------------------------------------------
@@ -445,6 +445,15 @@ class ParallelAxes:
     description: str
 
     @cached_property
+    def general_position(self) -> GeneralPosition | None:
+        """The compiled solver of targets in general position (:func:`app.numeric.ik_compiled.parallel_axes_kernel`),
+        or None: joints coupled (G ≠ I), or a kernel that disagrees with the float solver (a guard, never expected)."""
+        if not np.array_equal(self.chain.G_inverse, np.eye(6)):
+            return None
+        kernel = parallel_axes_kernel(self)
+        return kernel if _kernel_agrees(self, kernel) else None
+
+    @cached_property
     def plan(self) -> ParallelPlan:
         """Everything :func:`_solve_parallel_axes` needs that depends on the table only, computed once."""
         C = self.chain.constants
@@ -722,60 +731,79 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     return found, names, np.array(centre), notes, on
 
 
-def _kernel_agrees(s: SphericalWrist, kernel: GeneralPosition, targets: int = 6) -> bool:
+def _kernel_agrees(s: SphericalWrist | ParallelAxes, kernel: GeneralPosition, targets: int = 6) -> bool:
     """Does ``kernel`` give the float solver's solutions (joint values to 1e-9) at targets from random configurations?"""
     rng = np.random.default_rng(6)
     for _ in range(targets):
         T = chain_pose(s.chain, rng.uniform(-2.5, 2.5, 6) + s.chain.v0)
-        out = kernel.function(np.ascontiguousarray(T[:3].ravel()))
-        if not (out[:kernel.margins] > 0.0).all():
+        ours = _kernel_rows(kernel, T)
+        if ours is None:
             continue  # a target near a degenerate set, where the float solver answers
-        ours = out[kernel.margins:].reshape(kernel.solutions, SOLUTION_OUTPUTS)[:, :6]
-        theirs = np.array(_solve_spherical_wrist(s, T)[0]) - s.chain.v0
-        if len(theirs) != len(ours):
+        roots = _SOLVERS[type(s)][0](s, T)[0]  # those that reach T: a wrist's nearest root where θ5 has none does not
+        theirs = np.array([v for v in roots if np.abs(chain_pose(s.chain, v) - T).max() < 1e-9 * (1.0 + s.chain.length)]).reshape(-1, 6) - s.chain.v0
+        Q = np.array([row[0] for row in ours])
+        if len(theirs) != len(Q):
             return False
-        d = joint_differences(ours[:, None, :] - theirs[None, :, :], s.chain.shiftable)
+        d = joint_differences(Q[:, None, :] - theirs[None, :, :], s.chain.shiftable)
         if not (np.abs(d).max(axis=2).min(axis=1) < 1e-9).all():
             return False
     return True
 
 
+def _kernel_rows(kernel: GeneralPosition, T: np.ndarray) -> list[tuple[list[float], list[float]]] | None:
+    """(q, the shoulder's and the arm's side values, size², flip, |Δp|² + |Δφ|²) of each existing solution of T by the
+    compiled solver (:class:`app.numeric.ik_compiled.GeneralPosition`), or None: some margin is not positive."""
+    out = np.empty(kernel.size)
+    kernel.function.unsafe_real(np.ascontiguousarray(T[:3].ravel()), out)  # unchecked: the sizes are the kernel's own
+    values = out.tolist()
+    m, width, gone, first = kernel.margins, kernel.width, kernel.gone, kernel.gone + kernel.checks
+    if not all(margin > 0.0 for margin in values[:m]):  # a NaN margin is not positive either
+        return None
+    rows = []
+    for start in range(m, kernel.size, width):
+        if any(x > 0.0 for x in values[start:start + gone]):
+            continue  # beyond this branch's reach: no such solution
+        if not all(margin > 0.0 for margin in values[start + gone:start + first]):
+            return None
+        rows.append((values[start + first:start + first + 6], values[start + first + 6:start + width]))
+    return rows or None  # none at all: the float solver says why
+
+
 def compiled_solutions(arm: NumericRobot, structure: Any, T: np.ndarray) -> list[IKSolution] | None:
     """The solutions of T (from :func:`check_pose`) by the structure's compiled solver of targets in general position,
-    or None: no such solver (:attr:`SphericalWrist.general_position`; joint limits that leave :func:`_to_joints` a
-    choice), or T near a degenerate set (a margin not positive), where :func:`float_solutions` decides.
+    or None: no such solver (``general_position`` of :class:`SphericalWrist` and :class:`ParallelAxes`; joint limits that
+    leave :func:`_to_joints` a choice), or T near a degenerate set (a margin not positive), where :func:`float_solutions`
+    decides.
 
     In general position every equation's two roots differ by at least 2 acos(1 − 1e-10) ≈ 3e-5 rad, far more than
     SAME, so no two of the solutions are one and none needs merging."""
     limits = _entry(arm).limits
-    if not isinstance(structure, SphericalWrist) or not limits.simple or arm.task_rows != _ALL_ROWS:
+    if not isinstance(structure, (SphericalWrist, ParallelAxes)) or not limits.simple or arm.task_rows != _ALL_ROWS:
         return None
     kernel = structure.general_position
     if kernel is None:
         return None
-    out = np.empty(kernel.size)
-    kernel.function.unsafe_real(T[:3].ravel(), out)  # unchecked: T is check_pose's fresh C-contiguous float array
-    values = out[:kernel.margins].tolist()
-    if not all(margin > 0.0 for margin in values):  # a NaN margin is not positive either
+    rows = _kernel_rows(kernel, T)
+    if rows is None:
         return None
-    rows = out[kernel.margins:].reshape(kernel.solutions, SOLUTION_OUTPUTS)
-    within = ((rows[:, :6] >= limits.low) & (rows[:, :6] <= limits.high)).all(axis=1).tolist()
     accept = ACCEPT * max(1.0, structure.chain.length)
-    boom = structure.plan.boom_axis is not None
+    key = "boom" if isinstance(structure, SphericalWrist) and structure.plan.boom_axis is not None else "elbow"
     ties = limits.ties.tolist() if limits.any_ties else None
+    low, high = limits.low.tolist(), limits.high.tolist()
     solutions = []
-    for (*q, shoulder, side, size2, flip, both), inside in zip(rows.tolist(), within):
+    for q, (shoulder, side, size2, flip, both) in rows:
         residual = math.sqrt(both)
         if not residual <= accept:
             return None  # never expected: the float solver decides
-        if boom:
-            branch = {"shoulder": _side(shoulder, "right", "left"), "boom": _side(side, "forward", "reversed")}
+        if key == "boom":
+            arm_side = _side(side, "forward", "reversed")
         else:
-            branch = {"shoulder": _side(shoulder, "right", "left"), "elbow": "singular" if size2 < 1e-24 else _side(side / size2, "up", "down")}
-        branch["wrist"] = _side(flip, "flip", "noflip")
+            arm_side = "singular" if size2 < 1e-24 else _side(side / size2, "up", "down")
         if ties is not None:  # π and −π: the tie goes to −π (:class:`Limits`)
             q = [-math.pi if tie and x == math.pi else x for x, tie in zip(q, ties)]
-        solutions.append(IKSolution(tuple(q), branch, inside, residual))
+        within = all(lo <= x <= hi for x, lo, hi in zip(q, low, high))
+        branch = {"shoulder": _side(shoulder, "right", "left"), key: arm_side, "wrist": _side(flip, "flip", "noflip")}
+        solutions.append(IKSolution(tuple(q), branch, within, residual))
     return solutions
 
 
@@ -822,8 +850,8 @@ def _sides(x: np.ndarray, positive: str, negative: str) -> list[str]:
 
 
 def _triples(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """(a × b)·c row by row for (N, 3) arrays, without numpy's general ``cross`` (slow on small arrays)."""
-    return _dots(a[:, [1, 2, 0]] * b[:, [2, 0, 1]] - a[:, [2, 0, 1]] * b[:, [1, 2, 0]], c)
+    """(a × b)·c row by row for (N, 3) arrays (:func:`triple` on their columns; numpy's general ``cross`` is slow on small arrays)."""
+    return triple(a.T, b.T, c.T)
 
 
 def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -857,16 +885,26 @@ def _wrist_arm_branches(s: SphericalWrist, frames: np.ndarray, centre: np.ndarra
 
 
 def _elbow_sides(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, up: np.ndarray) -> list[str]:
-    """"up" when the elbow lies on the +up side of the shoulder–wrist line, in the plane ⟂ axis through the shoulder (row by row)."""
-    e = elbow - shoulder
-    e = e - _dots(e, axis)[:, None] * axis
-    d = wrist - shoulder
-    d = d - _dots(d, axis)[:, None] * axis
-    size = np.sqrt(_dots(d, d))
+    """"up" when the elbow lies on the +up side of the shoulder–wrist line, in the plane ⟂ axis through the shoulder (row by
+    row, :func:`elbow_side_value` on the columns)."""
+    value, size2 = elbow_side_value(*(tuple(v.T) for v in (shoulder, axis, elbow, wrist, up)))
     with np.errstate(divide="ignore", invalid="ignore"):
-        d = d / size[:, None]
-    x = _dots(e - _dots(e, d)[:, None] * d, up)
-    return ["singular" if length < 1e-12 else _side(value, "up", "down") for length, value in zip(size.tolist(), x.tolist())]
+        x = value / size2
+    return ["singular" if s2 < 1e-24 else _side(v, "up", "down") for s2, v in zip(size2.tolist(), x.tolist())]
+
+
+def elbow_side_value(shoulder: Any, axis: Any, elbow: Any, wrist: Any, up: Any) -> tuple[Any, Any]:
+    """(S x, S) for the elbow's side x of :func:`_elbow_sides`, S = |d|², d the shoulder–wrist line ⟂ axis: arithmetic on
+    3-sequences of floats, of numpy columns or of symengine expressions (:mod:`app.numeric.ik_compiled`)."""
+    e = [elbow[k] - shoulder[k] for k in range(3)]
+    along = e[0] * axis[0] + e[1] * axis[1] + e[2] * axis[2]
+    e = [e[k] - along * axis[k] for k in range(3)]
+    d = [wrist[k] - shoulder[k] for k in range(3)]
+    along = d[0] * axis[0] + d[1] * axis[1] + d[2] * axis[2]
+    d = [d[k] - along * axis[k] for k in range(3)]
+    size2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    ed = e[0] * d[0] + e[1] * d[1] + e[2] * d[2]
+    return sum((size2 * e[k] - ed * d[k]) * up[k] for k in range(3)), size2
 
 
 def _solve_parallel_axes(s: ParallelAxes, T: np.ndarray) -> Roots:

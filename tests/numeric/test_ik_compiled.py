@@ -42,35 +42,37 @@ def assert_same_answer(arm: NumericRobot, ref: Reference, compiled, T):
         assert np.all(np.abs(q[np.array(arm.joint_types) == "R"]) <= np.pi)
 
 
-@pytest.mark.parametrize("name", SIX_AXIS)
-def test_eight_solutions_in_general_position_reach_the_target_and_are_the_float_solvers(name):
+@pytest.mark.parametrize("name", SIX_AXIS + ["ur5e", "ur20"])
+def test_every_solution_in_general_position_reaches_the_target_and_is_the_float_solvers(name):
     arm, ref, _ = arm_of(name)
     rng = np.random.default_rng(sum(map(ord, name)) + 1)
+    counts = set()
     for _ in range(12):
-        q = random_configuration(arm, ref, rng)
+        q = random_configuration(arm, ref, rng, sigma_floor=0.05)
         T = check_pose(ref.frames(q)[-1])
         compiled = compiled_solutions(arm, structure_of(arm), T)
-        assert compiled is not None and len(compiled) == 8
+        assert compiled is not None
+        counts.add(len(compiled))
         assert min(distance(arm, s.q, q) for s in compiled) < 1e-7, "the configuration T came from is a solution"
         assert_same_answer(arm, ref, compiled, T)
+    # a spherical wrist reaches every branch; a UR arm's planar problem is out of reach on some (θ1, θ5) branches
+    assert counts == {8} if name in SIX_AXIS else 8 in counts and counts <= {2, 4, 6, 8}
 
 
 @pytest.mark.parametrize("convention", ["standard", "modified"])
 def test_any_table_with_a_spherical_wrist_gets_the_float_solvers_answer(convention):
     rng = np.random.default_rng(7 if convention == "standard" else 77)
-    answered = 0
-    for _ in range(16):
+    counts = []
+    for _ in range(10):
         robot = load_robot(random_wrist_arm(rng, convention))
         arm, ref = NumericRobot.from_robot(robot), Reference(robot)
         q = random_configuration(arm, ref, rng)
         T = check_pose(ref.frames(q)[-1])
         compiled = compiled_solutions(arm, structure_of(arm), T)
-        if compiled is None:  # a branch out of reach (fewer than 8 solutions): the float solver answers
-            assert len(float_solutions(arm, structure_of(arm), T)[0]) < 8
-            continue
-        answered += 1
+        assert compiled is not None
+        counts.append(len(compiled))
         assert_same_answer(arm, ref, compiled, T)
-    assert answered >= 3
+    assert 8 in counts and min(counts) < 8  # some arms' elbows do not reach from the other shoulder
 
 
 @pytest.mark.parametrize(("name", "q"), [
@@ -79,6 +81,8 @@ def test_any_table_with_a_spherical_wrist_gets_the_float_solvers_answer(conventi
     ("articulated-6r-spherical-wrist", [0.4, 0.5, 0.0, 0.3, 0.9, -0.5]),  # the elbow stretched
     ("articulated-6r-spherical-wrist", [0.4, 0.5, 1e-6, 0.3, 0.9, -0.5]),  # 1e-6 rad from it: D = 1 − O(1e-13)
     ("puma560", [0.4, 0.5, -1.1, 0.3, 1e-10, -0.5]),  # 1e-10 rad from s5 = 0
+    ("ur5e", [0.3, -1.2, 1.4, -1.8, 0.0, 0.3]),  # s5 = 0: axis 6 parallel to axes 2, 3, 4
+    ("ur5e", [0.3, -1.2, 0.0, -1.8, -1.4, 0.3]),  # the elbow stretched
 ])
 def test_a_target_on_or_next_to_a_degenerate_set_is_left_to_the_float_solver(name, q):
     arm, ref, _ = arm_of(name)
