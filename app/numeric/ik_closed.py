@@ -383,15 +383,11 @@ class SphericalWrist:
             tuple(C[2][:3, 3].tolist()), None if self.chain.kinds[2] == "R" else tuple(C[2][:3, 2].tolist()),
             (float(C[1][2, 0]), float(C[1][2, 1])))
 
-
     @cached_property
     def general_position(self) -> GeneralPosition | None:
-        """The compiled solver of targets in general position (:func:`app.numeric.ik_compiled.spherical_wrist_kernel`),
-        or None: joints coupled (G ≠ I), or a kernel that disagrees with the float solver (a guard, never expected)."""
-        if not np.array_equal(self.chain.G_inverse, np.eye(6)):
-            return None
-        kernel = spherical_wrist_kernel(self)
-        return kernel if _kernel_agrees(self, kernel) else None
+        """The compiled solver of targets in general position (:func:`_compiled_solver` of
+        :func:`app.numeric.ik_compiled.spherical_wrist_kernel`)."""
+        return _compiled_solver(self, spherical_wrist_kernel)
 
 
 @dataclass(frozen=True)
@@ -446,12 +442,9 @@ class ParallelAxes:
 
     @cached_property
     def general_position(self) -> GeneralPosition | None:
-        """The compiled solver of targets in general position (:func:`app.numeric.ik_compiled.parallel_axes_kernel`),
-        or None: joints coupled (G ≠ I), or a kernel that disagrees with the float solver (a guard, never expected)."""
-        if not np.array_equal(self.chain.G_inverse, np.eye(6)):
-            return None
-        kernel = parallel_axes_kernel(self)
-        return kernel if _kernel_agrees(self, kernel) else None
+        """The compiled solver of targets in general position (:func:`_compiled_solver` of
+        :func:`app.numeric.ik_compiled.parallel_axes_kernel`)."""
+        return _compiled_solver(self, parallel_axes_kernel)
 
     @cached_property
     def plan(self) -> ParallelPlan:
@@ -729,6 +722,15 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
             names += [{"shoulder": shoulder, key: side, "wrist": _side(flip, "flip", "noflip")} for flip in flips]
             on += [these] * len(angles)
     return found, names, np.array(centre), notes, on
+
+
+def _compiled_solver(structure: SphericalWrist | ParallelAxes, build: Any) -> GeneralPosition | None:
+    """``build(structure)``, or None: joints coupled (G ≠ I, where the kernel's q = v − v_0 does not hold), or a kernel
+    that disagrees with the float solver (a guard, never expected)."""
+    if not np.array_equal(structure.chain.G_inverse, np.eye(6)):
+        return None
+    kernel = build(structure)
+    return kernel if _kernel_agrees(structure, kernel) else None
 
 
 def _kernel_agrees(s: SphericalWrist | ParallelAxes, kernel: GeneralPosition, targets: int = 6) -> bool:
