@@ -4,7 +4,10 @@
     python benchmarks/bench_ik.py --repeat 200
 
 For each arm, ``app.numeric.ik_closed.inverse_kinematics`` (all solutions,
-branch names, limits, FK residuals) at 20 targets from random configurations,
+branch names, limits, FK residuals) at 20 targets from random configurations
+(asked once each before the clock starts, as a page dragging its target does:
+after a model's first 8 targets its compiled solver of general position answers,
+:mod:`app.numeric.ik_compiled`),
 and in the same run Robotics Toolbox 1.5 on the same DH table (built by
 tests/numeric/test_ik_closed.rtb_of): ``ikine_LM`` from a start 0.1 rad from one
 solution (one solution per call), and for the PUMA its analytic ``ikine_a``
