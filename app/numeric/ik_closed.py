@@ -741,8 +741,9 @@ def _kernel_agrees(s: SphericalWrist | ParallelAxes, kernel: GeneralPosition, ta
         ours = _kernel_rows(kernel, T)
         if ours is None:
             continue  # a target near a degenerate set, where the float solver answers
-        roots = _SOLVERS[type(s)][0](s, T)[0]  # those that reach T: a wrist's nearest root where θ5 has none does not
-        theirs = np.array([v for v in roots if np.abs(chain_pose(s.chain, v) - T).max() < 1e-9 * (1.0 + s.chain.length)]).reshape(-1, 6) - s.chain.v0
+        roots = _SOLVERS[type(s)][0](s, T)[0]  # those that reach T (as _closed_form_solutions keeps them)
+        accept = ACCEPT * max(1.0, s.chain.length)
+        theirs = np.array([v for v in roots if np.abs(chain_pose(s.chain, v) - T).max() < accept]).reshape(-1, 6) - s.chain.v0
         Q = np.array([row[0] for row in ours])
         if len(theirs) != len(Q):
             return False
@@ -753,32 +754,39 @@ def _kernel_agrees(s: SphericalWrist | ParallelAxes, kernel: GeneralPosition, ta
 
 
 def _kernel_rows(kernel: GeneralPosition, T: np.ndarray) -> list[tuple[list[float], list[float]]] | None:
-    """(q, the shoulder's and the arm's side values, size², flip, |Δp|² + |Δφ|²) of each existing solution of T by the
-    compiled solver (:class:`app.numeric.ik_compiled.GeneralPosition`), or None: some margin is not positive."""
+    """(q, then the shoulder's and the arm's side values, size², flip, |Δp|² + |Δφ|²) of each solution of T by the
+    compiled solver (:class:`app.numeric.ik_compiled.GeneralPosition`), or None: a test that is not a reach test is
+    not positive, or no branch has a solution (the float solver then says why)."""
     out = np.empty(kernel.size)
     kernel.function.unsafe_real(np.ascontiguousarray(T[:3].ravel()), out)  # unchecked: the sizes are the kernel's own
-    values = out.tolist()
-    m, width, gone, first = kernel.margins, kernel.width, kernel.gone, kernel.gone + kernel.checks
-    if not all(margin > 0.0 for margin in values[:m]):  # a NaN margin is not positive either
+    if not (out[:kernel.margins] > 0.0).all():  # a NaN is not positive either
         return None
+    block = out[kernel.margins:].reshape(kernel.solutions, kernel.width)
+    tests = kernel.tests
+    if (block[:, :tests] > 0.0).all():  # every branch in general position (the usual case): no test to read in order
+        return [(row[tests:tests + 6], row[tests + 6:]) for row in block.tolist()]
     rows = []
-    for start in range(m, kernel.size, width):
-        if any(x > 0.0 for x in values[start:start + gone]):
-            continue  # beyond this branch's reach: no such solution
-        if not all(margin > 0.0 for margin in values[start + gone:start + first]):
-            return None
-        rows.append((values[start + first:start + first + 6], values[start + first + 6:start + width]))
-    return rows or None  # none at all: the float solver says why
+    for row in block.tolist():
+        for index, value in enumerate(row[:tests]):
+            if not value > 0.0:
+                if index not in kernel.reach:
+                    return None  # near a degenerate set or a tolerance: the float solver decides
+                break  # beyond this branch's reach: no such solution
+        else:
+            rows.append((row[tests:tests + 6], row[tests + 6:]))
+    return rows or None
 
 
 def compiled_solutions(arm: NumericRobot, structure: Any, T: np.ndarray) -> list[IKSolution] | None:
     """The solutions of T (from :func:`check_pose`) by the structure's compiled solver of targets in general position,
     or None: no such solver (``general_position`` of :class:`SphericalWrist` and :class:`ParallelAxes`; joint limits that
-    leave :func:`_to_joints` a choice), or T near a degenerate set (a margin not positive), where :func:`float_solutions`
-    decides.
+    leave :func:`_to_joints` a choice), or T near a degenerate set or a tolerance (a test not positive), where
+    :func:`float_solutions` decides.
 
-    In general position every equation's two roots differ by at least 2 acos(1 − 1e-10) ≈ 3e-5 rad, far more than
-    SAME, so no two of the solutions are one and none needs merging."""
+    Where every test passes, each equation's two roots differ by more than 2 acos(1 − 2e-10) ≈ 4e-5 rad (the boom's
+    by more than 2e-7), more than SAME, so no two of the solutions are one and none needs merging; no joint is within
+    1e-9 of ±π, so q is :func:`_to_joints`'s representative; no side value is within 2e-12 of 0, so no name is
+    "singular"."""
     limits = _entry(arm).limits
     if not isinstance(structure, (SphericalWrist, ParallelAxes)) or not limits.simple or arm.task_rows != _ALL_ROWS:
         return None
@@ -789,23 +797,16 @@ def compiled_solutions(arm: NumericRobot, structure: Any, T: np.ndarray) -> list
     if rows is None:
         return None
     accept = ACCEPT * max(1.0, structure.chain.length)
-    key = "boom" if isinstance(structure, SphericalWrist) and structure.plan.boom_axis is not None else "elbow"
-    ties = limits.ties.tolist() if limits.any_ties else None
+    key, names = ("boom", ("forward", "reversed")) if isinstance(structure, SphericalWrist) and structure.plan.boom_axis is not None else ("elbow", ("up", "down"))
     low, high = limits.low.tolist(), limits.high.tolist()
     solutions = []
-    for q, (shoulder, side, size2, flip, both) in rows:
+    for q, (shoulder, side, _, flip, both) in rows:
         residual = math.sqrt(both)
         if not residual <= accept:
             return None  # never expected: the float solver decides
-        if key == "boom":
-            arm_side = _side(side, "forward", "reversed")
-        else:
-            arm_side = "singular" if size2 < 1e-24 else _side(side / size2, "up", "down")
-        if ties is not None:  # π and −π: the tie goes to −π (:class:`Limits`)
-            q = [-math.pi if tie and x == math.pi else x for x, tie in zip(q, ties)]
-        within = all(lo <= x <= hi for x, lo, hi in zip(q, low, high))
-        branch = {"shoulder": _side(shoulder, "right", "left"), key: arm_side, "wrist": _side(flip, "flip", "noflip")}
-        solutions.append(IKSolution(tuple(q), branch, within, residual))
+        branch = {"shoulder": "right" if shoulder > 0.0 else "left", key: names[0] if side > 0.0 else names[1],
+                  "wrist": "flip" if flip > 0.0 else "noflip"}  # every side value is far from 0 and size² > 0 (the tests)
+        solutions.append(IKSolution(tuple(q), branch, all(lo <= x <= hi for x, lo, hi in zip(q, low, high)), residual))
     return solutions
 
 

@@ -1,4 +1,4 @@
-"""A spherical wrist's eight inverse-kinematics solutions of a target in general position, as machine code.
+"""Every inverse-kinematics solution of a target in general position, as machine code (a spherical wrist; the UR family).
 
 :mod:`app.numeric.ik_closed` solves a target in plain floats, branch by branch,
 with its tolerances deciding at each equation whether it has two roots, one or
@@ -23,16 +23,16 @@ answers (and names the degenerate set).
 >>> q = [0.3, -0.4, 0.5, 0.6, 0.7, 0.8]
 >>> out = kernel.function(np.ascontiguousarray(arm.end_pose(q)[:3].ravel()))
 >>> rows = out[kernel.margins:].reshape(kernel.solutions, kernel.width)
->>> first = kernel.gone + kernel.checks                          # gone (none of them), then the checks, then q
->>> bool((out[:kernel.margins] > 0).all() and (rows[:, :kernel.gone] < 0).all() and (rows[:, kernel.gone:first] > 0).all())
+>>> bool((out[:kernel.margins] > 0).all() and (rows[:, :kernel.tests] > 0).all())   # every test: general position
 True
->>> Q = rows[:, first:first + 6]                                  # general position: eight solutions, q among them
+>>> Q = rows[:, kernel.tests:kernel.tests + 6]                   # eight solutions, q among them
 >>> bool(np.abs(Q - q).max(axis=1).min() < 1e-12), float(rows[:, -1].max()) < 1e-24   # and their residuals²
 (True, True)
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -96,66 +96,102 @@ def _pose_check(E: Any, target: list[Any]) -> tuple[Any, Any, Any]:
 
 @dataclass(frozen=True)
 class GeneralPosition:
-    """Eight solutions of a target in general position, as one compiled call of T's top 3 × 4 (row-major).
+    """All solutions of a target in general position, as one compiled call of T's top 3 × 4 (row-major).
 
-    Output: ``margins`` numbers that must all be positive (the first equation has two distinct roots and its axis is not
-    free), then per solution a row of ``width`` numbers:
+    Output: ``margins`` numbers that must all be positive (θ1's equation has two distinct roots and the point it places
+    is not on axis 1), then per solution (branch) a row of ``width`` numbers: ``tests``, then q (its joint values,
+    revolute ones within (−π, π)), then the shoulder's side value, the arm's side value and its size²
+    (:func:`app.numeric.ik_closed.arm_side_value`, :func:`~app.numeric.ik_closed.elbow_side_value`), the wrist flip
+    z5·(z4 × z6), and |Δp|² + |Δφ|² (its residual²).
 
-    * ``gone`` numbers, one positive when the solution does not exist (its planar two-link problem or its wrist's θ5
-      has no root: the target is beyond that branch's reach, as the float solver decides), its other numbers are then
-      NaN;
-    * ``checks`` margins that must be positive otherwise: each later equation has two distinct roots (D ≠ ±1,
-      s5 ≠ 0), no axis is free, and the residual's angle is below 1e-9 rad;
-    * q (joint values, revolute ones in (−π, π]);
-    * the shoulder's side value, the arm's side value and its size² (:func:`app.numeric.ik_closed.arm_side_value`,
-      :func:`~app.numeric.ik_closed.elbow_side_value`), the wrist flip z5·(z4 × z6), and |Δp|² + |Δφ|².
+    The tests are read in order, each positive when it goes the general way: a *reach* test (index in ``reach``) that
+    is not positive means the branch has no solution (its two-link problem or its θ5 has no root, as the float solver
+    decides) and the rest of the row is not read; any other test not positive means the target is too near a degenerate
+    set, a joint's ±π or a tolerance of the float solver, which then answers.  A NaN test is not positive.
     """
 
     function: Any
     margins: int
     solutions: int
-    gone: int
-    checks: int
+    tests: int
+    reach: frozenset[int]
     width: int
     size: int
 
 
-def _general_position(inputs: list[Any], margins: list[Any], rows: list[list[Any]]) -> GeneralPosition:
-    width = len(rows[0])
-    assert all(len(row) == width for row in rows)
-    return GeneralPosition(_compile(inputs, margins + [x for row in rows for x in row]), len(margins), len(rows), _GONE,
-                           width - 11 - _GONE, width, len(margins) + width * len(rows))
+class _Tests:
+    """The tests of one row of :class:`GeneralPosition`, in the order they are read."""
+
+    def __init__(self) -> None:
+        self.values: list[Any] = []
+        self.reach: set[int] = set()
+
+    def general(self, *values: Any) -> _Tests:
+        self.values += values
+        return self
+
+    def reaches(self, value: Any) -> _Tests:
+        self.reach.add(len(self.values))
+        self.values.append(value)
+        return self
+
+    def copy(self) -> _Tests:
+        other = _Tests()
+        other.values, other.reach = list(self.values), set(self.reach)
+        return other
 
 
-_GONE = 2  # per solution: its planar two-link problem, its wrist's θ5
+def _general_position(inputs: list[Any], margins: list[Any], rows: list[tuple[_Tests, list[Any]]]) -> GeneralPosition:
+    tests, reach = len(rows[0][0].values), frozenset(rows[0][0].reach)
+    assert all(len(t.values) == tests and t.reach == reach for t, _ in rows)
+    outputs = margins + [x for t, rest in rows for x in (*t.values, *rest)]
+    width = tests + len(rows[0][1])
+    return GeneralPosition(_compile(inputs, outputs), len(margins), len(rows), tests, reach, width, len(outputs))
 
 
 def _roots(a: Any, b: Any, c: Any) -> tuple[Any, Any, Any, Any]:
     """The two roots atan2(b, a) ± acos(x) of a cos θ + b sin θ = c (:func:`app.numeric.ik_closed.cos_sin_roots`),
-    x = c / √(a² + b²), with the margin 1 − DOUBLE_ROOT − |x| (positive: two distinct roots) and |x| − 1 − 1e-12
-    (positive: no root at all, as the float solver decides)."""
+    x = c / √(a² + b²), with 1 − 2 DOUBLE_ROOT − |x| (positive: two roots, distinct by more than the float solver
+    asks) and 1 + 2e-12 − |x| (positive: not beyond the float solver's "no root", |x| > 1 + 1e-12)."""
     import symengine
 
     from app.numeric.ik_closed import DOUBLE_ROOT
 
     x = c / symengine.sqrt(a * a + b * b)
     phi = symengine.atan2(b, a)
-    return phi + symengine.acos(x), phi - symengine.acos(x), 1 - DOUBLE_ROOT - symengine.Abs(x), symengine.Abs(x) - 1 - 1e-12
+    return phi + symengine.acos(x), phi - symengine.acos(x), 1 - 2 * DOUBLE_ROOT - symengine.Abs(x), 1 + 2e-12 - symengine.Abs(x)
+
+
+def _wrist_reach(rho: float, x: Any, accept: float) -> Any:
+    """Positive unless θ5's equation (range ±ρ) misses its right side by ρ(|x| − 1) > 2 accept: then no θ5 turns the
+    wrist within the residual the float solver accepts of its nearest root (an orientation ρ(|x| − 1) away needs a
+    rotation of at least that much / √2), so that branch has no solution."""
+    import symengine
+
+    return 2 * accept - rho * (symengine.Abs(x) - 1)
 
 
 def _joint_values(chain: JointChain, v: list[Any]) -> list[Any]:
-    """q = v − v_0 (G = I), revolute joints in (−π, π]: atan2(sin q, cos q)."""
+    """q = v − v_0 (G = I), revolute joints in [−π, π]: atan2(sin q, cos q)."""
     import symengine
 
     q = [value - float(offset) for value, offset in zip(v, chain.v0)]
     return [symengine.atan2(symengine.sin(x), symengine.cos(x)) if kind == "R" else x for x, kind in zip(q, chain.kinds)]
 
 
-def _solution(chain: JointChain, v: list[Any], target: list[Any], gone: list[Any], checks: list[Any], names: list[Any]) -> list[Any]:
-    """One solution's row of :class:`GeneralPosition`, its forward kinematics against the target added."""
+def _solution(chain: JointChain, v: list[Any], target: list[Any], tests: _Tests, names: list[Any]) -> tuple[_Tests, list[Any]]:
+    """One solution's row of :class:`GeneralPosition`: its names' tests (|·| > 2e-12: the float solver's "singular" is
+    below 1e-12), its residual's angle below 5e-10 rad (Δφ to first order), its revolute joints within 1e-9 of ±π
+    (where the float solver's remainder and atan2 may pick different ends), with its forward kinematics."""
+    import symengine
+
+    shoulder, side, size2, flip = names
     trace, w2, both = _pose_check(chain_product(chain, v, 6), target)
-    assert len(gone) == _GONE
-    return [*gone, *checks, 1e-18 - w2, trace - 1, *_joint_values(chain, v), *names, both]  # θ < 1e-9: Δφ to first order
+    q = _joint_values(chain, v)
+    tests = tests.copy().general(symengine.Abs(shoulder) - 2e-12, symengine.Abs(side) - 2e-12 * size2, size2 - 4e-24,
+                                 symengine.Abs(flip) - 2e-12, 0.25e-18 - w2, trace - 1)
+    tests.general(*(math.pi - 1e-9 - symengine.Abs(x) for x, kind in zip(q, chain.kinds) if kind == "R"))
+    return tests, [*q, *names, both]
 
 
 def spherical_wrist_kernel(s: Any) -> GeneralPosition:
@@ -165,46 +201,53 @@ def spherical_wrist_kernel(s: Any) -> GeneralPosition:
     The float solver's formulas (:func:`~app.numeric.ik_closed.shoulder_equation`,
     :func:`~app.numeric.ik_closed.shoulder_turn`, ``TwoLink.u_xy``, :func:`~app.numeric.ik_closed.arm_side_value`,
     :func:`~app.numeric.ik_closed.wrist_root`) on symengine expressions, the roots by :func:`_roots` (the boom's:
-    (−b ± √(b² − 4a(c − r²))) / 2a).  Each margin is a comparison the float solver makes with its tolerance.
+    (−b ± √(b² − 4a(c − r²))) / 2a).  Each test is a comparison the float solver makes with a tolerance, with twice its
+    margin.
     """
     import symengine
 
     from app.numeric import ik_closed as ik
 
     plan, chain, pair = s.plan, s.chain, s.pair
-    tol = plan.tolerance
+    tol, accept = plan.tolerance, ik.ACCEPT * max(1.0, chain.length)
     t = list(symengine.symbols("t0:12"))
     R = symengine.DenseMatrix(3, 3, [*t[0:3], *t[4:7], *t[8:11]])
     _, p, (a1, b1, c1) = ik.shoulder_equation([t[0:4], t[4:8], t[8:12]], plan.centre_in_tool, plan.base, plan.axis2, s.height)
     *t1_roots, margin, _ = _roots(a1, b1, c1)
-    margins = [a1 ** 2 + b1 ** 2 - tol ** 2, margin]  # not free, two roots (none: every solution is NaN, the float solver says so)
+    margins = [a1 ** 2 + b1 ** 2 - (2 * tol) ** 2, margin]  # not free, two roots (none: the float solver says unreachable)
     C6 = _constant(chain.constants[6])[:3, :3].T
     wa, wb, wc = plan.wrist.abc
-    rows: list[list[Any]] = []
+    rho5 = math.hypot(wa, wb)
+    rows = []
     for t1 in t1_roots:
         side1, p1 = ik.shoulder_turn(plan, symengine.cos(t1), symengine.sin(t1), p)
         r2 = p1[0] ** 2 + p1[1] ** 2
-        if pair.prismatic:
+        if pair.prismatic:  # two roots more than 2e-7 max(1, |b|) / a ≥ 2e-7 apart (a ≤ 1): never merged
             qa, qb, qc = pair.coefficients
             disc = qb * qb - 4 * qa * (qc - r2)
             root = symengine.sqrt(disc)
             arm_roots = [(-qb + root) / (2 * qa), (-qb - root) / (2 * qa)]
-            margin, gone = disc - (1e-7 * max(1.0, abs(qb))) ** 2, -disc - tol * (1 + r2)  # gone: a little surer than the float solver
+            elbow = _Tests().reaches(disc + tol * (1 + r2)).general(disc - (2e-7 * max(1.0, abs(qb))) ** 2)
         else:
             K, A, B = pair.coefficients
-            *arm_roots, margin, gone = _roots(A, B, r2 - K)
+            *arm_roots, margin, reach = _roots(A, B, r2 - K)
+            elbow = _Tests().reaches(reach).general(margin)
         for v3 in arm_roots:
             ux, uy = pair.u_xy(v3, symengine)
             t2 = symengine.atan2(p1[1], p1[0]) - symengine.atan2(uy, ux)
             side2, size2 = ik.arm_side_value(plan, t2, p1, symengine)
+            if pair.prismatic:
+                size2 = symengine.Integer(1)
             K3 = chain_product(chain, [t1, t2, v3], 3)[:3, :3]
             M = K3.T * R * C6
             M = [M[i, j] for i in range(3) for j in range(3)]
-            *t5_roots, margin5, gone5 = _roots(wa, wb, M[8] - wc)
+            x5 = (M[8] - wc) / rho5
+            *t5_roots, margin5, _ = _roots(wa, wb, M[8] - wc)
+            arm = elbow.copy().general(ux ** 2 + uy ** 2 - (2 * tol) ** 2).reaches(_wrist_reach(rho5, x5, accept)).general(margin5)
             for t5 in t5_roots:
                 vx, vy, flip, t4, t6 = ik.wrist_root(M, plan.wrist, t5, symengine)
-                checks = [margin, ux ** 2 + uy ** 2 - tol ** 2, margin5, vx ** 2 + vy ** 2 - ik.ALIGNED ** 2]
-                rows.append(_solution(chain, [t1, t2, v3, t4, t5, t6], t, [gone, gone5], checks, [side1, side2, size2, flip]))
+                tests = arm.copy().general(vx ** 2 + vy ** 2 - (2 * ik.ALIGNED) ** 2)
+                rows.append(_solution(chain, [t1, t2, v3, t4, t5, t6], t, tests, [side1, side2, size2, flip]))
     return _general_position(t, margins, rows)
 
 
@@ -224,27 +267,30 @@ def parallel_axes_kernel(s: Any) -> GeneralPosition:
     from app.numeric import ik_closed as ik
 
     plan, chain, pair = s.plan, s.chain, s.pair
-    tol = plan.tolerance
+    tol, accept = plan.tolerance, ik.ACCEPT * max(1.0, chain.length)
     t = list(symengine.symbols("t0:12"))
     rows_of_T = [t[0:4], t[4:8], t[8:12]]
     R = symengine.DenseMatrix(3, 3, [*t[0:3], *t[4:7], *t[8:11]])
     point, _, (a1, b1, c1) = ik.shoulder_equation(rows_of_T, plan.point_in_tool, plan.base, plan.axis2, plan.height)
     tool = ik.tool_in_base(plan, rows_of_T)
     *t1_roots, margin, _ = _roots(a1, b1, c1)
-    margins = [a1 ** 2 + b1 ** 2 - tol ** 2, margin]
+    margins = [a1 ** 2 + b1 ** 2 - (2 * tol) ** 2, margin]
     A5, B5, _ = plan.wrist
+    rho5 = math.hypot(A5, B5)
     K, A, B = pair.coefficients
-    rows: list[list[Any]] = []
+    rows = []
     for t1 in t1_roots:
         c1, s1 = symengine.cos(t1), symengine.sin(t1)
         wrist_c, (a2x, a2y) = ik.axis2_seen(plan, rows_of_T, tool, c1, s1)
-        *t5_roots, margin5, gone5 = _roots(A5, B5, wrist_c)
+        *t5_roots, margin5, _ = _roots(A5, B5, wrist_c)
+        wrist = _Tests().reaches(_wrist_reach(rho5, wrist_c / rho5, accept)).general(margin5, a2x ** 2 + a2y ** 2 - (2 * ik.ALIGNED) ** 2)
         for t5 in t5_roots:
             c5, s5 = symengine.cos(t5), symengine.sin(t5)
             mx, my = ik.axis2_before_joint6(plan, c5, s5)
             t6 = symengine.atan2(my, mx) - symengine.atan2(a2y, a2x)
             p4 = ik.axis4_point(plan, tool, c1, s1, c5, s5, t6, symengine)
-            *t3_roots, margin3, gone = _roots(A, B, p4[0] ** 2 + p4[1] ** 2 - K)
+            *t3_roots, margin3, reach3 = _roots(A, B, p4[0] ** 2 + p4[1] ** 2 - K)
+            elbow = wrist.copy().general(mx ** 2 + my ** 2 - (2 * ik.ALIGNED) ** 2).reaches(reach3).general(margin3)
             for t3 in t3_roots:
                 ux, uy = pair.u_xy(t3, symengine)
                 t2 = symengine.atan2(p4[1], p4[0]) - symengine.atan2(uy, ux)
@@ -256,6 +302,6 @@ def parallel_axes_kernel(s: Any) -> GeneralPosition:
                 o, z = [[F[k, 3] for k in range(3)] for F in frames], [[F[k, 2] for k in range(3)] for F in frames]
                 names = [ik.triple(z[0], z[1], [point[k] - o[0][k] for k in range(3)]), *ik.elbow_side_value(o[1], z[1], o[2], o[3], z[0]),
                          ik.triple(z[3], z[5], z[4])]
-                checks = [margin5, a2x ** 2 + a2y ** 2 - ik.ALIGNED ** 2, mx ** 2 + my ** 2 - ik.ALIGNED ** 2, margin3, ux ** 2 + uy ** 2 - tol ** 2]
-                rows.append(_solution(chain, v, t, [gone, gone5], checks, names))
+                tests = elbow.copy().general(ux ** 2 + uy ** 2 - (2 * tol) ** 2)
+                rows.append(_solution(chain, v, t, tests, names))
     return _general_position(t, margins, rows)

@@ -29,13 +29,13 @@ def by_branch(solutions):
 def assert_same_answer(arm: NumericRobot, ref: Reference, compiled, T):
     """The compiled solutions reach T (by the DH product), and the float solver gives the same ones, names and flags."""
     floats, notes = float_solutions(arm, structure_of(arm), T)
-    assert notes == {}
+    assert notes == {}, notes
     assert len(compiled) == len(floats)
     lower, upper = np.array(arm.limits).T
     for ours, theirs in zip(by_branch(compiled), by_branch(floats)):
         assert np.abs(ref.frames(ours.q)[-1] - T).max() < 1e-9
         assert ours.residual < 1e-9 and theirs.residual < 1e-9
-        assert distance(arm, ours.q, theirs.q) < 1e-9, (ours, theirs)
+        assert np.abs(np.subtract(ours.q, theirs.q)).max() < 1e-9, (ours, theirs)  # the same representatives, not only modulo 2π
         assert ours.branch == theirs.branch and ours.degenerate == ()
         q = np.array(ours.q)
         assert ours.within_limits == theirs.within_limits == bool(np.all(q >= lower - 1e-12) and np.all(q <= upper + 1e-12))
@@ -112,8 +112,75 @@ def test_a_model_is_compiled_only_after_its_warm_up_and_answers_the_same_before_
         compiled = "general_position" in vars(structure_of(arm))
         assert compiled == (target >= WARM_UP), target
     for T, result in answers:
-        again = inverse_kinematics(arm, T)  # by the compiled solver where the target is in general position
+        assert compiled_solutions(arm, structure_of(arm), check_pose(T)) is not None
+        again = inverse_kinematics(arm, T)  # by the compiled solver
         assert [s.branch for s in again.solutions] == [s.branch for s in result.solutions]
         assert max(distance(arm, a.q, b.q) for a, b in zip(again.solutions, result.solutions)) < 1e-9
         for solution in again.solutions:
             assert np.abs(ref.frames(solution.q)[-1] - T).max() < 1e-9
+
+
+def rotated(T, axis, angle):
+    """T turned by ``angle`` about ``axis`` (in the tool frame), by Rodrigues' formula."""
+    u = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0.0, -u[2], u[1]], [u[2], 0.0, -u[0]], [-u[1], u[0], 0.0]])
+    turn = np.eye(4)
+    turn[:3, :3] = np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * K @ K
+    return T @ turn
+
+
+def assert_compiled_or_declined(arm: NumericRobot, ref: Reference, T) -> bool:
+    """Whenever the compiled solver answers, its answer is the float solver's; returns whether it answered."""
+    T = check_pose(T)
+    compiled = compiled_solutions(arm, structure_of(arm), T)
+    if compiled is not None:
+        assert_same_answer(arm, ref, compiled, T)
+    return compiled is not None
+
+
+NEAR = [0.0, 1e-13, 1e-11, 1e-9, 1e-7, 1e-5, 1e-3]  # offsets from a degenerate value, down to below the tolerances
+
+
+@pytest.mark.parametrize("name", SIX_AXIS + ["ur5e", "ur20"])
+def test_near_s5_zero_a_stretched_elbow_or_a_joint_at_pi_the_compiled_answer_is_the_float_solvers_or_none(name):
+    arm, ref, _ = arm_of(name)
+    rng = np.random.default_rng(sum(map(ord, name)) + 2)
+    elbow = 2 if name != "stanford" else None  # the stretched elbow: q3 = 0 for these tables (the Stanford arm has a boom)
+    answered = 0
+    for _ in range(6):
+        base = random_configuration(arm, ref, rng)
+        for offset in NEAR:
+            for joint, value in [(4, 0.0), (4, np.pi), (4, -np.pi), (3, np.pi), (0, -np.pi), (elbow, 0.0)]:
+                if joint is None:
+                    continue
+                q = base.copy()
+                q[joint] = value + offset * rng.choice([-1.0, 1.0])
+                answered += assert_compiled_or_declined(arm, ref, ref.frames(q)[-1])
+    assert answered > 0
+
+
+def test_the_ur5e_at_s5_pi_keeps_every_solution_the_float_solver_finds():
+    arm, ref, _ = arm_of("ur5e")
+    T = ref.frames(np.array([1.6007, -1.2312, -0.0902, -0.7864, np.pi, 0.3578]))[-1]
+    assert compiled_solutions(arm, structure_of(arm), check_pose(T)) is None  # θ6 is free: the float solver names it
+    assert any(s.branch["wrist"] == "singular" for s in inverse_kinematics(arm, T).solutions)
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_a_wrist_that_cannot_reach_every_orientation_gets_the_float_solvers_answer_at_its_edge(convention):
+    """Random twists: M33 = fᵀ R_z(θ5) g spans only c ± ρ, so targets just past the edge have a wrist branch without
+    a root; the float solver keeps its nearest root while the residual is acceptable, and so must the compiled one."""
+    rng = np.random.default_rng(8 if convention == "standard" else 88)
+    answered = 0
+    for _ in range(4):
+        robot = load_robot(random_wrist_arm(rng, convention))
+        arm, ref = NumericRobot.from_robot(robot), Reference(robot)
+        s = structure_of(arm)
+        a, b, _ = s.plan.wrist.abc
+        for edge in (np.arctan2(b, a), np.arctan2(b, a) + np.pi):  # θ5 where M33 is at an end of its range
+            q = random_configuration(arm, ref, rng)
+            q[4] = edge - s.chain.v0[4]
+            T = ref.frames(q)[-1]
+            for angle in (0.0, 1e-9, 3e-8, 1e-7, 1e-6, 1e-4):
+                answered += assert_compiled_or_declined(arm, ref, rotated(T, rng.normal(size=3), angle))
+    assert answered > 0
