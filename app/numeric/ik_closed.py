@@ -614,7 +614,7 @@ def _wrist_angles(M: list[float], terms: WristTerms) -> tuple[list[tuple[float, 
     """:func:`wrist_angles` with M row-major in a list and the wrist's constants precomputed; also z5·(z4 × z6) per root.
 
     Seen from the frame R_0^3 C_3 R_z(θ4): z4 = k, z5 = R4 k and z6 = R4 R_z(θ5) g = v, so that
-    z5·(z4 × z6) = (R4 k)·(−v_y, v_x, 0), the wrist flip of :func:`_wrist_arm_branch`.
+    z5·(z4 × z6) = (R4 k)·(−v_y, v_x, 0), the wrist flip of :func:`_solve_spherical_wrist`'s names.
     """
     a, b, c = terms.abc
     m33 = M[8]
@@ -681,7 +681,11 @@ def shoulder_turn(plan: WristPlan, c1: Any, s1: Any, p: tuple[Any, Any, Any]) ->
 def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     """Decoupling in plain floats (per target only a handful of numbers), the wrist's M for every arm solution in one batch.
 
-    The branch names (:func:`_wrist_arm_branch`) follow from the same numbers, each seen from a convenient frame.
+    The branch names follow from the same numbers, each seen from a convenient frame, with z_i the axis of joint i and
+    o_i a point on it: shoulder "right" when (z1 × z2)·(o_c − o1) > 0, else "left"; elbow "up" when the elbow (axis 3)
+    lies on the +z1 side of the shoulder–wrist-centre line in the plane ⟂ z2 (a boom: "forward" when
+    (o_c − o3)·z3 > 0); wrist "flip" when z5·(z4 × z6) > 0; "singular" within 1e-12 of 0.  For the PUMA 560 these are
+    the l/r, u/d, n/f configurations of Robotics Toolbox's ``ikine_a`` (tests/numeric/test_ik_closed.py).
     """
     plan = s.plan
     tol = plan.tolerance
@@ -811,7 +815,7 @@ def compiled_solutions(arm: NumericRobot, structure: Any, T: np.ndarray) -> list
 
 
 def _arm_side(plan: WristPlan, t2: float, p1: tuple[float, float, float]) -> str:
-    """The elbow (or boom) name of :func:`_wrist_arm_branch` (:func:`arm_side_value`)."""
+    """The elbow (or boom) name of :func:`_solve_spherical_wrist` (:func:`arm_side_value`)."""
     value, size2 = arm_side_value(plan, t2, p1)
     if plan.boom_axis is not None:
         return _side(value, "forward", "reversed")
@@ -864,27 +868,6 @@ def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _axes(frames: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
     """o_i, z_i of joint i (1-based) for every solution: the origin and z of the frame just before Z_i."""
     return frames[:, i - 1, :3, 3], frames[:, i - 1, :3, 2]
-
-
-def _wrist_arm_branches(s: SphericalWrist, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
-    """The branch names, from the geometry of each solution, with z_i the axis of joint i and o_i a point on it.
-
-    shoulder "right" when (z1 × z2)·(o_c − o1) > 0, else "left"; elbow "up"
-    when the elbow (axis 3) lies on the +z1 side of the shoulder–wrist-centre
-    line in the plane ⟂ z2 (a boom: "forward" when (o_c − o3)·z3 > 0); wrist
-    "flip" when z5·(z4 × z6) > 0.  For the PUMA 560 these are the l/r, u/d,
-    n/f configurations of Robotics Toolbox's ``ikine_a`` (tests/numeric/test_ik_closed.py).
-    ``frames`` are :func:`batch_axis_frames` of the solutions.
-    """
-    (o1, z1), (o2, z2), (o3, z3) = (_axes(frames, i) for i in (1, 2, 3))
-    z4, z5, z6 = (_axes(frames, i)[1] for i in (4, 5, 6))
-    shoulder = _sides(_triples(z1, z2, centre - o1), "right", "left")
-    if s.chain.kinds[2] == "P":
-        key, arm = "boom", _sides(_dots(centre - o3, z3), "forward", "reversed")
-    else:
-        key, arm = "elbow", _elbow_sides(o2, z2, o3, np.broadcast_to(centre, o3.shape), z1)
-    wrist = _sides(_triples(z4, z6, z5), "flip", "noflip")
-    return [{"shoulder": a, key: b, "wrist": c} for a, b, c in zip(shoulder, arm, wrist)]
 
 
 def _elbow_sides(shoulder: np.ndarray, axis: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, up: np.ndarray) -> list[str]:
@@ -1038,7 +1021,8 @@ def _free_theta6(pair: TwoLink, point: Any, tolerance: float) -> float:
 
 
 def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarray) -> list[dict[str, str]]:
-    """As :func:`_wrist_arm_branches`, with axis 6's wrist point for the shoulder and axis 4's point for the elbow."""
+    """The names of :func:`_solve_spherical_wrist` from the frames of each solution (:func:`batch_axis_frames`), with
+    axis 6's wrist point for the shoulder and axis 4's point for the elbow."""
     (o1, z1), (o2, z2), (o3, _), (o4, z4) = (_axes(frames, i) for i in (1, 2, 3, 4))
     z5, z6 = _axes(frames, 5)[1], _axes(frames, 6)[1]
     shoulder = _sides(_triples(z1, z2, point - o1), "right", "left")
@@ -1266,11 +1250,13 @@ def _duplicates(Q: np.ndarray, shiftable: np.ndarray | None) -> list[list[bool]]
     return (joint_distances(Q, shiftable) < SAME).tolist()
 
 
-_SOLVERS: dict[type, tuple[Any, Any]] = {
-    SphericalWrist: (_solve_spherical_wrist, _wrist_arm_branches),
+_SOLVERS: dict[type, tuple[Any, Any]] = {  # (the float solver, the namer of the solutions' frames when it gives no names)
+    SphericalWrist: (_solve_spherical_wrist, None),
     ParallelAxes: (_solve_parallel_axes, _parallel_axes_branches),
     Planar: (_solve_planar, _planar_branches),
 }
+
+
 @dataclass
 class _Entry:
     """What a compiled model's inverse kinematics needs, built once per model."""
@@ -1286,6 +1272,7 @@ _STRUCTURES: dict[int, _Entry] = {}
 
 
 def _entry(arm: NumericRobot) -> _Entry:
+    """The :class:`_Entry` of the robot's compiled model (found by identity, dropped with the model)."""
     model = arm.compiled
     entry = _STRUCTURES.get(id(model))
     if entry is not None and entry.model() is model:
