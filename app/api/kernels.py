@@ -14,17 +14,23 @@ thread it runs in.  The builder then, on the event loop and one robot at a time:
 
 A robot whose kernel cannot be built keeps the direct path (logged, not retried); a build refused because
 the workers were busy (503) is asked for again by a later evaluate.
+
+The same builder compiles the inverse-kinematics solver of general position a compiled model asks for
+(:func:`app.numeric.ik_closed.listen`, after its first targets): in a worker, since LLVM holds the GIL for
+most of its 0.15–0.6 s, then handed to the model (the float solver answers meanwhile).
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
+from collections.abc import Callable
+from typing import Any
 
 from app.api.problems import ProblemError
 from app.api.workers import Workers
 from app.model.robot import Robot
-from app.numeric import kernels
+from app.numeric import ik_closed, kernels
 
 log = logging.getLogger("dhlab.kernels")
 BUILD_TIMEOUT = 120.0  # seconds for reading back, CSE, LLVM and the check in a worker (PUMA 560: 4-7 s loaded)
@@ -38,7 +44,7 @@ class KernelBuilder:
     def __init__(self, workers: Workers):
         self.workers = workers
         self._loop: asyncio.AbstractEventLoop | None = None
-        self._queue: asyncio.Queue[tuple[Robot, str]] | None = None
+        self._queue: asyncio.Queue[tuple[Any, tuple]] | None = None  # (the build coroutine, its arguments)
         self._task: asyncio.Task | None = None
         self.built: dict[str, str] = {}  # spec key -> "compiled" | the reason it was not (for tests, benchmarks)
 
@@ -47,9 +53,11 @@ class KernelBuilder:
         self._queue = asyncio.Queue()
         self._task = asyncio.ensure_future(self._run())
         kernels.listen(self.request)
+        ik_closed.listen(self.request_ik_solver)
 
     async def stop(self) -> None:
         kernels.unlisten(self.request)
+        ik_closed.unlisten(self.request_ik_solver)
         if self._task is not None:
             self._task.cancel()
             try:
@@ -68,18 +76,45 @@ class KernelBuilder:
             kernels.forget(key)  # not queued: a later evaluate of this robot asks again
             return
         try:
-            loop.call_soon_threadsafe(self._queue.put_nowait, (robot, key))
+            loop.call_soon_threadsafe(self._queue.put_nowait, (self.build, (robot, key)))
         except RuntimeError:  # the loop closed meanwhile
             kernels.forget(key)
 
+    def request_ik_solver(self, structure: Any, install: Callable[..., None]) -> None:
+        """Ask for the compiled IK solver of ``structure`` (any thread; :func:`app.numeric.ik_closed.listen`)."""
+        loop = self._loop
+        if loop is None or loop.is_closed() or self._queue.qsize() >= MAX_WAITING:
+            install(None, True)  # not queued: a later target of that model asks again
+            return
+        try:
+            loop.call_soon_threadsafe(self._queue.put_nowait, (self.build_ik_solver, (structure, install)))
+        except RuntimeError:  # the loop closed meanwhile
+            install(None, True)
+
     async def _run(self) -> None:
         while True:
-            robot, key = await self._queue.get()
+            build, args = await self._queue.get()
             try:
-                await self.build(robot, key)
+                await build(*args)
             except asyncio.CancelledError:
-                kernels.forget(key)
+                if build == self.build:
+                    kernels.forget(args[1])
                 raise
+
+    async def build_ik_solver(self, structure: Any, install: Callable[..., None]) -> None:
+        """Compile the IK solver in a worker and hand it over; busy workers (503): a later target asks again."""
+        try:
+            solver = await self.workers.run_background("ik-solver", ik_closed.compiled_solver, (structure,), BUILD_TIMEOUT,
+                                                       label="compiling the inverse-kinematics solver")
+        except ProblemError as error:
+            install(None, error.status == 503)
+            log.info("no compiled IK solver (the float solver answers): %s", error.detail)
+            return
+        except Exception:  # noqa: BLE001 - best effort: the float solver keeps answering
+            install(None, False)
+            log.exception("compiling an IK solver failed")
+            return
+        install(solver, False)
 
     async def build(self, robot: Robot, key: str) -> None:
         """Read the cached derivations, compile in a worker, install; without them, ask again later."""

@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 import weakref
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -79,8 +79,8 @@ ACCEPT = 1e-7  # a closed-form root whose residual is above this × L is not a s
 MAX_REACH = 1e6  # m: a target position beyond it is an input mistake, not a pose
 NUMERIC_SEEDS = 16  # starting points of the numeric fallback
 NUMERIC_ITERATIONS = 40
-WARM_UP = 8  # targets of one compiled model the float solver answers before its compiled solver is built (0.1–0.2 s):
-# a model asked once (a parameter slider's every value is a model) never pays for it
+WARM_UP = 8  # targets of one compiled model the float solver answers before its compiled solver is asked for (0.15–0.6 s
+# of compiling): a model asked once (a parameter slider's every value is a model) never costs one
 
 # The degenerate cases, by the formula that degenerates (each note of IKResult.degenerate is one of them):
 SHOULDER = "shoulder"  # θ1's equation A cos θ1 + B sin θ1 = C: a double root (the shoulder branches meet) or θ1 free
@@ -383,12 +383,6 @@ class SphericalWrist:
             tuple(C[2][:3, 3].tolist()), None if self.chain.kinds[2] == "R" else tuple(C[2][:3, 2].tolist()),
             (float(C[1][2, 0]), float(C[1][2, 1])))
 
-    @cached_property
-    def general_position(self) -> GeneralPosition | None:
-        """The compiled solver of targets in general position (:func:`_compiled_solver` of
-        :func:`app.numeric.ik_compiled.spherical_wrist_kernel`)."""
-        return _compiled_solver(self, spherical_wrist_kernel)
-
 
 @dataclass(frozen=True)
 class WristPlan:
@@ -439,12 +433,6 @@ class ParallelAxes:
     height: float  # h + n·t_1 for c
     parallel_sign: float  # σ: axis 4 = σ · axis 2
     description: str
-
-    @cached_property
-    def general_position(self) -> GeneralPosition | None:
-        """The compiled solver of targets in general position (:func:`_compiled_solver` of
-        :func:`app.numeric.ik_compiled.parallel_axes_kernel`)."""
-        return _compiled_solver(self, parallel_axes_kernel)
 
     @cached_property
     def plan(self) -> ParallelPlan:
@@ -728,13 +716,51 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
     return found, names, np.array(centre), notes, on
 
 
-def _compiled_solver(structure: SphericalWrist | ParallelAxes, build: Any) -> GeneralPosition | None:
-    """``build(structure)``, or None: joints coupled (G ≠ I, where the kernel's q = v − v_0 does not hold), or a kernel
-    that disagrees with the float solver (a guard, never expected)."""
-    if not np.array_equal(structure.chain.G_inverse, np.eye(6)):
+def compiled_solver(structure: Any) -> GeneralPosition | None:
+    """The compiled solver of targets in general position of a closed-form structure
+    (:func:`app.numeric.ik_compiled.spherical_wrist_kernel`, :func:`~app.numeric.ik_compiled.parallel_axes_kernel`),
+    or None: a planar arm, joints coupled (G ≠ I, where the kernel's q = v − v_0 does not hold), or a kernel that
+    disagrees with the float solver (a guard, never expected).  0.15–0.6 s, most of it holding the GIL in LLVM:
+    the server runs it in a worker process (:func:`listen`).
+    """
+    build = {SphericalWrist: spherical_wrist_kernel, ParallelAxes: parallel_axes_kernel}.get(type(structure))
+    if build is None or not np.array_equal(structure.chain.G_inverse, np.eye(6)):
         return None
     kernel = build(structure)
     return kernel if _kernel_agrees(structure, kernel) else None
+
+
+_builder: Any = None  # the server's: builds compiled_solver(structure) elsewhere, then calls install(kernel, retry)
+
+
+def listen(builder: Any) -> None:
+    """Register ``builder(structure, install)``, called (from any thread, once per compiled model) when a model has been
+    asked more than WARM_UP targets; it builds :func:`compiled_solver` of ``structure`` out of this process and calls
+    ``install(kernel, retry)`` with the result (None: none; ``retry``: ask again later).  Without one the solver is built
+    in the thread that asks (the CLI, scripts, tests)."""
+    global _builder
+    _builder = builder
+
+
+def unlisten(builder: Any) -> None:
+    """Remove ``builder`` if it is the registered one."""
+    if _builder == builder:
+        listen(None)
+
+
+def _request_solver(entry: _Entry) -> None:
+    entry.requested = True
+    builder = _builder
+    if builder is None:
+        _install(entry, compiled_solver(entry.structure))
+    else:
+        builder(entry.structure, partial(_install, entry))
+
+
+def _install(entry: _Entry, kernel: GeneralPosition | None, retry: bool = False) -> None:
+    entry.kernel = kernel
+    if kernel is None and retry:
+        entry.requested = False  # the workers were busy or stopping: a later target asks again
 
 
 def _kernel_agrees(s: SphericalWrist | ParallelAxes, kernel: GeneralPosition, targets: int = 6) -> bool:
@@ -781,21 +807,17 @@ def _kernel_rows(kernel: GeneralPosition, T: np.ndarray) -> list[tuple[list[floa
     return rows or None
 
 
-def compiled_solutions(arm: NumericRobot, structure: Any, T: np.ndarray) -> list[IKSolution] | None:
-    """The solutions of T (from :func:`check_pose`) by the structure's compiled solver of targets in general position,
-    or None: no such solver (``general_position`` of :class:`SphericalWrist` and :class:`ParallelAxes`; joint limits that
-    leave :func:`_to_joints` a choice), or T near a degenerate set or a tolerance (a test not positive), where
-    :func:`float_solutions` decides.
+def compiled_solutions(arm: NumericRobot, structure: Any, kernel: GeneralPosition, T: np.ndarray) -> list[IKSolution] | None:
+    """The solutions of T (from :func:`check_pose`) by the structure's compiled solver of targets in general position
+    (:func:`compiled_solver`), or None: joint limits that leave :func:`_to_joints` a choice, or T near a degenerate set
+    or a tolerance (a test not positive), where :func:`float_solutions` decides.
 
     Where every test passes, each equation's two roots differ by more than 2 acos(1 − 2e-10) ≈ 4e-5 rad (the boom's
     by more than 2e-7), more than SAME, so no two of the solutions are one and none needs merging; no joint is within
     1e-9 of ±π, so q is :func:`_to_joints`'s representative; no side value is within 2e-12 of 0, so no name is
     "singular"."""
     limits = _entry(arm).limits
-    if not isinstance(structure, (SphericalWrist, ParallelAxes)) or not limits.simple or arm.task_rows != _ALL_ROWS:
-        return None
-    kernel = structure.general_position
-    if kernel is None:
+    if not limits.simple or arm.task_rows != _ALL_ROWS:
         return None
     rows = _kernel_rows(kernel, T)
     if rows is None:
@@ -1265,7 +1287,9 @@ class _Entry:
     structure: SphericalWrist | ParallelAxes | Planar | None
     factors: ChainFactors | None  # the structure's chain factors
     limits: Limits | None
-    targets: int = 0  # targets asked of this model: its compiled solver is built after WARM_UP of them
+    targets: int = 0  # targets asked of this model: its compiled solver is asked for after WARM_UP of them
+    requested: bool = False
+    kernel: GeneralPosition | None = None  # the compiled solver, once built (:func:`_request_solver`)
 
 
 _STRUCTURES: dict[int, _Entry] = {}
@@ -1366,7 +1390,9 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
     entry.targets += 1
-    solutions = compiled_solutions(arm, structure, T) if entry.targets > WARM_UP else None
+    if entry.targets > WARM_UP and not entry.requested:
+        _request_solver(entry)
+    solutions = None if entry.kernel is None else compiled_solutions(arm, structure, entry.kernel, T)
     notes: dict[str, str] = {}
     if solutions is None:
         solutions, notes = float_solutions(arm, structure, T)

@@ -1,5 +1,7 @@
 """The compiled solver of targets in general position (app.numeric.ik_compiled) against the float solver it
-replaces there, and against forward kinematics by the textbook DH product (numeric_support.Reference)."""
+replaces there, and against forward kinematics by the textbook DH product (numeric_support.Reference).
+
+Its build in a worker process, and the switch to it in the server, is tests/api/test_api_ik.py's."""
 
 from __future__ import annotations
 
@@ -10,8 +12,8 @@ import numpy as np
 import pytest
 
 from app.model import load_robot
-from app.numeric import NumericRobot
-from app.numeric.ik_closed import WARM_UP, check_pose, compiled_solutions, float_solutions, inverse_kinematics, structure_of
+from app.numeric import NumericRobot, ik_closed
+from app.numeric.ik_closed import WARM_UP, check_pose, compiled_solutions, compiled_solver, float_solutions, inverse_kinematics, structure_of
 
 try:
     from tests.numeric.numeric_support import Reference
@@ -20,6 +22,18 @@ except ModuleNotFoundError:  # pragma: no cover
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from numeric_support import Reference
     from test_ik_closed import SIX_AXIS, arm_of, distance, random_configuration, random_wrist_arm
+
+
+_solvers: dict[int, object] = {}
+
+
+def solve_compiled(arm: NumericRobot, T):
+    """compiled_solutions of T with the arm's compiled solver (built once per arm here, as a worker builds it)."""
+    if id(arm) not in _solvers:
+        _solvers[id(arm)] = compiled_solver(structure_of(arm))
+    solver = _solvers[id(arm)]
+    assert solver is not None
+    return compiled_solutions(arm, structure_of(arm), solver, T)
 
 
 def by_branch(solutions):
@@ -50,7 +64,7 @@ def test_every_solution_in_general_position_reaches_the_target_and_is_the_float_
     for _ in range(12):
         q = random_configuration(arm, ref, rng, sigma_floor=0.05)
         T = check_pose(ref.frames(q)[-1])
-        compiled = compiled_solutions(arm, structure_of(arm), T)
+        compiled = solve_compiled(arm, T)
         assert compiled is not None
         counts.add(len(compiled))
         assert min(distance(arm, s.q, q) for s in compiled) < 1e-7, "the configuration T came from is a solution"
@@ -68,7 +82,7 @@ def test_any_table_with_a_spherical_wrist_gets_the_float_solvers_answer(conventi
         arm, ref = NumericRobot.from_robot(robot), Reference(robot)
         q = random_configuration(arm, ref, rng)
         T = check_pose(ref.frames(q)[-1])
-        compiled = compiled_solutions(arm, structure_of(arm), T)
+        compiled = solve_compiled(arm, T)
         assert compiled is not None
         counts.append(len(compiled))
         assert_same_answer(arm, ref, compiled, T)
@@ -87,7 +101,7 @@ def test_any_table_with_a_spherical_wrist_gets_the_float_solvers_answer(conventi
 def test_a_target_on_or_next_to_a_degenerate_set_is_left_to_the_float_solver(name, q):
     arm, ref, _ = arm_of(name)
     T = check_pose(ref.frames(np.array(q))[-1])
-    assert compiled_solutions(arm, structure_of(arm), T) is None
+    assert solve_compiled(arm, T) is None
     assert float_solutions(arm, structure_of(arm), T)[1], "the float solver names the degenerate set"
 
 
@@ -98,10 +112,11 @@ def test_the_wrist_centre_on_axis_1_and_an_unreachable_pose_are_left_to_the_floa
     far = ref.frames(np.zeros(6))[-1]
     far[0, 3] += 5.0
     for T in (ref.frames(np.array([0.7, q2, 1.0, 0.3, 0.9, -0.5]))[-1], far):
-        assert compiled_solutions(arm, structure_of(arm), check_pose(T)) is None
+        assert solve_compiled(arm, check_pose(T)) is None
 
 
-def test_a_model_is_compiled_only_after_its_warm_up_and_answers_the_same_before_and_after():
+def test_a_model_is_compiled_only_after_its_warm_up_and_answers_the_same_before_and_after(monkeypatch):
+    monkeypatch.setattr(ik_closed, "_builder", None)  # no server here (an app in this process would build it in a worker)
     rng = np.random.default_rng(2027)
     robot = load_robot(random_wrist_arm(rng, "standard"))
     arm, ref = NumericRobot.from_robot(robot), Reference(robot)
@@ -109,10 +124,10 @@ def test_a_model_is_compiled_only_after_its_warm_up_and_answers_the_same_before_
     for target in range(WARM_UP + 3):
         T = ref.frames(random_configuration(arm, ref, rng))[-1]
         answers.append((T, inverse_kinematics(arm, T)))
-        compiled = "general_position" in vars(structure_of(arm))
-        assert compiled == (target >= WARM_UP), target
+        assert (ik_closed._entry(arm).kernel is not None) == (target >= WARM_UP), target
+    kernel = ik_closed._entry(arm).kernel
     for T, result in answers:
-        assert compiled_solutions(arm, structure_of(arm), check_pose(T)) is not None
+        assert compiled_solutions(arm, structure_of(arm), kernel, check_pose(T)) is not None
         again = inverse_kinematics(arm, T)  # by the compiled solver
         assert [s.branch for s in again.solutions] == [s.branch for s in result.solutions]
         assert max(distance(arm, a.q, b.q) for a, b in zip(again.solutions, result.solutions)) < 1e-9
@@ -132,7 +147,7 @@ def rotated(T, axis, angle):
 def assert_compiled_or_declined(arm: NumericRobot, ref: Reference, T) -> bool:
     """Whenever the compiled solver answers, its answer is the float solver's; returns whether it answered."""
     T = check_pose(T)
-    compiled = compiled_solutions(arm, structure_of(arm), T)
+    compiled = solve_compiled(arm, T)
     if compiled is not None:
         assert_same_answer(arm, ref, compiled, T)
     return compiled is not None
@@ -162,7 +177,7 @@ def test_near_s5_zero_a_stretched_elbow_or_a_joint_at_pi_the_compiled_answer_is_
 def test_the_ur5e_at_s5_pi_keeps_every_solution_the_float_solver_finds():
     arm, ref, _ = arm_of("ur5e")
     T = ref.frames(np.array([1.6007, -1.2312, -0.0902, -0.7864, np.pi, 0.3578]))[-1]
-    assert compiled_solutions(arm, structure_of(arm), check_pose(T)) is None  # θ6 is free: the float solver names it
+    assert solve_compiled(arm, check_pose(T)) is None  # θ6 is free: the float solver names it
     assert any(s.branch["wrist"] == "singular" for s in inverse_kinematics(arm, T).solutions)
 
 
