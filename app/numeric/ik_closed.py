@@ -1390,8 +1390,8 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
     entry.targets += 1
-    if entry.targets > WARM_UP and not entry.requested:
-        _request_solver(entry)
+    if entry.targets > WARM_UP and not entry.requested and isinstance(structure, (SphericalWrist, ParallelAxes)):
+        _request_solver(entry)  # (a planar arm has no compiled solver)
     solutions = None if entry.kernel is None else compiled_solutions(arm, structure, entry.kernel, T)
     notes: dict[str, str] = {}
     if solutions is None:
