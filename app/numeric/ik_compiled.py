@@ -6,14 +6,16 @@ none, and a few numpy products of 4 × 4 transforms for every root at once:
 about 200 µs for a PUMA, most of it the cost of each Python and numpy step
 rather than arithmetic.  Away from the degenerate sets every equation has two
 distinct roots, so the whole solution is one expression per output.
-:func:`spherical_wrist_kernel` builds it from the float solver's own formulas
-evaluated on symengine symbols, for all eight branches, with the forward
-kinematics of each solution against the target (its residual) and, for each
-comparison the float solver makes with a tolerance, a *margin* that is positive
-exactly when the comparison goes the general way.  symengine's LLVM
-``Lambdify`` (as :mod:`app.numeric.kernels`) compiles it once per robot, in
-0.1–0.2 s; a call is a few µs.  When a margin is not positive the float solver
-answers (and names the degenerate set).
+:func:`spherical_wrist_kernel` and :func:`parallel_axes_kernel` (the UR family)
+build it from the float solver's own formulas evaluated on symengine symbols,
+for every branch, with the forward kinematics of each solution against the
+target (its residual) and, for each comparison the float solver makes with a
+tolerance, a *test* that is positive when the comparison goes the general way
+with twice the float solver's margin (:class:`GeneralPosition`).  symengine's
+LLVM ``Lambdify`` (as :mod:`app.numeric.kernels`) compiles it once per compiled
+model, in 0.15–0.6 s (in a worker of the server:
+:func:`app.numeric.ik_closed.compiled_solver`); a call is about 3 µs.  When a
+test fails the float solver answers (and names the degenerate set).
 
 >>> from app.model import load_robot
 >>> from app.numeric.numeric_robot import NumericRobot
