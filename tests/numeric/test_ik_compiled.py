@@ -24,16 +24,17 @@ except ModuleNotFoundError:  # pragma: no cover
     from test_ik_closed import SIX_AXIS, arm_of, distance, random_configuration, random_wrist_arm
 
 
-_solvers: dict[int, object] = {}
+_solvers: dict[int, tuple[NumericRobot, object]] = {}  # id → (the arm, kept alive so that its id is not reused; its solver)
 
 
 def solve_compiled(arm: NumericRobot, T):
     """compiled_solutions of T with the arm's compiled solver (built once per arm here, as a worker builds it)."""
     if id(arm) not in _solvers:
-        _solvers[id(arm)] = compiled_solver(structure_of(arm))
-    solver = _solvers[id(arm)]
+        _solvers[id(arm)] = (arm, compiled_solver(structure_of(arm)))
+    kept, solver = _solvers[id(arm)]
+    assert kept is arm
     assert solver is not None
-    return compiled_solutions(arm, structure_of(arm), solver, T)
+    return compiled_solutions(arm, solver, T)
 
 
 def by_branch(solutions):
@@ -127,7 +128,7 @@ def test_a_model_is_compiled_only_after_its_warm_up_and_answers_the_same_before_
         assert (ik_closed._entry(arm).kernel is not None) == (target >= WARM_UP), target
     kernel = ik_closed._entry(arm).kernel
     for T, result in answers:
-        assert compiled_solutions(arm, structure_of(arm), kernel, check_pose(T)) is not None
+        assert compiled_solutions(arm, kernel, check_pose(T)) is not None
         again = inverse_kinematics(arm, T)  # by the compiled solver
         assert [s.branch for s in again.solutions] == [s.branch for s in result.solutions]
         assert max(distance(arm, a.q, b.q) for a, b in zip(again.solutions, result.solutions)) < 1e-9
