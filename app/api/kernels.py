@@ -68,28 +68,24 @@ class KernelBuilder:
 
     def request(self, robot: Robot, key: str) -> None:
         """Ask for the kernel of ``robot`` (any thread; :func:`app.numeric.kernels.request_kernel` deduplicates)."""
-        loop = self._loop
-        if loop is None or loop.is_closed():
-            kernels.forget(key)
-            return
-        if self._queue.qsize() >= MAX_WAITING:
+        if not self._enqueue(self.build, (robot, key)):
             kernels.forget(key)  # not queued: a later evaluate of this robot asks again
-            return
-        try:
-            loop.call_soon_threadsafe(self._queue.put_nowait, (self.build, (robot, key)))
-        except RuntimeError:  # the loop closed meanwhile
-            kernels.forget(key)
 
     def request_ik_solver(self, structure: Any, install: Callable[..., None]) -> None:
         """Ask for the compiled IK solver of ``structure`` (any thread; :func:`app.numeric.ik_closed.listen`)."""
+        if not self._enqueue(self.build_ik_solver, (structure, install)):
+            install(None, True)  # not queued: a later target of that model asks again
+
+    def _enqueue(self, build: Any, args: tuple) -> bool:
+        """Queue ``build(*args)`` on the loop (from any thread); False when the loop is gone or the queue is full."""
         loop = self._loop
         if loop is None or loop.is_closed() or self._queue.qsize() >= MAX_WAITING:
-            install(None, True)  # not queued: a later target of that model asks again
-            return
+            return False
         try:
-            loop.call_soon_threadsafe(self._queue.put_nowait, (self.build_ik_solver, (structure, install)))
+            loop.call_soon_threadsafe(self._queue.put_nowait, (build, args))
         except RuntimeError:  # the loop closed meanwhile
-            install(None, True)
+            return False
+        return True
 
     async def _run(self) -> None:
         while True:
