@@ -807,8 +807,8 @@ def _kernel_rows(kernel: GeneralPosition, T: np.ndarray) -> list[tuple[list[floa
     return rows or None
 
 
-def compiled_solutions(arm: NumericRobot, structure: Any, kernel: GeneralPosition, T: np.ndarray) -> list[IKSolution] | None:
-    """The solutions of T (from :func:`check_pose`) by the structure's compiled solver of targets in general position
+def compiled_solutions(arm: NumericRobot, kernel: GeneralPosition, T: np.ndarray) -> list[IKSolution] | None:
+    """The solutions of T (from :func:`check_pose`) by the arm's compiled solver of targets in general position
     (:func:`compiled_solver`), or None: joint limits that leave :func:`_to_joints` a choice, or T near a degenerate set
     or a tolerance (a test not positive), where :func:`float_solutions` decides.
 
@@ -816,7 +816,8 @@ def compiled_solutions(arm: NumericRobot, structure: Any, kernel: GeneralPositio
     by more than 2e-7), more than SAME, so no two of the solutions are one and none needs merging; no joint is within
     1e-9 of ±π, so q is :func:`_to_joints`'s representative; no side value is within 2e-12 of 0, so no name is
     "singular"."""
-    limits = _entry(arm).limits
+    entry = _entry(arm)
+    structure, limits = entry.structure, entry.limits
     if not limits.simple or arm.task_rows != _ALL_ROWS:
         return None
     rows = _kernel_rows(kernel, T)
@@ -1392,7 +1393,7 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     entry.targets += 1
     if entry.targets > WARM_UP and not entry.requested and isinstance(structure, (SphericalWrist, ParallelAxes)):
         _request_solver(entry)  # (a planar arm has no compiled solver)
-    solutions = None if entry.kernel is None else compiled_solutions(arm, structure, entry.kernel, T)
+    solutions = None if entry.kernel is None else compiled_solutions(arm, entry.kernel, T)
     notes: dict[str, str] = {}
     if solutions is None:
         solutions, notes = float_solutions(arm, structure, T)

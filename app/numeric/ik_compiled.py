@@ -238,8 +238,6 @@ def spherical_wrist_kernel(s: Any) -> GeneralPosition:
             ux, uy = pair.u_xy(v3, symengine)
             t2 = symengine.atan2(p1[1], p1[0]) - symengine.atan2(uy, ux)
             side2, size2 = ik.arm_side_value(plan, t2, p1, symengine)
-            if pair.prismatic:
-                size2 = symengine.Integer(1)
             K3 = chain_product(chain, [t1, t2, v3], 3)[:3, :3]
             M = K3.T * R * C6
             M = [M[i, j] for i in range(3) for j in range(3)]

@@ -178,7 +178,7 @@ def test_after_its_first_targets_a_model_gets_a_compiled_solver_from_a_worker_an
         time.sleep(0.2)
     assert client.app.state.workers.runs["ik-solver"] == runs + 1  # built once, in a worker
     reference = Reference(load_robot("ur20"))
-    answered = [ik_closed.compiled_solutions(arm, entry.structure, entry.kernel, ik_closed.check_pose(old["T"])) is not None
+    answered = [ik_closed.compiled_solutions(arm, entry.kernel, ik_closed.check_pose(old["T"])) is not None
                 for old in before]
     assert sum(answered) >= len(bodies) // 2  # random targets: most are in general position
     for body, old in zip(bodies, before):
