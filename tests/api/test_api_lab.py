@@ -213,6 +213,8 @@ def test_the_check_takes_its_value_from_the_cache(client):
     from app.api.robot_input import robot_from_request
 
     key = cache_key("kinematics", spec_key(robot_from_request(spec)))
+    # the job writes its answer to the cache after the response went out: poison only once it has
+    wait_for(lambda: key not in service(client)._inflight, 60, what="the derivation job to end")
     poisoned = copy.deepcopy(robot_answer.json())
     poisoned["T"]["entries"][0][3] = "42*l1"
     service(client).cache.put(key, poisoned)
