@@ -17,10 +17,15 @@ l*cos(q1 + q2) + 1
 
 from __future__ import annotations
 
+import ctypes
+import itertools
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import sympy
+import sympy.core.random
 from sympy.polys.rings import ring
 from sympy.simplify.fu import TR10i
 
@@ -482,8 +487,8 @@ def factor_list_trig(expr: sympy.Expr) -> tuple[sympy.Expr, list[tuple[sympy.Exp
     return _factor_polynomial(trig, trig.polys[0])
 
 
-def _factor_polynomial(trig: _TrigPolynomial, poly: object) -> tuple[sympy.Expr, list[tuple[sympy.Expr, int]]]:
-    coefficient, raw_factors = poly.factor_list()
+def _factor_polynomial(trig: _TrigPolynomial, poly: object, deadline: float | None = None) -> tuple[sympy.Expr, list[tuple[sympy.Expr, int]]]:
+    coefficient, raw_factors = restarted_factor_list(poly, deadline)
     coefficient = sympy.Rational(trig.ring.domain.to_sympy(coefficient))
     result: dict[sympy.Expr, int] = {}
     for raw, exponent in raw_factors:
@@ -491,7 +496,7 @@ def _factor_polynomial(trig: _TrigPolynomial, poly: object) -> tuple[sympy.Expr,
             (_reduce_pythagoras(trig, raw, reduce_sines) for reduce_sines in (True, False)),
             key=lambda p: len(p.terms()),
         )
-        inner_coefficient, inner = reduced.factor_list() if reduced != raw else (trig.ring.domain.one, [(raw, 1)])
+        inner_coefficient, inner = restarted_factor_list(reduced, deadline) if reduced != raw else (trig.ring.domain.one, [(raw, 1)])
         coefficient *= sympy.Rational(trig.ring.domain.to_sympy(inner_coefficient)) ** exponent
         for factor, inner_exponent in inner:
             # TR10i's search grows fast with the terms: a long factor stays in cos/sin of single angles
@@ -515,6 +520,85 @@ class OutOfTime(Exception):
 def check_deadline(deadline: float | None) -> None:
     if deadline is not None and time.monotonic() > deadline:
         raise OutOfTime
+
+
+class Overran(Exception):
+    """Raised inside an :func:`interrupt_after` block that ran past its time."""
+
+
+@contextmanager
+def interrupt_after(seconds: float):
+    """Raise :class:`Overran` in this thread if the block is still running after ``seconds``.
+
+    For a computation that cannot check a deadline itself (sympy's factorisation): a timer thread raises the
+    exception asynchronously in this one (``PyThreadState_SetAsyncExc``), which Python delivers between two
+    bytecodes; it never comes out after the block (the timer only fires while the block runs, under a lock, and
+    the exit clears one not yet delivered).
+
+    >>> try:
+    ...     with interrupt_after(0.01):
+    ...         while True:
+    ...             pass
+    ... except Overran:
+    ...     print("stopped")
+    stopped
+    """
+    thread, lock, inside = ctypes.c_ulong(threading.get_ident()), threading.Lock(), [True]
+
+    def fire() -> None:
+        with lock:
+            if inside[0]:
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(thread, ctypes.py_object(Overran))
+
+    timer = threading.Timer(max(seconds, 0.0), fire)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        with lock:
+            inside[0] = False
+            ctypes.pythonapi.PyThreadState_SetAsyncExc(thread, None)  # one set but not yet delivered: dropped
+        timer.cancel()
+
+
+FACTOR_SEED = 20456
+FACTOR_SECONDS_PER_TERM = 0.002  # what factoring usually takes per term (as estimated in the singularity analysis)
+FIRST_ATTEMPT = 20  # an attempt may take this many times the usual time before it is restarted (at least a second)
+
+
+def restarted_factor_list(poly: object, deadline: float | None = None) -> tuple[object, list]:
+    """``poly.factor_list()``, restarted with fresh random choices when an attempt runs far past the usual time.
+
+    Wang's multivariate factorisation (sympy's ``dmp_zz_wang``) picks its evaluation points at random, and
+    for a few percent of the picks it takes a hundred times longer than for the rest (sympy issue #20456;
+    measured here on a 5R table's 128-term minor: 0.17–0.4 s for 38 of 40 seeds, over 20 s for seeds 12 and 28).
+    So the first attempt gets :data:`FIRST_ATTEMPT` × the usual time for the polynomial's size, each later one
+    twice the last, each with the next seed of sympy's generator (restored afterwards): the same polynomial
+    always costs the same, and a bad pick costs one bounded attempt.  :class:`OutOfTime` at ``deadline``.
+
+    >>> from sympy.polys.rings import ring
+    >>> from sympy import ZZ
+    >>> R, x, y = ring("x, y", ZZ)
+    >>> restarted_factor_list(x**2*y - y)
+    (1, [(y, 1), (x - 1, 1), (x + 1, 1)])
+    """
+    budget = max(1.0, FIRST_ATTEMPT * FACTOR_SECONDS_PER_TERM * len(poly.terms()))
+    generator = sympy.core.random.rng
+    state = generator.getstate()
+    try:
+        for attempt in itertools.count():
+            generator.seed(FACTOR_SEED + attempt)
+            seconds = budget if deadline is None else min(budget, deadline - time.monotonic())
+            if seconds <= 0:
+                raise OutOfTime
+            try:
+                with interrupt_after(seconds):
+                    return poly.factor_list()
+            except Overran:
+                budget *= 2
+    finally:
+        generator.setstate(state)
 
 
 class TrigMatrix:
@@ -572,9 +656,10 @@ class TrigMatrix:
     def terms(self, poly: object) -> int:
         return len(poly.terms())
 
-    def factor(self, poly: object) -> tuple[sympy.Expr, list[tuple[sympy.Expr, int]]]:
-        """(constant, [(factor, multiplicity)]) with each factor reduced and in sum-of-angles form."""
-        return _factor_polynomial(self._trig, poly)
+    def factor(self, poly: object, deadline: float | None = None) -> tuple[sympy.Expr, list[tuple[sympy.Expr, int]]]:
+        """(constant, [(factor, multiplicity)]) with each factor reduced and in sum-of-angles form
+        (:class:`OutOfTime` at ``deadline``)."""
+        return _factor_polynomial(self._trig, poly, deadline)
 
     def to_expr(self, poly: object, reduce: bool = True) -> sympy.Expr:
         """The polynomial as an expression (reduced modulo s² + c² = 1 unless ``reduce`` is False)."""

@@ -206,7 +206,11 @@ def _factor_block(matrix: TrigMatrix, rows, columns, deadline, label: str, unfin
         return det, sympy.Integer(1), [(matrix.to_expr(det), 1)] if det else []
     if not det:
         return det, sympy.Integer(0), []
-    constant, items = matrix.factor(det)
+    try:
+        constant, items = matrix.factor(det, deadline)
+    except OutOfTime:
+        unfinished.append(f"{label}: its determinant was not factored within the time limit")
+        return det, sympy.Integer(1), [(matrix.to_expr(det), 1)]
     return det, constant, items
 
 
