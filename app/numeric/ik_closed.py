@@ -7,7 +7,7 @@ modified, is first rewritten as a *joint chain* (:func:`joint_chain`)
 
 where Z_i is Rot_z (a revolute joint) or Trans_z (a prismatic one) about the
 axis of joint i and the C_i are constant transforms (the offsets d, a, α and
-constant θ of the table).  Two structures have a closed form here:
+constant θ of the table).  These structures have a closed form here:
 
 * **six joints whose last three axes meet in one point** (a spherical wrist:
   the PUMA 560, the textbook's articulated arm, the Stanford arm, the ABB IRB
@@ -29,7 +29,13 @@ constant θ of the table).  Two structures have a closed form here:
   solve the planar arm that is left;
 * **planar 2R and 3R arms** (all axes parallel): the same two-link problem for
   the tool point (2R) or the last axis (3R), and θ3 = the remaining rotation
-  about z.
+  about z;
+* **the SCARA family**: such a planar arm with one prismatic joint (a lift)
+  along its axes, anywhere in the chain: the lift moves every point along the
+  axes, so the planar problem is the revolute joints' alone and the lift is the
+  target's height along the axes, d = u·o − h (one value for both elbows);
+* **Cartesian arms** (up to three prismatic joints along independent axes):
+  o = o_0 + Σ d_i u_i, one solution.
 
 Every other arm gets damped least squares (:mod:`app.numeric.ik`) from many
 seeds, duplicates merged.  Each solution carries its branch names, whether it
@@ -407,11 +413,32 @@ def _rows(C: np.ndarray) -> tuple[tuple[float, ...], ...]:
 
 @dataclass(frozen=True)
 class Planar:
-    """Two or three parallel revolute axes: the two-link problem for the tool point (2R) or axis 3 (3R)."""
+    """Two or three parallel revolute axes, and at most one prismatic joint along them (a lift: the SCARA): the two-link
+    problem for the tool point (2R) or the last revolute axis (3R) in the plane ⟂ the axes, the lift from the height.
+
+    The two-link problem is that of the revolute joints alone, the lift at 0 (``constants``: the chain's, the two around
+    the lift's Z multiplied): a lift moves every point along the axes, so neither the plane's coordinates nor a rotation
+    depend on it.
+    """
 
     chain: JointChain
     centre_in_tool: np.ndarray
     pair: TwoLink
+    description: str
+    constants: tuple[np.ndarray, ...]  # C_0 … C_m of the revolute joints alone (the chain's own without a lift)
+    revolute: tuple[int, ...]  # their indices in the chain (0-based)
+    lift: int | None = None  # the prismatic joint's index in the chain
+    lift_axis: tuple[float, float, float] = (0.0, 0.0, 1.0)  # its direction u in the base frame (constant: all axes ∥)
+    lift_height: float = 0.0  # u · o at the lift's 0 (the same for every θ): d = u · o − this
+
+
+@dataclass(frozen=True)
+class Cartesian:
+    """Prismatic joints only, along independent directions: o = o_0 + Σ d_i u_i, one solution (a linear system)."""
+
+    chain: JointChain
+    directions: np.ndarray  # 3 × n: u_i, each axis in the base frame (constant: nothing turns)
+    origin: np.ndarray  # o_0: the tool's position with every d_i = 0
     description: str
 
 
@@ -474,35 +501,70 @@ class ParallelPlan:
     factors: ChainFactors
 
 
-def closed_form_structure(chain: JointChain | None) -> SphericalWrist | Planar | ParallelAxes | None:
+def closed_form_structure(chain: JointChain | None) -> SphericalWrist | Planar | ParallelAxes | Cartesian | None:
     """The closed-form structure of a joint chain, or None (then only the numeric method applies).
 
     >>> from app.model import load_robot
     >>> from app.numeric.compile import compile_robot
     >>> [type(closed_form_structure(joint_chain(compile_robot(load_robot(name))))).__name__
-    ...  for name in ("puma560", "stanford", "planar-3r", "ur5e", "panda")]
-    ['SphericalWrist', 'SphericalWrist', 'Planar', 'ParallelAxes', 'NoneType']
+    ...  for name in ("puma560", "stanford", "planar-3r", "ur5e", "scara", "cartesian-3p", "panda")]
+    ['SphericalWrist', 'SphericalWrist', 'Planar', 'ParallelAxes', 'Planar', 'Cartesian', 'NoneType']
     """
     if chain is None:
         return None
-    n, C, tol = len(chain.kinds), chain.constants, 1e-9 * chain.length
+    n, tol = len(chain.kinds), 1e-9 * chain.length
     if n == 6 and chain.kinds[3:] == ("R", "R", "R") and chain.kinds[:2] == ("R", "R"):
         structure = _spherical_wrist(chain, tol)
         if structure is None and chain.kinds[2] == "R":
             structure = _parallel_axes(chain, tol)
         return structure
-    if n in (2, 3) and all(k == "R" for k in chain.kinds):
-        if any(math.hypot(Ci[0, 2], Ci[1, 2]) > 1e-12 for Ci in C[1:n]):
-            return None
-        if n == 2:
-            centre_in_tool, w = np.zeros(3), _apply(C[2], np.zeros(3))
-        else:
-            centre_in_tool, w = _apply(_inverse(C[3]), np.zeros(3)), _apply(C[2], np.zeros(3))
-        pair = two_link(C[1], w, False, tol)
-        if pair is None:
-            return None
-        return Planar(chain, centre_in_tool, pair, f"planar {n}R: all axes parallel, a two-link problem (law of cosines)")
-    return None
+    if all(k == "P" for k in chain.kinds):
+        return _cartesian(chain)
+    return _planar(chain, tol)
+
+
+def _planar(chain: JointChain, tol: float) -> Planar | None:
+    """Two or three revolute joints and at most one prismatic joint, every axis parallel to axis 1."""
+    C, kinds = chain.constants, chain.kinds
+    revolute = tuple(i for i, kind in enumerate(kinds) if kind == "R")
+    lifts = [i for i, kind in enumerate(kinds) if kind == "P"]
+    if len(revolute) not in (2, 3) or len(lifts) > 1:
+        return None
+    if any(math.hypot(Ci[0, 2], Ci[1, 2]) > 1e-12 for Ci in C[1:len(kinds)]):
+        return None  # an axis not parallel to axis 1 (C_i takes z to ±z)
+    lift = lifts[0] if lifts else None
+    P = C if lift is None else (*C[:lift], C[lift] @ C[lift + 1], *C[lift + 2:])  # the lift at 0
+    m = len(revolute)
+    centre_in_tool = np.zeros(3) if m == 2 else _apply(_inverse(P[3]), np.zeros(3))
+    pair = two_link(P[1], _apply(P[2], np.zeros(3)), False, tol)
+    if pair is None:
+        return None
+    if lift is None:
+        return Planar(chain, centre_in_tool, pair, f"planar {m}R: all axes parallel, a two-link problem (law of cosines)",
+                      C, revolute)
+    before = C[0]
+    for Ci in C[1:lift + 1]:
+        before = before @ Ci  # the revolute joints at 0: turning about z leaves every later z where it is
+    axis = before[:3, 2]
+    v = np.zeros(len(kinds))
+    height = float(axis @ chain_pose(chain, v)[:3, 3])
+    order = "".join(kinds)
+    return Planar(chain, centre_in_tool, pair,
+                  f"SCARA ({order}): axes parallel, a two-link problem (law of cosines) in the plane, the lift d{lift + 1} "
+                  "from the height", P, revolute, lift, tuple(float(x) for x in axis), height)
+
+
+def _cartesian(chain: JointChain) -> Cartesian | None:
+    """Up to three prismatic joints along independent directions (the constants turn nothing that moves)."""
+    n = len(chain.kinds)
+    if n > 3:
+        return None
+    v = np.zeros(n)
+    origin = chain_pose(chain, v)[:3, 3]
+    directions = np.column_stack([chain_pose(chain, np.eye(n)[i])[:3, 3] - origin for i in range(n)])
+    if np.linalg.svd(directions, compute_uv=False).min() < 1e-9:
+        return None  # two axes parallel: the slides do not fix the point
+    return Cartesian(chain, directions, origin, f"Cartesian ({n} prismatic joints): o = o_0 + Σ d_i u_i, one solution")
 
 
 def _spherical_wrist(chain: JointChain, tol: float) -> SphericalWrist | None:
@@ -1055,30 +1117,42 @@ def _parallel_axes_branches(s: ParallelAxes, frames: np.ndarray, point: np.ndarr
 
 
 def _solve_planar(s: Planar, T: np.ndarray) -> Roots:
-    C, tol = s.chain.constants, 1e-9 * s.chain.length
+    C, tol = s.constants, 1e-9 * s.chain.length
     centre = _apply(T, s.centre_in_tool)
     p = _apply(_inverse(C[0]), centre)
     pairs, kind = s.pair.solve(p, tol)
     notes: dict[str, str] = {}
     these: tuple[str, ...] = ()
+    a = s.revolute[0] + 1
     if kind.startswith("double"):
         these += (_note(notes, ELBOW, "D = ±1: the elbow is stretched or folded, elbow up and down coincide"),)
     if "free-a" in kind:
-        these += (_note(notes, SHOULDER, "target on axis 1 with the arm folded: θ1 is free, one representative θ1 = 0 is given"),)
+        these += (_note(notes, SHOULDER, f"target on axis {a} with the arm folded: θ{a} is free, one representative θ{a} = 0 is given"),)
+    lift = None if s.lift is None else float(np.dot(s.lift_axis, T[:3, 3])) - s.lift_height
     found = []
     for t1, t2 in pairs:
         v = [t1, t2]
-        if len(s.chain.kinds) == 3:
+        if len(s.revolute) == 3:
             K2 = C[0] @ _rz(t1) @ C[1] @ _rz(t2) @ C[2]
             M = K2[:3, :3].T @ T[:3, :3] @ C[3][:3, :3].T
             v.append(math.atan2(M[1, 0], M[0, 0]))
+        if lift is not None:
+            v.insert(s.lift, lift)
         found.append(v)
     return found, None, centre, notes, [these] * len(found)
 
 
+def _solve_cartesian(s: Cartesian, T: np.ndarray) -> Roots:
+    """d = the least-squares solution of U d = o − o_0 (exact for three slides; the residual check drops a target off
+    the reachable line or plane of fewer)."""
+    d = np.linalg.lstsq(s.directions, T[:3, 3] - s.origin, rcond=None)[0]
+    return [d.tolist()], [{}], T[:3, 3], {}, [()]
+
+
 def _planar_branches(s: Planar, frames: np.ndarray, centre: np.ndarray) -> list[dict[str, str]]:
-    """elbow "up" when axis 2 lies to the left of the line from axis 1 to the target point, seen down z1."""
-    (o1, z1), (o2, _) = _axes(frames, 1), _axes(frames, 2)
+    """elbow "up" when the elbow's axis lies to the left of the line from the first axis to the target point, seen
+    down the first axis (the first two revolute joints: joints 1 and 2 unless a lift comes first)."""
+    (o1, z1), (o2, _) = _axes(frames, s.revolute[0] + 1), _axes(frames, s.revolute[1] + 1)
     d = centre - o1
     return [{"elbow": side} for side in _sides(_triples(d - _dots(d, z1)[:, None] * z1, o2 - o1, z1), "up", "down")]
 
@@ -1277,6 +1351,7 @@ _SOLVERS: dict[type, tuple[Any, Any]] = {  # (the float solver, the namer of the
     SphericalWrist: (_solve_spherical_wrist, None),
     ParallelAxes: (_solve_parallel_axes, _parallel_axes_branches),
     Planar: (_solve_planar, _planar_branches),
+    Cartesian: (_solve_cartesian, None),
 }
 
 
@@ -1285,7 +1360,7 @@ class _Entry:
     """What a compiled model's inverse kinematics needs, built once per model."""
 
     model: weakref.ref
-    structure: SphericalWrist | ParallelAxes | Planar | None
+    structure: SphericalWrist | ParallelAxes | Planar | Cartesian | None
     factors: ChainFactors | None  # the structure's chain factors
     limits: Limits | None
     targets: int = 0  # targets asked of this model: its compiled solver is asked for after WARM_UP of them
@@ -1304,14 +1379,14 @@ def _entry(arm: NumericRobot) -> _Entry:
         return entry
     structure = closed_form_structure(joint_chain(model))
     key = id(model)
-    entry = _Entry(weakref.ref(model, lambda _ref, key=key: _STRUCTURES.pop(key, None)), structure,
+    entry = _Entry(weakref.ref(model, lambda _ref, key=key, table=_STRUCTURES: table.pop(key, None)), structure,
                    None if structure is None else chain_factors(structure.chain),
                    None if structure is None else limits_of(model, structure.chain.shiftable))
     _STRUCTURES[key] = entry
     return entry
 
 
-def structure_of(arm: NumericRobot) -> SphericalWrist | ParallelAxes | Planar | None:
+def structure_of(arm: NumericRobot) -> SphericalWrist | ParallelAxes | Planar | Cartesian | None:
     """The closed-form structure of a compiled robot, found once per compiled model."""
     return _entry(arm).structure
 

@@ -37,6 +37,7 @@ from app.numeric.ik_closed import (
     ELBOW,
     SHOULDER,
     WRIST,
+    Cartesian,
     ParallelAxes,
     Planar,
     SphericalWrist,
@@ -137,14 +138,49 @@ def arm_coefficients(robot: Robot) -> dict[str, Any]:
     return parts
 
 
+def _without_lift(robot: Robot, C: list[sympy.Matrix], v: list[sympy.Symbol]) -> tuple[list[sympy.Matrix], list[sympy.Symbol]]:
+    """C_0 … C_m and the symbols of the revolute joints alone (a lift at 0: the two constants around its Z multiplied),
+    as :class:`app.numeric.ik_closed.Planar` has them."""
+    kinds = [joint.type for joint in robot.joints]
+    if "P" not in kinds:
+        return C, v
+    k = kinds.index("P")
+    return [*C[:k], C[k] * C[k + 1], *C[k + 2:]], [*v[:k], *v[k + 1:]]
+
+
 def planar_coefficients(robot: Robot) -> dict[str, Any]:
-    """The planar 2R/3R pieces: the point the first two joints place (the tool, or axis 3) in the tool frame, the law
-    of cosines |u(θ2)|² = K + A cos θ2 + B sin θ2 and u(θ2), the second link seen from axis 1."""
-    C, v, _ = symbolic_chain(robot)
+    """The planar 2R/3R pieces (a SCARA's with its lift at 0): the point the first two revolute joints place (the tool,
+    or the last revolute axis) in the tool frame, the law of cosines |u(θ_b)|² = K + A cos θ_b + B sin θ_b and u(θ_b),
+    the second link seen from the first axis."""
+    C, v = _without_lift(robot, *symbolic_chain(robot)[:2])
     n = len(v)
     in_tool = sympy.zeros(3, 1) if n == 2 else _simple(_apply(_inverse(C[3]), sympy.zeros(3, 1)))
     u = _simple(_apply(C[1] * rot_z(v[1]), C[2][:3, 3]))
     return {"point in tool": in_tool, "law of cosines": _cos_sin_coefficients(sympy.expand(u[0] ** 2 + u[1] ** 2), v[1]), "link": u}
+
+
+def lift_equation(robot: Robot) -> tuple[sympy.Symbol, sympy.Expr] | None:
+    """A SCARA's lift: (d_k, its value u·o − u·o(0)) for the target's position o = (o_x, o_y, o_z), with u its axis in
+    the base frame and o(0) the tool's position at every joint 0 (u·o does not change as the parallel axes turn); None
+    without a lift.
+
+    >>> from app.model import load_robot
+    >>> lift_equation(load_robot("scara"))   # z3 points down (α2 = π): the quill descends from the height d1
+    (q3, d1 - o_z)
+    """
+    C, v, _ = symbolic_chain(robot)
+    kinds = [joint.type for joint in robot.joints]
+    if "P" not in kinds:
+        return None
+    k = kinds.index("P")
+    before = sympy.eye(4)
+    for Ci in C[:k + 1]:
+        before = before * Ci
+    home = sympy.eye(4)
+    for Ci in C:
+        home = home * Ci
+    axis, o = before[:3, 2], sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
+    return v[k], sympy.simplify(sympy.expand((axis.T * (o - home[:3, 3]))[0]))
 
 
 def _pose_symbols() -> tuple[sympy.Matrix, sympy.Matrix]:
@@ -219,9 +255,7 @@ def parallel_axes_steps(robot: Robot) -> list[dict]:
     steps.append(_step("θ2 and θ4", f"\\theta_2 = \\operatorname{{atan2}}\\left(y_4, x_4\\right) - "
                                     f"\\operatorname{{atan2}}\\left({latex(u[1])}, {latex(u[0])}\\right),\\quad "
                                     "\\theta_4 = \\text{the rest of the rotation about the parallel axes}"))
-    if offsets:
-        steps.append(_step("Joint variables", ",\\quad ".join(f"{latex(s)} = {latex(value)}" for s, value in offsets)))
-    return steps
+    return steps + _joint_variables(offsets, latex)
 
 
 def _law_of_cosines(latex, r2: sympy.Expr, K: sympy.Expr, A: sympy.Expr, B: sympy.Expr, angle: sympy.Symbol, index: int) -> str:
@@ -235,46 +269,99 @@ def _law_of_cosines(latex, r2: sympy.Expr, K: sympy.Expr, A: sympy.Expr, B: symp
 
 
 def planar_steps(robot: Robot) -> list[dict]:
-    """Planar 2R/3R: the point, the law of cosines for θ2 (elbow up and down), θ1, and θ3 closing the rotation."""
-    C, v, offsets = symbolic_chain(robot)
-    notation = Notation(v, robot.numbers)
+    """Planar 2R/3R and the SCARA: the point, the law of cosines for the elbow (up and down), the first angle, the last
+    closing the rotation, and a SCARA's lift from the height."""
+    C_all, v_all, offsets = symbolic_chain(robot)
+    C, v = _without_lift(robot, C_all, v_all)
+    a, b, *rest = [joint.index for joint in robot.joints if joint.type == "R"]
+    notation = Notation(v_all, robot.numbers)
     latex = notation.latex
     parts = planar_coefficients(robot)
     r = sympy.Matrix(3, 3, lambda i, j: sympy.Symbol(f"r_{i + 1}{j + 1}", real=True))
     o = sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
     x, y = sympy.symbols("x_w y_w", real=True)
     steps = []
-    if len(v) == 3:
+    if rest:
         point = _simple(o + r * parts["point in tool"])
-        steps.append(_step("The wrist point (axis 3)", "\\begin{bmatrix} x_w \\\\ y_w \\end{bmatrix} = "
+        steps.append(_step(f"The wrist point (axis {rest[0]})", "\\begin{bmatrix} x_w \\\\ y_w \\end{bmatrix} = "
                            + notation.matrix_latex(point[:2, :])))
     else:
         steps.append(_step("The target point", "x_w = o_x,\\quad y_w = o_y"))
     p = _simple(_apply(_inverse(C[0]), sympy.Matrix([x, y, 0])))
     K, A, B = parts["law of cosines"]
     r2 = p[0] ** 2 + p[1] ** 2
-    steps.append(_step("Elbow: θ2 by the law of cosines", _law_of_cosines(latex, r2, K, A, B, v[1], 2)
+    steps.append(_step(f"Elbow: θ{b} by the law of cosines", _law_of_cosines(latex, r2, K, A, B, v[1], b)
                        + "\\quad\\text{(elbow up and down; } D = \\pm 1 \\text{: stretched or folded, one solution)}"))
     u = parts["link"]
-    steps.append(_step("θ1", f"\\theta_1 = \\operatorname{{atan2}}\\left({latex(p[1])}, {latex(p[0])}\\right) - "
-                             f"\\operatorname{{atan2}}\\left({latex(u[1])}, {latex(u[0])}\\right)"))
-    if len(v) == 3:
+    steps.append(_step(f"θ{a}", f"\\theta_{a} = \\operatorname{{atan2}}\\left({latex(p[1])}, {latex(p[0])}\\right) - "
+                                f"\\operatorname{{atan2}}\\left({latex(u[1])}, {latex(u[0])}\\right)"))
+    if rest:
         M = _simple((C[0] * rot_z(v[0]) * C[1] * rot_z(v[1]) * C[2])[:3, :3].T * r * C[3][:3, :3].T)
-        steps.append(_step("θ3: the rest of the rotation about z",
-                           f"\\theta_3 = \\operatorname{{atan2}}\\left({latex(M[1, 0])}, {latex(M[0, 0])}\\right)"))
-    if offsets:
-        steps.append(_step("Joint variables", ",\\quad ".join(f"{latex(s)} = {latex(value)}" for s, value in offsets)))
-    return steps
+        steps.append(_step(f"θ{rest[0]}: the rest of the rotation about z",
+                           f"\\theta_{rest[0]} = \\operatorname{{atan2}}\\left({latex(M[1, 0])}, {latex(M[0, 0])}\\right)"))
+    lift = lift_equation(robot)
+    if lift is not None:
+        symbol, value = lift
+        steps.append(_step(f"Lift: {symbol} from the height",
+                           f"{latex(symbol)} = {latex(value)}\\quad\\text{{(the axes are parallel: turning them does not change "
+                           "the height along them; one solution)}"))
+    return steps + _joint_variables(offsets, latex)
+
+
+def cartesian_steps(robot: Robot) -> list[dict]:
+    """Prismatic joints only: o = o_0 + Σ d_i u_i with constant axes u_i, solved for the d_i (one solution)."""
+    C, v, offsets = symbolic_chain(robot)
+    notation = Notation(v, robot.numbers)
+    latex = notation.latex
+    home = sympy.eye(4)
+    axes = []
+    for Ci, d in zip(C, [*v, None]):
+        home = home * Ci
+        if d is not None:
+            axes.append(_simple(home[:3, 2]))
+    origin = _simple(home[:3, 3])
+    o = sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
+    U = sympy.Matrix.hstack(*axes)
+    position = _simple(origin + U * sympy.Matrix(v))
+    steps = [_step("Position: o = o_0 + Σ d_i u_i (the axes u_i do not turn)",
+                   "\\begin{bmatrix} o_x \\\\ o_y \\\\ o_z \\end{bmatrix} = " + notation.matrix_latex(position))]
+    if len(v) == 3:
+        solved = sympy.solve(list(position - o), v, dict=True)
+        if solved:
+            steps.append(_step("The joint values: one solution",
+                               ",\\quad ".join(f"{latex(d)} = {latex(sympy.expand(solved[0][d]))}" for d in v)
+                               + "\\quad\\text{(the axes are independent: no singular configuration)}"))
+    else:
+        steps.append(_step("The joint values: one solution", "d = U^{+}\\left(o - o_0\\right),\\quad U = "
+                           + notation.matrix_latex(U)))
+    return steps + _joint_variables(offsets, latex)
+
+
+def _joint_variables(offsets: list[tuple[sympy.Symbol, sympy.Expr]], latex: Any) -> list[dict]:
+    """The step giving each joint variable from its motion (θ_i = q_i − π/2 …), when a table has offsets."""
+    if not offsets:
+        return []
+    return [_step("Joint variables", ",\\quad ".join(f"{latex(s)} = {latex(value)}" for s, value in offsets))]
 
 
 # the step whose formula each degenerate case is about (the start of its title), per structure
 _CASE_STEPS = {
     SphericalWrist: {SHOULDER: "Shoulder: θ1", ELBOW: "Elbow: θ3", BOOM: "Boom: d3", AXIS_2: "θ2", WRIST: "θ5, θ4, θ6"},
     ParallelAxes: {SHOULDER: "Shoulder: θ1", WRIST: "θ6:", ELBOW: "Elbow: θ3", AXIS_2: "θ2 and θ4"},
-    Planar: {ELBOW: "Elbow: θ2", SHOULDER: "θ1"},
+    Cartesian: {},
 }
 _CASES = {SHOULDER: "θ1's two roots meet or θ1 is free", ELBOW: "D = ±1, elbow up = elbow down", BOOM: "d3's two roots meet",
           AXIS_2: "the arm's point on axis 2, θ2 is free", WRIST: "s5 = 0"}
+
+
+def _case_titles(structure: Any) -> dict[str, str]:
+    """The start of the title of the step each degenerate case is about (a planar arm's in its joints' own numbers)."""
+    if isinstance(structure, Planar):
+        a, b = (i + 1 for i in structure.revolute[:2])
+        return {ELBOW: f"Elbow: θ{b}", SHOULDER: f"θ{a}"}
+    return _CASE_STEPS[type(structure)]
+
+
 NOT_GIVEN = "the kinematics derivation's singularity analysis was not given to these steps"
 
 
@@ -286,7 +373,9 @@ def inverse_kinematics_steps(robot: Robot, singularity: dict | None = None, unav
     """
     arm = compiled_robot(robot)
     structure = structure_of(arm)
-    if isinstance(structure, Planar):
+    if isinstance(structure, Cartesian):
+        steps = cartesian_steps(robot)
+    elif isinstance(structure, Planar):
         steps = planar_steps(robot)
     elif isinstance(structure, ParallelAxes):
         steps = parallel_axes_steps(robot)
@@ -306,13 +395,14 @@ def _name_singular_sets(steps: list[dict], robot: Robot, arm: Any, structure: An
     found = {} if sets is None else case_sets(arm, sets)
     incomplete = "" if sets is None or sets.status == "complete" else f" (the singularity analysis is {sets.status})"
     boom = isinstance(structure, SphericalWrist) and structure.chain.kinds[2] == "P"
-    for case, title in _CASE_STEPS[type(structure)].items():
+    for case, title in _case_titles(structure).items():
         if case == (ELBOW if boom else BOOM):
             continue
         step = next((step for step in steps if step["title"].startswith(title)), None)
         if step is None:  # pragma: no cover - every structure's steps have these titles
             continue
-        label = text_latex(f"({'the target point on axis 1, θ1 is free' if isinstance(structure, Planar) and case == SHOULDER else _CASES[case]}: ")
+        first = structure.revolute[0] + 1 if isinstance(structure, Planar) else 1
+        label = text_latex(f"({f'the target point on axis {first}, θ{first} is free' if isinstance(structure, Planar) and case == SHOULDER else _CASES[case]}: ")
         if sets is None:
             text = label + text_latex(f"which singular set of the kinematics derivation this is, is not known: {unavailable})")
         elif found.get(case):
@@ -386,6 +476,4 @@ def spherical_wrist_steps(robot: Robot) -> list[dict]:
             "\\quad\\text{(}s_5 = 0\\text{: axes 4 and 6 aligned, only } \\theta_4 \\pm \\theta_6 \\text{ is determined)}",
         )
     )
-    if offsets:
-        steps.append(_step("Joint variables", ",\\quad ".join(f"{latex(s)} = {latex(value)}" for s, value in offsets)))
-    return steps
+    return steps + _joint_variables(offsets, latex)

@@ -301,7 +301,7 @@ def test_an_unreachable_pose_has_no_solution_and_says_so():
 
 
 # -- the numeric fallback ------------------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["panda", "scara", "cartesian-3p", "kuka-iiwa14"])
+@pytest.mark.parametrize("name", ["panda", "kuka-iiwa14", "kinova-gen3"])  # seven axes: redundant
 def test_arms_without_a_closed_form_get_distinct_numeric_solutions(name):
     arm, ref, _ = arm_of(name)
     rng = np.random.default_rng(3)

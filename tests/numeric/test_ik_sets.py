@@ -45,10 +45,11 @@ ORACLES = {
     "articulated-6r-spherical-wrist": table([0, 0.5, 0.4, 0, 0, 0], [PI / 2, 0, 0, -PI / 2, PI / 2, 0], [0.4, 0, 0, 0, 0, 0.1]),
     "planar-2r": table([1.0, 0.8], [0, 0], [0, 0]),
     "planar-3r": table([1.0, 0.8, 0.5], [0, 0, 0], [0, 0, 0]),
+    "scara": table([0.35, 0.3, 0, 0], [0, PI, 0, 0], [0.4, 0, 0, 0], ["R", "R", "P", "R"]),  # its modified table, in standard DH
 }
 GENERIC = {"puma560": [0.3, -0.4, 0.5, 0.6, 0.7, 0.8], "ur5e": [0.3, -1.2, 1.4, -1.8, -1.4, 0.3],
            "stanford": [0.4, 0.7, 0.8, 0.3, 0.9, -0.5], "articulated-6r-spherical-wrist": [0.4, 0.5, -1.1, 0.3, 0.9, -0.5],
-           "planar-2r": [0.3, 1.2], "planar-3r": [0.3, 1.2, -0.4]}
+           "planar-2r": [0.3, 1.2], "planar-3r": [0.3, 1.2, -0.4], "scara": [0.3, 1.2, 0.1, -0.4]}
 
 
 def frames(name, q) -> list[np.ndarray]:
@@ -126,6 +127,7 @@ def configurations():
         ("planar-2r", [0.6, 0.0], "elbow", "elbow singularity", 1),
         ("planar-2r", [0.6, PI], "elbow", "elbow singularity", 1),
         ("planar-3r", [0.6, 0.0, 0.4], "elbow", "elbow singularity", 1),
+        ("scara", [0.6, 0.0, 0.1, 0.4], "elbow", "elbow singularity", 1),
     ]
 
 

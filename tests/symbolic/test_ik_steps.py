@@ -14,6 +14,7 @@ from app.symbolic.derivation import derive_kinematics
 from app.symbolic.ik_steps import (
     arm_coefficients,
     inverse_kinematics_steps,
+    lift_equation,
     planar_coefficients,
 )
 from tests.numeric.numeric_support import Reference
@@ -97,6 +98,33 @@ def test_the_planar_arms_give_spongs_two_link_solution():
     assert titles[-1] == "Joint variables"  # θ2 = q2 − q1
 
 
+def test_the_scara_is_the_two_link_solution_with_its_lift_from_the_height():
+    """The library SCARA (modified DH, α2 = π: z3 and the quill point down from the height d1, the tool on axis 4):
+    D = (x² + y² − l1² − l2²)/(2 l1 l2), q3 = d1 − o_z, and θ4 = θ1 + θ2 − φ (φ = atan2(r21, r11), the tool's turn)."""
+    robot = load_robot("scara")
+    l1, l2, d1, oz = sympy.symbols("l1 l2 d1 o_z", real=True)
+    parts = planar_coefficients(robot)
+    assert parts["law of cosines"] == (l1**2 + l2**2, 2 * l1 * l2, 0)
+    assert list(parts["point in tool"]) == [0, 0, 0]
+    symbol, value = lift_equation(robot)
+    assert symbol == robot.joint_variables[2] and sympy.expand(value - (d1 - oz)) == 0
+    steps = {step["title"]: step["latex"] for step in inverse_kinematics_steps(robot)}
+    assert list(steps)[:2] == ["The wrist point (axis 4)", "Elbow: θ2 by the law of cosines"]
+    assert "\\theta_4 = \\operatorname{atan2}\\left(r_{11} s_{12} - r_{21} c_{12}, r_{11} c_{12} + r_{21} s_{12}\\right)" in steps[
+        "θ4: the rest of the rotation about z"]
+    reference = Reference(robot)
+    for q in ([0.5, -0.7, 0.1, 0.2], [-1.2, 1.9, 0.17, -2.5]):
+        T = reference.frames(np.array(q))[-1]
+        assert float(value.xreplace({d1: robot.parameters["d1"], oz: T[2, 3]})) == pytest.approx(q[2], abs=1e-12)
+
+
+def test_the_cartesian_arm_reads_each_slide_off_one_coordinate():
+    # the spec: d1 moves along z0, d2 along y0, d3 along x0
+    steps = inverse_kinematics_steps(load_robot("cartesian-3p"))
+    assert steps[-1]["title"] == "The joint values: one solution"
+    assert steps[-1]["latex"].startswith("d_{1} = o_{z},\\quad d_{2} = o_{y},\\quad d_{3} = o_{x}")
+
+
 def test_the_stanford_boom_is_d3_squared_equal_to_r_squared():
     d2 = sympy.Symbol("d2", real=True)
     xc, yc = sympy.symbols("x_c y_c", real=True)
@@ -151,6 +179,7 @@ def test_the_ur_steps_hold_at_the_numbers_of_an_independent_forward_kinematics(n
                                         "Elbow: θ3": "elbow singularity}\\; s_{3} = 0", "θ5, θ4, θ6": "wrist singularity"}),
     ("planar-2r", {"Elbow: θ2": "elbow singularity}\\; s_{2} = 0"}),
     ("planar-3r", {"Elbow: θ2": "elbow singularity}\\; s_{2} = 0"}),
+    ("scara", {"Elbow: θ2": "elbow singularity}\\; s_{2} = 0"}),
 ])
 def test_each_degenerate_case_names_the_singular_set_of_the_kinematics_derivation(name, expected):
     robot = load_robot(name)
