@@ -1,6 +1,6 @@
 """Inverse-kinematics speed: every closed-form solution of a target pose, against Robotics Toolbox in the same run.
 
-    python benchmarks/bench_ik.py            # PUMA 560, UR5e, articulated 6R, Stanford arm
+    python benchmarks/bench_ik.py            # PUMA 560, UR5e, articulated 6R, Stanford arm, planar 2R/3R, SCARA, Cartesian
     python benchmarks/bench_ik.py --repeat 200
 
 For each arm, ``app.numeric.ik_closed.inverse_kinematics`` (all solutions,
@@ -36,7 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 TARGET_SECONDS = 100e-6
-ARMS = ["puma560", "ur5e", "articulated-6r-spherical-wrist", "stanford"]
+ARMS = ["puma560", "ur5e", "articulated-6r-spherical-wrist", "stanford", "planar-2r", "planar-3r", "scara", "cartesian-3p"]
+MASKS = {"planar-2r": [1, 1, 0, 0, 0, 0], "planar-3r": [1, 1, 0, 0, 0, 1], "scara": [1, 1, 1, 0, 0, 1], "cartesian-3p": [1, 1, 1, 0, 0, 0]}  # the task rows
 
 
 def per_call(function, items, repeat: int) -> float:
@@ -89,8 +90,9 @@ def main() -> None:
         counts = [len(inverse_kinematics(arm, T).solutions) for T in targets]
         ours = per_call(lambda T, arm=arm: inverse_kinematics(arm, T), targets, args.repeat)
         starts = {id(T): np.array(inverse_kinematics(arm, T).solutions[0].q) + 0.1 for T in targets}
-        theirs = per_call(lambda T, oracle=oracle, starts=starts: oracle.ikine_LM(T, q0=starts[id(T)], slimit=1, joint_limits=False),
-                          targets, args.repeat)
+        mask = MASKS.get(name, [1] * 6)
+        theirs = per_call(lambda T, oracle=oracle, starts=starts, mask=mask: oracle.ikine_LM(T, q0=starts[id(T)], slimit=1, mask=mask,
+                                                                                             joint_limits=False), targets, args.repeat)
         verdict = "meets" if ours <= TARGET_SECONDS else "misses"
         print(f"{name}: all solutions (mean {np.mean(counts):.1f}) {ours * 1e6:.0f} µs per target ({verdict} the 100 µs target); "
               f"RTB ikine_LM, one solution from 0.1 rad away: {theirs * 1e6:.0f} µs (ours / RTB = {ours / theirs:.2f}; "

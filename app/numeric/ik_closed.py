@@ -68,7 +68,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.numeric.ik import DAMPING, ik_step, pose_error, rotation_vector
-from app.numeric.ik_compiled import GeneralPosition, parallel_axes_kernel, spherical_wrist_kernel
+from app.numeric.ik_compiled import GeneralPosition, cartesian_kernel, parallel_axes_kernel, planar_kernel, spherical_wrist_kernel
 from app.numeric.kinematics import check_vector, end_pose
 from app.numeric.program import Compiled
 
@@ -780,13 +780,14 @@ def _solve_spherical_wrist(s: SphericalWrist, T: np.ndarray) -> Roots:
 
 def compiled_solver(structure: Any) -> GeneralPosition | None:
     """The compiled solver of targets in general position of a closed-form structure
-    (:func:`app.numeric.ik_compiled.spherical_wrist_kernel`, :func:`~app.numeric.ik_compiled.parallel_axes_kernel`),
-    or None: a planar arm, joints coupled (G ≠ I, where the kernel's q = v − v_0 does not hold), or a kernel that
-    disagrees with the float solver (a guard, never expected).  0.15–0.6 s, most of it holding the GIL in LLVM:
-    the server runs it in a worker process (:func:`listen`).
+    (:func:`app.numeric.ik_compiled.spherical_wrist_kernel`, :func:`~app.numeric.ik_compiled.parallel_axes_kernel`,
+    :func:`~app.numeric.ik_compiled.planar_kernel`, :func:`~app.numeric.ik_compiled.cartesian_kernel`), or None: joints
+    coupled (G ≠ I, where the kernel's q = v − v_0 does not hold), or a kernel that disagrees with the float solver (a
+    guard, never expected).  0.05–0.6 s, most of it holding the GIL in LLVM: the server runs it in a worker process
+    (:func:`listen`).
     """
-    build = {SphericalWrist: spherical_wrist_kernel, ParallelAxes: parallel_axes_kernel}.get(type(structure))
-    if build is None or not np.array_equal(structure.chain.G_inverse, np.eye(6)):
+    build = _KERNELS[type(structure)]
+    if not np.array_equal(structure.chain.G_inverse, np.eye(len(structure.chain.kinds))):
         return None
     kernel = build(structure)
     return kernel if _kernel_agrees(structure, kernel) else None
@@ -825,17 +826,20 @@ def _install(entry: _Entry, kernel: GeneralPosition | None, retry: bool = False)
         entry.requested = False  # the workers were busy or stopping: a later target asks again
 
 
-def _kernel_agrees(s: SphericalWrist | ParallelAxes, kernel: GeneralPosition, targets: int = 6) -> bool:
+def _kernel_agrees(s: SphericalWrist | ParallelAxes | Planar | Cartesian, kernel: GeneralPosition, targets: int = 6) -> bool:
     """Does ``kernel`` give the float solver's solutions (joint values to 1e-9) at targets from random configurations?"""
     rng = np.random.default_rng(6)
+    n = len(s.chain.kinds)
     for _ in range(targets):
-        T = chain_pose(s.chain, rng.uniform(-2.5, 2.5, 6) + s.chain.v0)
+        T = chain_pose(s.chain, rng.uniform(-2.5, 2.5, n) + s.chain.v0)
         ours = _kernel_rows(kernel, T)
         if ours is None:
             continue  # a target near a degenerate set, where the float solver answers
         roots = _SOLVERS[type(s)][0](s, T)[0]  # those that reach T (as _closed_form_solutions keeps them)
         accept = ACCEPT * max(1.0, s.chain.length)
-        theirs = np.array([v for v in roots if np.abs(chain_pose(s.chain, v) - T).max() < accept]).reshape(-1, 6) - s.chain.v0
+        compared = slice(3, 4) if positions_only(s) else slice(0, 4)  # the columns of T a solution must reach
+        theirs = np.array([v for v in roots if np.abs(chain_pose(s.chain, v)[:3, compared] - T[:3, compared]).max() < accept])
+        theirs = theirs.reshape(-1, n) - s.chain.v0
         Q = np.array([row[0] for row in ours])
         if len(theirs) != len(Q):
             return False
@@ -846,17 +850,18 @@ def _kernel_agrees(s: SphericalWrist | ParallelAxes, kernel: GeneralPosition, ta
 
 
 def _kernel_rows(kernel: GeneralPosition, T: np.ndarray) -> list[tuple[list[float], list[float]]] | None:
-    """(q, then the shoulder's and the arm's side values, size², flip, |Δp|² + |Δφ|²) of each solution of T by the
-    compiled solver (:class:`app.numeric.ik_compiled.GeneralPosition`), or None: a test that is not a reach test is
-    not positive, or no branch has a solution (the float solver then says why)."""
+    """(q, then the values of its branch names and its pose error (Δp, Δφ)) of each solution of T by the compiled
+    solver (:class:`app.numeric.ik_compiled.GeneralPosition`), or None: a test that is not a reach test is not
+    positive, or no branch has a solution (the float solver then says why)."""
     out = np.empty(kernel.size)
     kernel.function.unsafe_real(np.ascontiguousarray(T[:3].ravel()), out)  # unchecked: the sizes are the kernel's own
     if not (out[:kernel.margins] > 0.0).all():  # a NaN is not positive either
         return None
     block = out[kernel.margins:].reshape(kernel.solutions, kernel.width)
     tests = kernel.tests
+    joints = tests + kernel.joints
     if (block[:, :tests] > 0.0).all():  # every branch in general position (the usual case): no test to read in order
-        return [(row[tests:tests + 6], row[tests + 6:]) for row in block.tolist()]
+        return [(row[tests:joints], row[joints:]) for row in block.tolist()]
     rows = []
     for row in block.tolist():
         for index, value in enumerate(row[:tests]):
@@ -865,7 +870,7 @@ def _kernel_rows(kernel: GeneralPosition, T: np.ndarray) -> list[tuple[list[floa
                     return None  # near a degenerate set or a tolerance: the float solver decides
                 break  # beyond this branch's reach: no such solution
         else:
-            rows.append((row[tests:tests + 6], row[tests + 6:]))
+            rows.append((row[tests:joints], row[joints:]))
     return rows or None
 
 
@@ -880,23 +885,35 @@ def compiled_solutions(arm: NumericRobot, kernel: GeneralPosition, T: np.ndarray
     "singular"."""
     entry = _entry(arm)
     structure, limits = entry.structure, entry.limits
-    if not limits.simple or arm.task_rows != _ALL_ROWS:
+    if not limits.simple:
         return None
     rows = _kernel_rows(kernel, T)
     if rows is None:
         return None
     accept = ACCEPT * max(1.0, structure.chain.length)
-    key, names = ("boom", ("forward", "reversed")) if isinstance(structure, SphericalWrist) and structure.plan.boom_axis is not None else ("elbow", ("up", "down"))
+    task_rows = arm.task_rows
     low, high = limits.low.tolist(), limits.high.tolist()
     solutions = []
-    for q, (shoulder, side, _, flip, both) in rows:
-        residual = math.sqrt(both)
+    every_row = task_rows == _ALL_ROWS
+    for q, rest in rows:
+        error = rest[-6:]  # ‖(Δp, Δφ)[task rows]‖, as _residuals
+        residual = math.hypot(*error) if every_row else math.hypot(*[error[r] for r in task_rows])
         if not residual <= accept:
             return None  # never expected: the float solver decides
-        branch = {"shoulder": "right" if shoulder > 0.0 else "left", key: names[0] if side > 0.0 else names[1],
-                  "wrist": "flip" if flip > 0.0 else "noflip"}  # every side value is far from 0 and size² > 0 (the tests)
-        solutions.append(IKSolution(tuple(q), branch, all(lo <= x <= hi for x, lo, hi in zip(q, low, high)), residual))
+        solutions.append(IKSolution(tuple(q), _compiled_branch(structure, rest), all(lo <= x <= hi for x, lo, hi in zip(q, low, high)), residual))
     return solutions
+
+
+def _compiled_branch(structure: Any, values: list[float]) -> dict[str, str]:
+    """The branch names of a compiled solution from its name values (every one far from 0: the kernel's tests)."""
+    if isinstance(structure, Planar):
+        return {"elbow": "up" if values[0] > 0.0 else "down"}
+    if isinstance(structure, Cartesian):
+        return {}
+    shoulder, side, _, flip = values[:4]
+    key, names = ("boom", ("forward", "reversed")) if isinstance(structure, SphericalWrist) and structure.plan.boom_axis is not None else ("elbow", ("up", "down"))
+    return {"shoulder": "right" if shoulder > 0.0 else "left", key: names[0] if side > 0.0 else names[1],
+            "wrist": "flip" if flip > 0.0 else "noflip"}
 
 
 def _arm_side(plan: WristPlan, t2: float, p1: tuple[float, float, float]) -> str:
@@ -1142,6 +1159,12 @@ def _solve_planar(s: Planar, T: np.ndarray) -> Roots:
     return found, None, centre, notes, [these] * len(found)
 
 
+def positions_only(s: Any) -> bool:
+    """Does the structure place its tool without turning it at will (two revolute joints in a plane, slides)?  Then
+    a solution is one that reaches T's position: its residual has no rotation (the arm's task rows are positions)."""
+    return isinstance(s, Cartesian) or (isinstance(s, Planar) and len(s.revolute) == 2)
+
+
 def _solve_cartesian(s: Cartesian, T: np.ndarray) -> Roots:
     """d = the least-squares solution of U d = o − o_0 (exact for three slides; the residual check drops a target off
     the reachable line or plane of fewer)."""
@@ -1347,6 +1370,8 @@ def _duplicates(Q: np.ndarray, shiftable: np.ndarray | None) -> list[list[bool]]
     return (joint_distances(Q, shiftable) < SAME).tolist()
 
 
+_KERNELS: dict[type, Any] = {SphericalWrist: spherical_wrist_kernel, ParallelAxes: parallel_axes_kernel, Planar: planar_kernel,
+                             Cartesian: cartesian_kernel}
 _SOLVERS: dict[type, tuple[Any, Any]] = {  # (the float solver, the namer of the solutions' frames when it gives no names)
     SphericalWrist: (_solve_spherical_wrist, None),
     ParallelAxes: (_solve_parallel_axes, _parallel_axes_branches),
@@ -1466,8 +1491,8 @@ def inverse_kinematics(arm: NumericRobot, T: Any, hint: Any = None) -> IKResult:
     if structure is None:
         return numeric_inverse_kinematics(arm, T, hint)
     entry.targets += 1
-    if entry.targets > WARM_UP and not entry.requested and isinstance(structure, (SphericalWrist, ParallelAxes)):
-        _request_solver(entry)  # (a planar arm has no compiled solver)
+    if entry.targets > WARM_UP and not entry.requested:
+        _request_solver(entry)
     solutions = None if entry.kernel is None else compiled_solutions(arm, entry.kernel, T)
     notes: dict[str, str] = {}
     if solutions is None:

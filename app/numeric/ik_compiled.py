@@ -1,4 +1,4 @@
-"""Every inverse-kinematics solution of a target in general position, as machine code (a spherical wrist; the UR family).
+"""Every inverse-kinematics solution of a target in general position, as machine code (a spherical wrist; the UR family; planar arms, the SCARA family, Cartesian arms).
 
 :mod:`app.numeric.ik_closed` solves a target in plain floats, branch by branch,
 with its tolerances deciding at each equation whether it has two roots, one or
@@ -15,7 +15,8 @@ with twice the float solver's margin (:class:`GeneralPosition`).  symengine's
 LLVM ``Lambdify`` (as :mod:`app.numeric.kernels`) compiles it once per compiled
 model, in 0.15–0.6 s (in a worker of the server:
 :func:`app.numeric.ik_closed.compiled_solver`); a call is about 3 µs.  When a
-test fails the float solver answers (and names the degenerate set).
+test fails the float solver answers (and names the degenerate set).  :func:`planar_kernel` (planar 2R/3R, the SCARA
+family) and :func:`cartesian_kernel` do the same for the arms of a plane and of slides.
 
 >>> from app.model import load_robot
 >>> from app.numeric.numeric_robot import NumericRobot
@@ -28,7 +29,7 @@ test fails the float solver answers (and names the degenerate set).
 >>> bool((out[:kernel.margins] > 0).all() and (rows[:, :kernel.tests] > 0).all())   # every test: general position
 True
 >>> Q = rows[:, kernel.tests:kernel.tests + 6]                   # eight solutions, q among them
->>> bool(np.abs(Q - q).max(axis=1).min() < 1e-12), float(rows[:, -1].max()) < 1e-24   # and their residuals²
+>>> bool(np.abs(Q - q).max(axis=1).min() < 1e-12), float(np.abs(rows[:, -6:]).max()) < 1e-12   # and their pose errors
 (True, True)
 """
 
@@ -85,26 +86,27 @@ def _compile(inputs: list[Any], outputs: list[Any]) -> Any:
     return symengine.Lambdify(inputs, outputs, backend="llvm", cse=True, real=True)
 
 
-def _pose_check(E: Any, target: list[Any]) -> tuple[Any, Any, Any]:
+def _pose_check(E: Any, target: list[Any]) -> tuple[Any, Any, list[Any]]:
     """E = T0^n against the target's top 3 × 4 (row-major symbols), as :func:`app.numeric.ik.pose_error` sees it to
     first order: with R = R_target Eᵀ, Δp = p_target − p_E and Δφ ≈ (R₃₂ − R₂₃, R₁₃ − R₃₁, R₂₁ − R₁₂)/2 = sin θ · u.
-    Returns the trace of R (1 + 2 cos θ), |Δφ|² and |Δp|² + |Δφ|²."""
+    Returns the trace of R (1 + 2 cos θ), |Δφ|² and (Δp, Δφ)."""
     dp = [target[4 * i + 3] - E[i, 3] for i in range(3)]
     R = [[sum(target[4 * i + k] * E[j, k] for k in range(3)) for j in range(3)] for i in range(3)]
     w = [(R[2][1] - R[1][2]) / 2, (R[0][2] - R[2][0]) / 2, (R[1][0] - R[0][1]) / 2]
-    w2 = w[0] ** 2 + w[1] ** 2 + w[2] ** 2
-    return R[0][0] + R[1][1] + R[2][2], w2, dp[0] ** 2 + dp[1] ** 2 + dp[2] ** 2 + w2
+    return R[0][0] + R[1][1] + R[2][2], w[0] ** 2 + w[1] ** 2 + w[2] ** 2, [*dp, *w]
 
 
 @dataclass(frozen=True)
 class GeneralPosition:
     """All solutions of a target in general position, as one compiled call of T's top 3 × 4 (row-major).
 
-    Output: ``margins`` numbers that must all be positive (θ1's equation has two distinct roots and the point it places
-    is not on axis 1), then per solution (branch) a row of ``width`` numbers: ``tests``, then q (its joint values,
-    revolute ones within (−π, π)), then the shoulder's side value, the arm's side value and its size²
-    (:func:`app.numeric.ik_closed.arm_side_value`, :func:`~app.numeric.ik_closed.elbow_side_value`), the wrist flip
-    z5·(z4 × z6), and |Δp|² + |Δφ|² (its residual²).
+    Output: ``margins`` numbers that must all be positive (a six-axis arm's θ1 equation has two distinct roots and the
+    point it places is not on axis 1), then per solution (branch) a row of ``width`` numbers: ``tests``, then q (its
+    ``joints`` joint values, revolute ones within (−π, π)), then the values its branch names come from (a six-axis arm:
+    the shoulder's side value, the arm's side value and its size² (:func:`app.numeric.ik_closed.arm_side_value`,
+    :func:`~app.numeric.ik_closed.elbow_side_value`) and the wrist flip z5·(z4 × z6); a planar arm: the elbow's side
+    value; a Cartesian arm: none), and last its pose error to first order, (Δp, Δφ) (6 numbers: the residual is their
+    norm over the arm's task rows).
 
     The tests are read in order, each positive when it goes the general way: a *reach* test (index in ``reach``) that
     is not positive means the branch has no solution (its two-link problem or its θ5 has no root, as the float solver
@@ -119,6 +121,7 @@ class GeneralPosition:
     reach: frozenset[int]
     width: int
     size: int
+    joints: int
 
 
 class _Tests:
@@ -143,12 +146,12 @@ class _Tests:
         return other
 
 
-def _general_position(inputs: list[Any], margins: list[Any], rows: list[tuple[_Tests, list[Any]]]) -> GeneralPosition:
+def _general_position(inputs: list[Any], margins: list[Any], rows: list[tuple[_Tests, list[Any]]], joints: int) -> GeneralPosition:
     tests, reach = len(rows[0][0].values), frozenset(rows[0][0].reach)
     assert all(len(t.values) == tests and t.reach == reach for t, _ in rows)
     outputs = margins + [x for t, rest in rows for x in (*t.values, *rest)]
     width = tests + len(rows[0][1])
-    return GeneralPosition(_compile(inputs, outputs), len(margins), len(rows), tests, reach, width, len(outputs))
+    return GeneralPosition(_compile(inputs, outputs), len(margins), len(rows), tests, reach, width, len(outputs), joints)
 
 
 def _roots(a: Any, b: Any, c: Any) -> tuple[Any, Any, Any, Any]:
@@ -181,19 +184,27 @@ def _joint_values(chain: JointChain, v: list[Any]) -> list[Any]:
     return [symengine.atan2(symengine.sin(x), symengine.cos(x)) if kind == "R" else x for x, kind in zip(q, chain.kinds)]
 
 
-def _solution(chain: JointChain, v: list[Any], target: list[Any], tests: _Tests, names: list[Any]) -> tuple[_Tests, list[Any]]:
-    """One solution's row of :class:`GeneralPosition`: its names' tests (|·| > 2e-12: the float solver's "singular" is
-    below 1e-12), its residual's angle below 5e-10 rad (Δφ to first order), its revolute joints within 1e-9 of ±π
-    (where the float solver's remainder and atan2 may pick different ends), with its forward kinematics."""
+def _six_axis_names(names: list[Any]) -> list[Any]:
+    """The tests of a six-axis arm's name values (|·| > 2e-12: the float solver's "singular" is below 1e-12)."""
     import symengine
 
     shoulder, side, size2, flip = names
-    trace, w2, both = _pose_check(chain_product(chain, v, 6), target)
+    return [symengine.Abs(shoulder) - 2e-12, symengine.Abs(side) - 2e-12 * size2, size2 - 4e-24, symengine.Abs(flip) - 2e-12]
+
+
+def _solution(chain: JointChain, v: list[Any], target: list[Any], tests: _Tests, names: list[Any],
+              name_tests: list[Any], oriented: bool = True) -> tuple[_Tests, list[Any]]:
+    """One solution's row of :class:`GeneralPosition`: its names' tests, its residual's angle below 5e-10 rad (Δφ to
+    first order; not for an arm that only positions its tool, ``oriented`` False, whose residual has no rotation),
+    its revolute joints within 1e-9 of ±π (where the float solver's remainder and atan2 may pick different ends),
+    with its forward kinematics."""
+    import symengine
+
+    trace, w2, error = _pose_check(chain_product(chain, v, len(chain.kinds)), target)
     q = _joint_values(chain, v)
-    tests = tests.copy().general(symengine.Abs(shoulder) - 2e-12, symengine.Abs(side) - 2e-12 * size2, size2 - 4e-24,
-                                 symengine.Abs(flip) - 2e-12, 0.25e-18 - w2, trace - 1)
+    tests = tests.copy().general(*name_tests, *((0.25e-18 - w2, trace - 1) if oriented else ()))
     tests.general(*(math.pi - 1e-9 - symengine.Abs(x) for x, kind in zip(q, chain.kinds) if kind == "R"))
-    return tests, [*q, *names, both]
+    return tests, [*q, *names, *error]
 
 
 def spherical_wrist_kernel(s: Any) -> GeneralPosition:
@@ -247,8 +258,9 @@ def spherical_wrist_kernel(s: Any) -> GeneralPosition:
             for t5 in t5_roots:
                 vx, vy, flip, t4, t6 = ik.wrist_root(M, plan.wrist, t5, symengine)
                 tests = arm.copy().general(vx ** 2 + vy ** 2 - (2 * ik.ALIGNED) ** 2)
-                rows.append(_solution(chain, [t1, t2, v3, t4, t5, t6], t, tests, [side1, side2, size2, flip]))
-    return _general_position(t, margins, rows)
+                names = [side1, side2, size2, flip]
+                rows.append(_solution(chain, [t1, t2, v3, t4, t5, t6], t, tests, names, _six_axis_names(names)))
+    return _general_position(t, margins, rows, 6)
 
 
 def parallel_axes_kernel(s: Any) -> GeneralPosition:
@@ -303,5 +315,63 @@ def parallel_axes_kernel(s: Any) -> GeneralPosition:
                 names = [ik.triple(z[0], z[1], [point[k] - o[0][k] for k in range(3)]), *ik.elbow_side_value(o[1], z[1], o[2], o[3], z[0]),
                          ik.triple(z[3], z[5], z[4])]
                 tests = elbow.copy().general(ux ** 2 + uy ** 2 - (2 * tol) ** 2)
-                rows.append(_solution(chain, v, t, tests, names))
-    return _general_position(t, margins, rows)
+                rows.append(_solution(chain, v, t, tests, names, _six_axis_names(names)))
+    return _general_position(t, margins, rows, 6)
+
+
+def planar_kernel(s: Any) -> GeneralPosition:
+    """The planar two-link solution of :func:`app.numeric.ik_closed._solve_planar` (planar 2R/3R, the SCARA family)
+    for a target in general position, both elbows at once, with the elbow's side value of
+    :func:`~app.numeric.ik_closed._planar_branches` and forward kinematics of each solution against the target (two
+    revolute joints place the tool and leave its turn: no rotation is compared).
+
+    The float solver's formulas (``TwoLink.u_xy``, :func:`~app.numeric.ik_closed.triple`) on symengine expressions,
+    the law of cosines' roots by :func:`_roots`, θ_c closing the rotation, the lift d = u·o − h.
+    """
+    import symengine
+
+    from app.numeric import ik_closed as ik
+
+    chain, pair, P = s.chain, s.pair, s.constants
+    tol = 1e-9 * chain.length
+    t = list(symengine.symbols("t0:12"))
+    R = symengine.DenseMatrix(3, 3, [*t[0:3], *t[4:7], *t[8:11]])
+    o = [t[3], t[7], t[11]]
+    centre = [sum(t[4 * i + k] * float(s.centre_in_tool[k]) for k in range(3)) + o[i] for i in range(3)]
+    base = _constant(P[0])
+    p = [sum(base[k, i] * (centre[k] - base[k, 3]) for k in range(3)) for i in range(2)]  # C_0⁻¹ applied to the centre
+    K, A, B = pair.coefficients
+    *roots, margin, reach = _roots(A, B, p[0] ** 2 + p[1] ** 2 - K)
+    elbow = _Tests().reaches(reach).general(margin)
+    lift = None if s.lift is None else sum(float(u) * x for u, x in zip(s.lift_axis, o)) - s.lift_height
+    a, b = s.revolute[:2]
+    rows = []
+    for vb in roots:
+        ux, uy = pair.u_xy(vb, symengine)
+        ta = symengine.atan2(p[1], p[0]) - symengine.atan2(uy, ux)
+        v = [ta, vb]
+        if len(s.revolute) == 3:
+            K2 = base * _motion("R", ta) * _constant(P[1]) * _motion("R", vb) * _constant(P[2])
+            M = K2[:3, :3].T * R * _constant(P[3])[:3, :3].T
+            v.append(symengine.atan2(M[1, 0], M[0, 0]))
+        if lift is not None:
+            v.insert(s.lift, lift)
+        first, second = chain_product(chain, v, a), chain_product(chain, v, b)
+        o1, z1, o2 = [first[k, 3] for k in range(3)], [first[k, 2] for k in range(3)], [second[k, 3] for k in range(3)]
+        d = [centre[k] - o1[k] for k in range(3)]
+        along = sum(d[k] * z1[k] for k in range(3))
+        side = ik.triple([d[k] - along * z1[k] for k in range(3)], [o2[k] - o1[k] for k in range(3)], z1)
+        tests = elbow.copy().general(ux ** 2 + uy ** 2 - (2 * tol) ** 2)
+        rows.append(_solution(chain, v, t, tests, [side], [symengine.Abs(side) - 2e-12], oriented=not ik.positions_only(s)))
+    return _general_position(t, [symengine.Integer(1)], rows, len(chain.kinds))
+
+
+def cartesian_kernel(s: Any) -> GeneralPosition:
+    """:func:`app.numeric.ik_closed._solve_cartesian`, d = U⁺ (o − o_0), with forward kinematics against the target."""
+    import symengine
+
+    t = list(symengine.symbols("t0:12"))
+    pseudo = np.linalg.pinv(s.directions)
+    offset = [t[3] - float(s.origin[0]), t[7] - float(s.origin[1]), t[11] - float(s.origin[2])]
+    v = [sum(float(pseudo[i, k]) * offset[k] for k in range(3)) for i in range(len(s.chain.kinds))]
+    return _general_position(t, [symengine.Integer(1)], [_solution(s.chain, v, t, _Tests(), [], [], oriented=False)], len(s.chain.kinds))

@@ -155,7 +155,8 @@ def test_solutions_say_they_merge_as_the_target_nears_the_elbow_singular_set(cli
     assert closest[0] > closest[1] > closest[2]  # closer to the set, closer together
 
 
-def test_after_its_first_targets_a_model_gets_a_compiled_solver_from_a_worker_and_answers_the_same(client):
+@pytest.mark.parametrize("name", ["ur20", "scara"])
+def test_after_its_first_targets_a_model_gets_a_compiled_solver_from_a_worker_and_answers_the_same(client, name):
     """The float solver answers a model's first WARM_UP targets; the next asks the server's builder for the compiled
     solver, which a worker process compiles (LLVM holds the GIL) and hands over; the answers do not change."""
     import time
@@ -164,12 +165,15 @@ def test_after_its_first_targets_a_model_gets_a_compiled_solver_from_a_worker_an
     from app.numeric.evaluate import compiled_robot
 
     gravity = {"g": 9.75}  # a model of its own (kinematics do not depend on g): no other test has asked it anything
-    arm = compiled_robot(load_robot("ur20"), gravity)  # the model /api/ik uses (cached by spec and parameters)
+    robot = load_robot(name)
+    arm = compiled_robot(robot, gravity)  # the model /api/ik uses (cached by spec and parameters)
     entry = ik_closed._entry(arm)
     assert entry.kernel is None and not entry.requested
     runs = client.app.state.workers.runs["ik-solver"]
     rng = np.random.default_rng(5)
-    bodies = [{"robot": "ur20", "q": rng.uniform(-2.5, 2.5, 6).tolist(), "parameters": gravity} for _ in range(ik_closed.WARM_UP + 2)]
+    lower, upper = np.array(arm.limits).T
+    bodies = [{"robot": name, "q": rng.uniform(np.maximum(lower, -2.5), np.minimum(upper, 2.5)).tolist(), "parameters": gravity}
+              for _ in range(ik_closed.WARM_UP + 2)]
     before = [client.post("/api/ik", json=body).json() for body in bodies]
     assert entry.requested
     deadline = time.monotonic() + 120.0
@@ -177,7 +181,7 @@ def test_after_its_first_targets_a_model_gets_a_compiled_solver_from_a_worker_an
         assert time.monotonic() < deadline, "no compiled solver within the wait"
         time.sleep(0.2)
     assert client.app.state.workers.runs["ik-solver"] == runs + 1  # built once, in a worker
-    reference = Reference(load_robot("ur20"))
+    reference = Reference(robot)
     answered = [ik_closed.compiled_solutions(arm, entry.kernel, ik_closed.check_pose(old["T"])) is not None
                 for old in before]
     assert sum(answered) >= len(bodies) // 2  # random targets: most are in general position

@@ -18,10 +18,14 @@ from app.numeric.ik_closed import WARM_UP, check_pose, compiled_solutions, compi
 try:
     from tests.numeric.numeric_support import Reference
     from tests.numeric.test_ik_closed import SIX_AXIS, arm_of, distance, random_configuration, random_wrist_arm
+    from tests.numeric.test_ik_scara_cartesian import random_cartesian, random_scara
 except ModuleNotFoundError:  # pragma: no cover
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from numeric_support import Reference
     from test_ik_closed import SIX_AXIS, arm_of, distance, random_configuration, random_wrist_arm
+    from test_ik_scara_cartesian import random_cartesian, random_scara
+
+PLANE_AND_SLIDES = {"planar-2r": 2, "planar-3r": 2, "scara": 2, "cartesian-3p": 1}  # the solutions in general position
 
 
 _solvers: dict[int, tuple[NumericRobot, object]] = {}  # id → (the arm, kept alive so that its id is not reused; its solver)
@@ -47,8 +51,9 @@ def assert_same_answer(arm: NumericRobot, ref: Reference, compiled, T):
     assert notes == {}, notes
     assert len(compiled) == len(floats)
     lower, upper = np.array(arm.limits).T
+    reached = (slice(0, 3), slice(3, 4)) if ik_closed.positions_only(structure_of(arm)) else (slice(0, 3), slice(0, 4))
     for ours, theirs in zip(by_branch(compiled), by_branch(floats)):
-        assert np.abs(ref.frames(ours.q)[-1] - T).max() < 1e-9
+        assert np.abs(ref.frames(ours.q)[-1][reached] - T[reached]).max() < 1e-9
         assert ours.residual < 1e-9 and theirs.residual < 1e-9
         assert np.abs(np.subtract(ours.q, theirs.q)).max() < 1e-9, (ours, theirs)  # the same representatives, not only modulo 2π
         assert ours.branch == theirs.branch and ours.degenerate == ()
@@ -200,3 +205,73 @@ def test_a_wrist_that_cannot_reach_every_orientation_gets_the_float_solvers_answ
             for angle in (0.0, 1e-9, 3e-8, 1e-7, 1e-6, 1e-4):
                 answered += assert_compiled_or_declined(arm, ref, rotated(T, rng.normal(size=3), angle))
     assert answered > 0
+
+
+# -- planar arms, the SCARA family, Cartesian arms ---------------------------------------------------------
+@pytest.mark.parametrize("name", sorted(PLANE_AND_SLIDES))
+def test_a_planar_scara_or_cartesian_target_in_general_position_gets_the_float_solvers_answer(name):
+    arm, ref, _ = arm_of(name)
+    rng = np.random.default_rng(sum(map(ord, name)) + 3)
+    for _ in range(12):
+        q = random_configuration(arm, ref, rng, sigma_floor=0.05)
+        T = check_pose(ref.frames(q)[-1])
+        compiled = solve_compiled(arm, T)
+        assert compiled is not None and len(compiled) == PLANE_AND_SLIDES[name]
+        assert min(distance(arm, s.q, q) for s in compiled) < 1e-7
+        assert_same_answer(arm, ref, compiled, T)
+
+
+@pytest.mark.parametrize("convention", ["standard", "modified"])
+def test_any_scara_or_cartesian_table_gets_the_float_solvers_answer(convention):
+    rng = np.random.default_rng(9 if convention == "standard" else 99)
+    specs = [random_scara(rng, convention) for _ in range(8)] + [random_cartesian(rng, int(rng.integers(1, 4))) for _ in range(4)]
+    for spec in specs:
+        robot = load_robot(spec)
+        arm, ref = NumericRobot.from_robot(robot), Reference(robot)
+        if structure_of(arm) is None:
+            continue  # two slides happened to be parallel
+        q = random_configuration(arm, ref, rng, sigma_floor=0.05)
+        T = check_pose(ref.frames(q)[-1])
+        compiled = solve_compiled(arm, T)
+        assert compiled is not None, spec
+        assert_same_answer(arm, ref, compiled, T)
+
+
+@pytest.mark.parametrize("name", ["planar-2r", "planar-3r", "scara"])
+def test_near_a_stretched_elbow_or_a_joint_at_pi_the_planar_answer_is_the_float_solvers_or_none(name):
+    arm, ref, _ = arm_of(name)
+    rng = np.random.default_rng(sum(map(ord, name)) + 4)
+    revolute = [i for i, kind in enumerate(arm.joint_types) if kind == "R"]
+    answered = declined = 0
+    for _ in range(6):
+        base = random_configuration(arm, ref, rng)
+        for offset in NEAR:
+            for joint, value in [(revolute[1], 0.0), (revolute[1], np.pi), (revolute[0], np.pi), (revolute[-1], -np.pi)]:
+                q = base.copy()
+                q[joint] = value + offset * rng.choice([-1.0, 1.0])
+                done = assert_compiled_or_declined(arm, ref, ref.frames(q)[-1])
+                answered, declined = answered + done, declined + (not done)
+    assert answered > 0 and declined > 0
+
+
+@pytest.mark.parametrize("name", ["planar-3r", "scara"])
+def test_a_tilted_target_of_an_arm_that_turns_about_one_axis_gets_the_float_solvers_answer_or_none(name):
+    """The arm cannot tilt its tool: the float solver measures the turn about the axes exactly, the compiled one to
+    first order, so it must leave a target tilted by more than rounding to the float solver."""
+    arm, ref, _ = arm_of(name)
+    rng = np.random.default_rng(5)
+    answered = 0
+    for _ in range(4):
+        T = ref.frames(random_configuration(arm, ref, rng))[-1]
+        for angle in (0.0, 1e-12, 1e-9, 1e-6, 1e-3, 0.3):
+            tilted = rotated(T, [1.0, 0.3, 0.0], angle)
+            done = assert_compiled_or_declined(arm, ref, tilted) if angle < 1e-9 else solve_compiled(arm, check_pose(tilted)) is not None
+            if angle >= 1e-9:
+                assert not done, angle
+            answered += done
+    assert answered > 0
+
+
+def test_coupled_joints_have_no_compiled_solver():
+    arm, _, _ = arm_of("planar-2r-remote")  # θ2 = q2 − q1
+    assert structure_of(arm) is not None and compiled_solver(structure_of(arm)) is None
