@@ -100,9 +100,10 @@ def _solve(robot: Robot, body: IKRequest, singularity: dict[str, Any] | None = N
 
 @router.post("/ik", response_model=IKResponse, response_model_exclude_none=True, responses=problem_responses(400, 404, 413, 422, 503, 504))
 async def inverse_kinematics(body: IKRequest, request: Request) -> JSONResponse:
-    """Every configuration whose pose is T (or the pose of q): in closed form for a six-axis arm with a spherical wrist
-    or with axes 2, 3, 4 parallel (the UR family) and for planar 2R/3R arms (kinematic decoupling, from the robot's own DH table), else damped least squares from many
-    seeds with duplicates merged.  Each solution has its branch names, a joint-limits flag and its residual."""
+    """Every configuration whose pose is T (or the pose of q): in closed form, from the robot's own DH table, for a
+    six-axis arm with a spherical wrist (kinematic decoupling) or with axes 2, 3, 4 parallel (the UR family), for
+    planar 2R/3R arms, the SCARA family and Cartesian arms, else damped least squares from many seeds with duplicates
+    merged.  Each solution has its branch names, a joint-limits flag and its residual."""
     robot = await run_in_threadpool(robot_from_request, body.robot)
     if (body.T is None) == (body.q is None):
         message = "give exactly one of T (the target pose) and q (a configuration whose pose is the target)"
