@@ -303,8 +303,8 @@ def planar_steps(robot: Robot) -> list[dict]:
     if lift is not None:
         symbol, value = lift
         steps.append(_step(f"Lift: {symbol} from the height",
-                           f"{latex(symbol)} = {latex(value)}\\quad\\text{{(the axes are parallel: turning them does not change "
-                           "the height along them; one solution)}"))
+                           f"{latex(symbol)} = {latex(value)}\\quad\\text{{(one solution: turning about parallel axes leaves "
+                           "the height)}"))
     return steps + _joint_variables(offsets, latex)
 
 

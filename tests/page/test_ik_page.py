@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from tests.oracles import NumericDHRobot, first_principles_link_frames
 
@@ -154,4 +155,35 @@ def test_on_the_wrist_singular_set_the_list_is_shorter_and_names_it(page):
         assert f"{value:.8f}" in tex, (value, tex)
     page.wait_for_timeout(1000)
     page.screenshot(path=str(SCREENSHOTS / "ik-solutions-wrist.png"))
+    assert page.errors == []
+
+
+SCARA = NumericDHRobot("standard", ["R", "R", "P", "R"], a=[0.35, 0.3, 0, 0], alpha=[0, math.pi, 0, 0], d=[0.4, 0, 0, 0],
+                       theta=[0] * 4, mass=[0] * 4, com=[[0, 0, 0]] * 4, inertia=[np.zeros((3, 3))] * 4)  # robots/scara.yaml's modified table
+
+
+def test_the_scara_lists_both_elbows_and_derives_its_lift_from_the_height(page):
+    q = [0.5, -0.7, 0.1, 0.2]
+    open_page(page, "#robot=scara&q=" + ",".join(map(str, q)))
+    wait_for_robot(page, "SCARA", 4)
+    page.check("#show-ik-solutions")
+    page.wait_for_function(LISTED + " === 2", timeout=TIMEOUT)
+    answer = listed(page)
+    T = first_principles_link_frames(SCARA, q)[-1]
+    for solution in answer["solutions"]:
+        assert np.abs(first_principles_link_frames(SCARA, solution["q"])[-1] - T).max() < 1e-9
+        assert solution["q"][2] == pytest.approx(0.1, abs=1e-12)  # one lift for both elbows
+    texts = rows(page)
+    assert sorted("elbow up" in t for t in texts) == [False, True] and all("outside limits" not in t for t in texts)
+    page.wait_for_function("document.querySelectorAll('#ik-solutions .ik-step').length === 5", timeout=TIMEOUT)
+    page.click("#ik-solutions .ik-steps-title")
+    titles = page.eval_on_selector_all("#ik-solutions .ik-step .step-name", "els => els.map(e => e.textContent)")
+    assert any("law of cosines" in t for t in titles) and any(t.startswith("Lift") for t in titles), titles
+    lift = page.locator("#ik-solutions .ik-step", has_text="Lift")
+    lift.locator("summary").click()
+    lift.locator(".katex").first.wait_for(timeout=TIMEOUT)
+    tex = lift.locator("annotation").first.text_content()
+    assert "q_{3} = d_{1} - o_{z}" in tex, tex  # in its own symbols: the quill hangs from the height d1, pointing down (α2 = π)
+    page.wait_for_timeout(1000)
+    page.screenshot(path=str(SCREENSHOTS / "ik-solutions-scara.png"))
     assert page.errors == []
