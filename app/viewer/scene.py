@@ -352,13 +352,17 @@ class ArmScene:
     async def _gizmo_moved(self, event: Any) -> None:
         """viser awaits an async callback in the order its messages came, right after it set the pose they carry;
         a plain one runs later in its thread pool, where an "update" can run after its drag's "end" and read the
-        pose that "end" snapped back to the tool (TransformControlsEvent carries no pose of its own)."""
-        self._dragging = event.phase != "end"
-        if self._on_drag is None:
-            return
+        pose that "end" snapped back to the tool (TransformControlsEvent carries no pose of its own).
+
+        The pose is read before the drag is marked ended: once it is, the steps of this drag still running in their
+        threads snap the gizmo back to the tool (:meth:`update`), and a snap landing between the two would make the
+        end's target the tool's pose instead of the one dragged to."""
         T = np.eye(4)
         T[:3, :3] = rotation_from_wxyz(np.asarray(self.gizmo.wxyz, dtype=float))
         T[:3, 3] = np.asarray(self.gizmo.position, dtype=float)
+        self._dragging = event.phase != "end"
+        if self._on_drag is None:
+            return
         self._gizmo_events += 1
         await asyncio.to_thread(self._deliver_drag, self._gizmo_events, T, event.phase)  # the steps stay off viser's loop
 

@@ -158,3 +158,55 @@ def test_after_a_drag_the_solutions_are_for_the_gizmo_target_and_a_ghost_click_p
         assert pick["index"] == ghost and pick["q"] == body["solutions"][ghost]["q"]
         session.set_state(Q)  # a slider move: the target is the pose at q again
         assert session.show_ik_solutions(True)["target"] == "q"
+
+
+class SnapAtRead:
+    """The tool gizmo as a drag step's snap-back (run in its thread once the drag is marked ended) would leave it if it
+    landed the instant the end's pose is read: reading first moves the gizmo back to the tool."""
+
+    def __init__(self, scene, tool):
+        object.__setattr__(self, "_scene", scene)
+        object.__setattr__(self, "_real", scene.gizmo)
+        object.__setattr__(self, "_tool", tool)
+
+    def _snap(self):
+        if not self._scene._dragging:
+            self._real.position, self._real.wxyz = self._tool[:3, 3], quaternion_wxyz(self._tool[:3, :3])
+
+    @property
+    def wxyz(self):
+        self._snap()
+        return self._real.wxyz
+
+    @property
+    def position(self):
+        self._snap()
+        return self._real.position
+
+    def __getattr__(self, name):
+        return getattr(self._real, name)
+
+    def __setattr__(self, name, value):
+        setattr(self._real, name, value)
+
+
+def test_a_snap_back_as_a_drag_ends_does_not_become_its_target(hub):
+    """A loaded server's failure: the end marked the drag over, a step still running snapped the gizmo back to the
+    tool, and only then the end read the gizmo's pose: the IK solutions were for the tool, not the dragged-to pose."""
+    import asyncio
+    from types import SimpleNamespace
+
+    with puma_in_view(hub) as (session, page, browser, client):
+        scene = session.scene
+        tool = first_principles_link_frames(PUMA, np.array(Q))[-1]
+        dragged = first_principles_link_frames(PUMA, np.array(Q) + [0.04, -0.03, 0.05, 0.02, -0.04, 0.03])[-1]
+        scene.gizmo.position, scene.gizmo.wxyz = dragged[:3, 3], quaternion_wxyz(dragged[:3, :3])  # as the drag's update left it
+        scene._dragging = True
+        scene.gizmo = SnapAtRead(scene, tool)
+        try:
+            asyncio.run(scene._gizmo_moved(SimpleNamespace(phase="end")))
+        finally:
+            scene.gizmo = scene.gizmo._real
+        assert np.abs(session.ik_target - dragged).max() < 1e-9
+        for solution in session.show_ik_solutions(True)["solutions"]:
+            assert np.abs(first_principles_link_frames(PUMA, solution["q"])[-1] - dragged).max() < 1e-9
