@@ -552,7 +552,11 @@ def interrupt_after(seconds: float):
 
     timer = threading.Timer(max(seconds, 0.0), fire)
     timer.daemon = True
-    timer.start()
+    try:
+        timer.start()
+    except RuntimeError:  # no thread to be had (a worker at its memory limit): the block runs uninterrupted
+        yield
+        return
     try:
         yield
     finally:

@@ -79,6 +79,19 @@ def test_a_busy_block_is_interrupted_and_a_short_one_is_not():
     assert total == 499500
 
 
+def test_without_a_thread_to_time_it_the_block_runs_to_its_end(monkeypatch):
+    import threading
+
+    def refuse(self):
+        raise RuntimeError("can't start new thread")  # a worker process at its address-space limit
+
+    monkeypatch.setattr(threading.Timer, "start", refuse)
+    with interrupt_after(0.001):
+        time.sleep(0.05)
+        finished = True
+    assert finished
+
+
 def test_an_interrupt_never_comes_out_after_its_block():
     """Blocks from 0 to 20 ms under a 5-ms timer (the timer thread also waits for the GIL, up to the 5-ms switch
     interval): the exception is raised inside the block or not at all, never in the busy loop after it."""
