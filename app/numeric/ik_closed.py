@@ -59,6 +59,7 @@ wrist centre on axis 2 (θ2 free), and axes 4 and 6 aligned (s5 = 0: only
 
 from __future__ import annotations
 
+import itertools
 import math
 import weakref
 from dataclasses import dataclass
@@ -1298,6 +1299,8 @@ def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarr
     The representatives are base + 2πk, k = −2 … 2, base = q mod 2π in
     [−π, π]; among those within the limits the one of least |·| (the first of equals), else base.
     """
+    if not factors.all_shiftable and not factors.direct:
+        V = _turn_motions(factors, V, limits)
     Q = V if factors.direct else (V - factors.v0) @ factors.G_inverse_T
     if not factors.any_shiftable:
         return Q
@@ -1317,6 +1320,37 @@ def _to_joints(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarr
 
 
 _TURNS = TWO_PI * np.arange(-2.0, 3.0)
+
+
+def _turn_motions(factors: ChainFactors, V: np.ndarray, limits: Limits) -> np.ndarray:
+    """V with revolute motions turned by 2πk (k = −2 … 2: the same pose) so that the joints that cannot turn by 2π
+    themselves land within their limits, nearest 0 (Σ |q_j| over them); unchanged where no choice does.
+
+    Such a joint drives a motion by a non-integer factor or a slide (a gear ratio θ1 = q1/2, a ball screw
+    d3 = q3 + 0.02 q4): q_j + 2π is another pose, so its value follows from V, and V's angles only modulo 2π.
+
+    >>> from app.model import load_robot
+    >>> from app.numeric.compile import compile_robot
+    >>> model = compile_robot(load_robot({"name": "geared", "convention": "standard", "parameters": {}, "joints": [
+    ...     {"type": "R", "q": "q1", "a": "0.5", "alpha": "0", "d": "0", "theta": "q1/2 + 3", "limits": [-3.1, 3.1]}]}))
+    >>> chain = joint_chain(model)   # θ1 = 4.45 (q1 = 2.9) is 4.45 − 2π as an angle: q1 = −9.67 unless θ1 turns by 2π
+    >>> _turn_motions(chain_factors(chain), np.array([[4.45 - 2 * np.pi]]), limits_of(model, chain.shiftable)).round(4).tolist()
+    [[4.45]]
+    """
+    fixed = ~factors.shiftable
+    G_inverse = factors.G_inverse_T.T
+    feeding = np.flatnonzero(factors.revolute & (G_inverse[fixed] != 0.0).any(axis=0))
+    if not 0 < len(feeding) <= 3:
+        return V
+    shifts = np.zeros((5 ** len(feeding), len(factors.revolute)))
+    shifts[:, feeding] = TWO_PI * np.array(list(itertools.product(range(-2, 3), repeat=len(feeding))), dtype=float)
+    Q = ((V[:, None, :] + shifts[None]) - factors.v0) @ factors.G_inverse_T  # (roots, choices, joints)
+    q = Q[:, :, fixed]
+    inside = ((q >= limits.low[fixed]) & (q <= limits.high[fixed])).all(axis=2)
+    cost = np.where(inside, np.abs(q).sum(axis=2), np.inf)
+    best = cost.argmin(axis=1)
+    found = np.isfinite(cost[np.arange(len(V)), best])
+    return V + np.where(found[:, None], shifts[best], 0.0)
 
 
 def _residuals(ends: np.ndarray, T: np.ndarray, task_rows: tuple[int, ...]) -> np.ndarray:

@@ -157,3 +157,26 @@ def test_parallel_slides_have_no_closed_form():
     joints = [{"type": "P", "q": f"d{i}", "a": "0.1", "alpha": "0", "d": f"d{i}", "theta": "0", "limits": [0.0, 1.0]} for i in (1, 2)]
     robot = load_robot({"name": "two parallel slides", "convention": "standard", "joints": joints, "parameters": {}})
     assert structure_of(NumericRobot.from_robot(robot)) is None
+
+
+@pytest.mark.parametrize(("joints", "q"), [
+    # a ball-screw SCARA: the quill's turn also drives the lift, d3 = q3 + 0.02 q4 (q4 + 2π is another pose)
+    ([{"type": "R", "q": "q1", "a": "0.4", "alpha": "0", "d": "0.3", "theta": "q1", "limits": [-3, 3]},
+      {"type": "R", "q": "q2", "a": "0.3", "alpha": "pi", "d": "0", "theta": "q2", "limits": [-3, 3]},
+      {"type": "P", "q": "q3", "a": "0", "alpha": "0", "d": "q3 + 0.02*q4", "theta": "0", "limits": [0, 0.3]},
+      {"type": "R", "q": "q4", "a": "0", "alpha": "0", "d": "0.05", "theta": "q4 + 2.5", "limits": [-3.1, 3.1]}], [0.5, -0.7, 0.1, 2.0]),
+    # a geared shoulder, θ1 = q1/2 + 3: the angle θ1 fixes q1 only modulo 4π
+    ([{"type": "R", "q": "q1", "a": "0.5", "alpha": "0", "d": "0", "theta": "0.5*q1 + 3", "limits": [-3.1, 3.1]},
+      {"type": "R", "q": "q2", "a": "0.4", "alpha": "0", "d": "0", "theta": "q2", "limits": [-3.1, 3.1]}], [2.9, 0.8]),
+])
+def test_a_joint_that_cannot_turn_by_two_pi_is_given_within_its_limits(joints, q):
+    """Its value follows from the motions, whose angles are known modulo 2π only: the turn of each motion is chosen so
+    that such a joint lands within its limits (the generating q, exactly, not modulo 2π)."""
+    robot = load_robot({"name": "coupled", "convention": "standard", "joints": joints, "parameters": {}})
+    arm, result = solve(robot, q)
+    assert result.method == "closed-form"
+    assert min(np.abs(np.subtract(s.q, q)).max() for s in result.solutions) < 1e-9, [s.q for s in result.solutions]
+    lower, upper = np.array(arm.limits).T
+    for s in result.solutions:
+        assert s.within_limits == bool(np.all(np.array(s.q) >= lower - 1e-12) and np.all(np.array(s.q) <= upper + 1e-12))
+    assert any(s.within_limits for s in result.solutions)
