@@ -787,8 +787,8 @@ def compiled_solver(structure: Any) -> GeneralPosition | None:
     guard, never expected).  0.05–0.6 s, most of it holding the GIL in LLVM: the server runs it in a worker process
     (:func:`listen`).
     """
-    build = _KERNELS[type(structure)]
-    if not np.array_equal(structure.chain.G_inverse, np.eye(len(structure.chain.kinds))):
+    build = _KERNELS.get(type(structure))
+    if build is None or not np.array_equal(structure.chain.G_inverse, np.eye(len(structure.chain.kinds))):
         return None
     kernel = build(structure)
     return kernel if _kernel_agrees(structure, kernel) else None

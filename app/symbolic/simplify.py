@@ -21,8 +21,8 @@ import ctypes
 import itertools
 import threading
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Any
 
 import sympy
 import sympy.core.random
@@ -522,18 +522,24 @@ def check_deadline(deadline: float | None) -> None:
         raise OutOfTime
 
 
-class Overran(Exception):
-    """Raised inside an :func:`interrupt_after` block that ran past its time."""
+class Overran(BaseException):
+    """Raised inside an :func:`interrupt_after` block that ran past its time.  A BaseException, so that an
+    ``except Exception`` inside the block does not swallow it; each block raises its own subclass, so that a handler
+    can tell its own block's from an enclosing block's."""
 
 
-@contextmanager
-def interrupt_after(seconds: float):
-    """Raise :class:`Overran` in this thread if the block is still running after ``seconds``.
+REFIRE = 0.1  # seconds: an interrupt the block has not acted on (swallowed) is raised again this often
+
+
+def interrupt_after(seconds: float) -> _Interrupt:
+    """A context manager raising its own subclass of :class:`Overran` in this thread while the block is still
+    running after ``seconds`` (and every :data:`REFIRE` s after that); ``with`` gives that subclass.
 
     For a computation that cannot check a deadline itself (sympy's factorisation): a timer thread raises the
     exception asynchronously in this one (``PyThreadState_SetAsyncExc``), which Python delivers between two
-    bytecodes; it never comes out after the block (the timer only fires while the block runs, under a lock, and
-    the exit clears one not yet delivered).
+    bytecodes.  The timer fires only while the block runs (under a lock), and the exit clears one not yet delivered,
+    so it does not come out after the ``with`` statement (it can come out of the statement's own exit, at the
+    instant the block ends).  Without a timer thread (a worker at its memory limit) the block runs uninterrupted.
 
     >>> try:
     ...     with interrupt_after(0.01):
@@ -543,27 +549,50 @@ def interrupt_after(seconds: float):
     ...     print("stopped")
     stopped
     """
-    thread, lock, inside = ctypes.c_ulong(threading.get_ident()), threading.Lock(), [True]
+    return _Interrupt(seconds)
 
-    def fire() -> None:
-        with lock:
-            if inside[0]:
-                ctypes.pythonapi.PyThreadState_SetAsyncExc(thread, ctypes.py_object(Overran))
 
-    timer = threading.Timer(max(seconds, 0.0), fire)
-    timer.daemon = True
-    try:
-        timer.start()
-    except RuntimeError:  # no thread to be had (a worker at its memory limit): the block runs uninterrupted
-        yield
-        return
-    try:
-        yield
-    finally:
-        with lock:
-            inside[0] = False
-            ctypes.pythonapi.PyThreadState_SetAsyncExc(thread, None)  # one set but not yet delivered: dropped
-        timer.cancel()
+class _Interrupt:
+    def __init__(self, seconds: float):
+        self.seconds = seconds
+        self.overran = type("Overran", (Overran,), {})  # this block's own
+        self._lock = threading.Lock()
+        self._thread = ctypes.c_ulong(threading.get_ident())
+        self._inside = self._fired = False
+        self._timer: threading.Timer | None = None
+
+    def __enter__(self) -> type[Overran]:
+        self._thread = ctypes.c_ulong(threading.get_ident())
+        self._inside = True
+        self._start_timer(self.seconds)
+        return self.overran
+
+    def _start_timer(self, seconds: float) -> None:
+        timer = threading.Timer(max(seconds, 0.0), self._fire)
+        timer.daemon = True
+        try:
+            timer.start()
+        except RuntimeError:  # no thread to be had: the block runs on uninterrupted
+            return
+        self._timer = timer
+
+    def _fire(self) -> None:
+        with self._lock:
+            if not self._inside:
+                return
+            self._fired = True
+            ctypes.pythonapi.PyThreadState_SetAsyncExc(self._thread, ctypes.py_object(self.overran))
+            self._start_timer(REFIRE)
+
+    def __exit__(self, *error: Any) -> bool:
+        with self._lock:
+            self._inside = False
+            if self._fired:
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(self._thread, None)  # one set but not yet delivered: dropped
+            timer = self._timer
+        if timer is not None:
+            timer.cancel()
+        return False
 
 
 FACTOR_SEED = 20456
@@ -596,10 +625,13 @@ def restarted_factor_list(poly: object, deadline: float | None = None) -> tuple[
             seconds = budget if deadline is None else min(budget, deadline - time.monotonic())
             if seconds <= 0:
                 raise OutOfTime
+            interrupt = interrupt_after(seconds)
             try:
-                with interrupt_after(seconds):
+                with interrupt:
                     return poly.factor_list()
-            except Overran:
+            except Overran as error:
+                if not isinstance(error, interrupt.overran):
+                    raise  # an enclosing block's time is up, not this attempt's
                 budget *= 2
     finally:
         generator.setstate(state)

@@ -354,13 +354,16 @@ class ArmScene:
         a plain one runs later in its thread pool, where an "update" can run after its drag's "end" and read the
         pose that "end" snapped back to the tool (TransformControlsEvent carries no pose of its own).
 
-        The pose is read before the drag is marked ended: once it is, the steps of this drag still running in their
-        threads snap the gizmo back to the tool (:meth:`update`), and a snap landing between the two would make the
-        end's target the tool's pose instead of the one dragged to."""
+        The pose is read while the drag is marked as under way: once it is marked ended, the steps still running in
+        their threads snap the gizmo back to the tool (:meth:`update`), and a snap landing in the read would make the
+        target the tool's pose instead of the one dragged to."""
+        if event.phase != "end":
+            self._dragging = True
         T = np.eye(4)
         T[:3, :3] = rotation_from_wxyz(np.asarray(self.gizmo.wxyz, dtype=float))
         T[:3, 3] = np.asarray(self.gizmo.position, dtype=float)
-        self._dragging = event.phase != "end"
+        if event.phase == "end":
+            self._dragging = False
         if self._on_drag is None:
             return
         self._gizmo_events += 1

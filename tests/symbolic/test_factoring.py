@@ -55,12 +55,13 @@ def overruns(monkeypatch):
     class Counting:
         def __init__(self, seconds):
             self.inner = original(seconds)
+            self.overran = self.inner.overran
 
         def __enter__(self):
             return self.inner.__enter__()
 
         def __exit__(self, *error):
-            count[0] += error[0] is Overran
+            count[0] += error[0] is self.overran
             return self.inner.__exit__(*error)
 
     monkeypatch.setattr(simplify, "interrupt_after", Counting)
@@ -90,6 +91,46 @@ def test_without_a_thread_to_time_it_the_block_runs_to_its_end(monkeypatch):
         time.sleep(0.05)
         finished = True
     assert finished
+
+
+def test_an_except_exception_in_the_block_does_not_swallow_the_interrupt():
+    start = time.monotonic()
+    with pytest.raises(Overran):
+        with interrupt_after(0.05):
+            while True:
+                try:
+                    sum(range(100))
+                except Exception:  # noqa: BLE001, S112 - what a library's broad handler would do
+                    continue
+    assert time.monotonic() - start < 5
+
+
+def test_an_interrupt_caught_inside_the_block_is_raised_again():
+    caught = 0
+    with pytest.raises(Overran):
+        with interrupt_after(0.02):
+            while True:
+                try:
+                    while True:
+                        pass
+                except Overran:
+                    caught += 1  # swallowed once: the next comes REFIRE later
+                    if caught > 1:
+                        raise
+    assert caught == 2
+
+
+def test_an_enclosing_time_limit_is_not_taken_for_an_attempts_own(minor, monkeypatch):
+    """restarted_factor_list inside a block of 0.3 s, its first attempt (bad seed) allowed 5 s: the enclosing block's
+    interrupt comes through as that block's, not as a reason to restart."""
+    monkeypatch.setattr(simplify, "FACTOR_SEED", BAD_SEED)
+    start = time.monotonic()
+    outer = interrupt_after(0.3)
+    with pytest.raises(Overran) as raised:
+        with outer:
+            restarted_factor_list(minor)
+    assert isinstance(raised.value, outer.overran)
+    assert time.monotonic() - start < 3
 
 
 def test_an_interrupt_never_comes_out_after_its_block():
