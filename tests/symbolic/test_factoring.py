@@ -68,12 +68,15 @@ def overruns(monkeypatch):
     return count
 
 
-def test_a_busy_block_is_interrupted_and_a_short_one_is_not():
+def test_a_busy_block_is_interrupted_through_a_broad_except_and_a_short_one_is_not():
     start = time.monotonic()
     with pytest.raises(Overran):
         with interrupt_after(0.05):
             while True:
-                pass
+                try:
+                    sum(range(100))
+                except Exception:  # noqa: BLE001, S112 - what a library's broad handler would do: Overran passes it
+                    continue
     assert time.monotonic() - start < 5
     with interrupt_after(5):
         total = sum(range(1000))
@@ -91,18 +94,6 @@ def test_without_a_thread_to_time_it_the_block_runs_to_its_end(monkeypatch):
         time.sleep(0.05)
         finished = True
     assert finished
-
-
-def test_an_except_exception_in_the_block_does_not_swallow_the_interrupt():
-    start = time.monotonic()
-    with pytest.raises(Overran):
-        with interrupt_after(0.05):
-            while True:
-                try:
-                    sum(range(100))
-                except Exception:  # noqa: BLE001, S112 - what a library's broad handler would do
-                    continue
-    assert time.monotonic() - start < 5
 
 
 def test_an_interrupt_caught_inside_the_block_is_raised_again():
