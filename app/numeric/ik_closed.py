@@ -543,11 +543,8 @@ def _planar(chain: JointChain, tol: float) -> Planar | None:
     if lift is None:
         return Planar(chain, centre_in_tool, pair, f"planar {m}R: all axes parallel, a two-link problem (law of cosines)",
                       C, revolute)
-    before = C[0]
-    for Ci in C[1:lift + 1]:
-        before = before @ Ci  # the revolute joints at 0: turning about z leaves every later z where it is
-    axis = before[:3, 2]
-    v = np.zeros(len(kinds))
+    v = np.zeros(len(kinds))  # the revolute joints at 0: turning about parallel axes leaves every later z where it is
+    axis = axis_frames(chain, v)[lift][:3, 2]
     height = float(axis @ chain_pose(chain, v)[:3, 3])
     order = "".join(kinds)
     return Planar(chain, centre_in_tool, pair,
@@ -562,7 +559,7 @@ def _cartesian(chain: JointChain) -> Cartesian | None:
         return None
     v = np.zeros(n)
     origin = chain_pose(chain, v)[:3, 3]
-    directions = np.column_stack([chain_pose(chain, np.eye(n)[i])[:3, 3] - origin for i in range(n)])
+    directions = np.column_stack([frame[:3, 2] for frame in axis_frames(chain, v)])  # each slide's axis
     if np.linalg.svd(directions, compute_uv=False).min() < 1e-9:
         return None  # two axes parallel: the slides do not fix the point
     return Cartesian(chain, directions, origin, f"Cartesian ({n} prismatic joints): o = o_0 + Σ d_i u_i, one solution")

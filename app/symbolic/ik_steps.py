@@ -173,14 +173,18 @@ def lift_equation(robot: Robot) -> tuple[sympy.Symbol, sympy.Expr] | None:
     if "P" not in kinds:
         return None
     k = kinds.index("P")
-    before = sympy.eye(4)
-    for Ci in C[:k + 1]:
-        before = before * Ci
-    home = sympy.eye(4)
-    for Ci in C:
-        home = home * Ci
-    axis, o = before[:3, 2], sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
-    return v[k], sympy.simplify(sympy.expand((axis.T * (o - home[:3, 3]))[0]))
+    frames = _frames_at_zero(C)
+    axis, o = frames[k][:3, 2], sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
+    return v[k], sympy.simplify(sympy.expand((axis.T * (o - frames[-1][:3, 3]))[0]))
+
+
+def _frames_at_zero(C: list[sympy.Matrix]) -> list[sympy.Matrix]:
+    """C_0, C_0 C_1, …, C_0 ⋯ C_n: with every joint at 0, the frame before each Z_i (its z the joint's axis) and last the
+    tool's (as :func:`app.numeric.ik_closed.axis_frames` and ``chain_pose`` at 0)."""
+    frames = [C[0]]
+    for Ci in C[1:]:
+        frames.append(frames[-1] * Ci)
+    return frames
 
 
 def _pose_symbols() -> tuple[sympy.Matrix, sympy.Matrix]:
@@ -313,13 +317,9 @@ def cartesian_steps(robot: Robot) -> list[dict]:
     C, v, offsets = symbolic_chain(robot)
     notation = Notation(v, robot.numbers)
     latex = notation.latex
-    home = sympy.eye(4)
-    axes = []
-    for Ci, d in zip(C, [*v, None]):
-        home = home * Ci
-        if d is not None:
-            axes.append(_simple(home[:3, 2]))
-    origin = _simple(home[:3, 3])
+    frames = _frames_at_zero(C)
+    axes = [_simple(frame[:3, 2]) for frame in frames[:-1]]
+    origin = _simple(frames[-1][:3, 3])
     o = sympy.Matrix(sympy.symbols("o_x o_y o_z", real=True))
     U = sympy.Matrix.hstack(*axes)
     position = _simple(origin + U * sympy.Matrix(v))

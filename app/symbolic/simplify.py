@@ -557,7 +557,7 @@ class _Interrupt:
         self.seconds = seconds
         self.overran = type("Overran", (Overran,), {})  # this block's own
         self._lock = threading.Lock()
-        self._thread = ctypes.c_ulong(threading.get_ident())
+        self._thread: ctypes.c_ulong | None = None  # the thread of the block, at __enter__
         self._inside = self._fired = False
         self._timer: threading.Timer | None = None
 
@@ -596,7 +596,7 @@ class _Interrupt:
 
 
 FACTOR_SEED = 20456
-FACTOR_SECONDS_PER_TERM = 0.002  # what factoring usually takes per term (as estimated in the singularity analysis)
+FACTOR_SECONDS_PER_TERM = 0.002  # what factoring usually takes per term (the singularity analysis's estimate too)
 FIRST_ATTEMPT = 20  # an attempt may take this many times the usual time before it is restarted (at least a second)
 
 

@@ -32,7 +32,7 @@ import sympy
 from app.model.robot import Motion, Robot
 from app.symbolic.kinematics import ChainKinematics, chain_kinematics, geometric_jacobian
 from app.symbolic.notation import Notation
-from app.symbolic.simplify import OutOfTime, TrigMatrix, check_deadline, factor_list_trig
+from app.symbolic.simplify import FACTOR_SECONDS_PER_TERM, OutOfTime, TrigMatrix, check_deadline, factor_list_trig
 from app.symbolic.user_scale import in_user_scale, typed_numbers
 
 COMPLETE, PARTIAL = "complete", "partial"
@@ -201,7 +201,7 @@ def _factor_block(matrix: TrigMatrix, rows, columns, deadline, label: str, unfin
         unfinished.append(f"{label}: its determinant was not reached within the time limit")
         return None, sympy.Integer(1), []
     terms = matrix.terms(det)
-    if terms > MAX_FACTOR_TERMS or (deadline is not None and time.monotonic() + terms * 0.002 > deadline):
+    if terms > MAX_FACTOR_TERMS or (deadline is not None and time.monotonic() + terms * FACTOR_SECONDS_PER_TERM > deadline):
         unfinished.append(f"{label}: its determinant has {terms} terms, not factored within the time limit")
         return det, sympy.Integer(1), [(matrix.to_expr(det), 1)] if det else []
     if not det:
